@@ -1,0 +1,380 @@
+#include "speechface/corpus/corpus.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <mutex>
+
+#include <espeak-ng/speak_lib.h>
+
+#include "speechface/error.h"
+#include "speechface/stats/cluster.h"
+
+namespace speechface {
+namespace corpus {
+
+const std::vector<std::string> &training_sentences() {
+  static const std::vector<std::string> s = {
+      "The quick brown fox jumps over the lazy dog.",
+      "Peter Piper picked a peck of pickled peppers.",
+      "She sells sea shells by the sea shore.",
+      "We were away a year ago, while you were well.",
+      "Five wives have very fine fur coats.",
+      "Think of three thousand things that throb.",
+      "Bobby bought a big blue balloon for Mom.",
+      "Judge the church choir by its cheerful voice.",
+      "How now brown cow, you look so cool.",
+      "A large room at the top of the house is a lovely place to sleep.",
+      "My mother made marmalade from ripe oranges.",
+      "The yellow lorry rolled along the wet road.",
+      "Kick the old grey cat gently out of the kitchen.",
+      "Why would you choose the zoo on a hot Tuesday?",
+      "Please open your mouth wide and say ah.",
+      "Every evening we eat cheese and peas.",
+  };
+  return s;
+}
+
+const std::vector<std::string> &heldout_sentences() {
+  static const std::vector<std::string> s = {
+      "Glue the sheet to the dark blue background.",
+      "The birch canoe slid on the smooth planks.",
+      "Rice is often served in round bowls.",
+      "Four hours of steady work faced us.",
+      "The boy was there when the sun rose.",
+      "A pot of tea helps to pass the evening.",
+      "Smoky fires lack flame and heat.",
+      "The soft cushion broke the man's fall.",
+  };
+  return s;
+}
+
+const std::vector<Voice> &voices() {
+  static const std::vector<Voice> v = {
+      {"en-us", "US English, male (training voice)"},
+      {"en-us+f3", "US English, female"},
+      {"en", "British English, male"},
+      {"en+f4", "British English, female"},
+      {"en-us+m3", "US English, male variant"},
+  };
+  return v;
+}
+
+bool Corpus::silent(int n, double margin) const {
+  const double t = double(n) * options.fps_d / options.fps_n;
+  for (const Phone &p : phones) {
+    if (p.pause) continue;
+    if (t > p.start - margin && t < p.end + margin) return false;
+  }
+  return true;
+}
+
+// --- espeak-ng --------------------------------------------------------------
+
+namespace {
+
+std::mutex &espeak_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+struct SynthOut {
+  std::vector<short> pcm;
+  std::vector<std::pair<std::string, long>> events;  // phoneme, sample
+};
+SynthOut *g_out = nullptr;
+
+int synth_cb(short *wav, int n, espeak_EVENT *ev) {
+  if (wav && n > 0) g_out->pcm.insert(g_out->pcm.end(), wav, wav + n);
+  for (; ev && ev->type != espeakEVENT_LIST_TERMINATED; ++ev)
+    if (ev->type == espeakEVENT_PHONEME) {
+      char name[9] = {0};
+      std::memcpy(name, ev->id.string, 8);
+      g_out->events.emplace_back(name, long(ev->sample));
+    }
+  return 0;
+}
+
+int espeak_rate() {
+  static int rate = [] {
+    const int r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr,
+                                    espeakINITIALIZE_PHONEME_EVENTS | espeakINITIALIZE_DONT_EXIT);
+    if (r > 0) espeak_SetSynthCallback(synth_cb);
+    return r;
+  }();
+  return rate;
+}
+
+SynthOut speak(const std::string &voice, const std::string &text) {
+  SynthOut out;
+  g_out = &out;
+  if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) throw Error("espeak-ng: unknown voice '" + voice + "'");
+  if (espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_UTF8, nullptr, nullptr) != EE_OK)
+    throw Error("espeak-ng could not speak: " + text);
+  espeak_Synchronize();
+  g_out = nullptr;
+  return out;
+}
+
+// --- Visemes and coarticulation ---------------------------------------------
+
+struct Target {
+  double jaw, spread, upper, teeth, tongue;
+  double tuck, closure;  // applied as bumps inside the segment
+  double alpha;          // dominance
+};
+
+std::string base_name(const std::string &n) {
+  std::string b;
+  for (char c : n)
+    if (!(c >= '0' && c <= '9') && c != '\'' && c != ',') b += c;
+  return b;
+}
+
+Target target_of(const std::string &name, double part /* 0 first half, 1 second half (diphthongs) */) {
+  const std::string n = base_name(name);
+  auto V = [](double jaw, double spread, double upper = 0.1, double teeth = 0.3) {
+    return Target{jaw, spread, upper, teeth, 0, 0, 0, 1.0};
+  };
+  auto C = [](double jaw, double spread, double alpha, double teeth = 0.2, double tongue = 0, double tuck = 0,
+              double closure = 0) { return Target{jaw, spread, 0.05, teeth, tongue, tuck, closure, alpha}; };
+  // Diphthongs: first and second targets.
+  if (n == "aI") return part < 0.5 ? V(0.75, 0.35) : V(0.3, 0.6);
+  if (n == "aU") return part < 0.5 ? V(0.75, 0.3) : V(0.3, -0.8);
+  if (n == "eI") return part < 0.5 ? V(0.45, 0.5) : V(0.25, 0.65);
+  if (n == "oU" || n == "@U") return part < 0.5 ? V(0.5, -0.5) : V(0.3, -0.85);
+  if (n == "OI") return part < 0.5 ? V(0.6, -0.5) : V(0.3, 0.6);
+  if (n == "e@" || n == "eə") return part < 0.5 ? V(0.5, 0.4) : V(0.4, 0.0);
+  if (n == "I@" || n == "i@") return part < 0.5 ? V(0.3, 0.6) : V(0.4, 0.0);
+  if (n == "U@") return part < 0.5 ? V(0.3, -0.6) : V(0.4, 0.0);
+  if (n == "aI@") return part < 0.5 ? V(0.75, 0.3) : V(0.4, 0.0);
+  // Vowels.
+  if (n == "i:" || n == "i") return V(0.22, 0.85, 0.1, 0.6);
+  if (n == "I" || n == "I#" || n == "y") return V(0.3, 0.55, 0.1, 0.5);
+  if (n == "e" || n == "E") return V(0.45, 0.5, 0.1, 0.5);
+  if (n == "a" || n == "{" || n == "aa") return V(0.75, 0.4, 0.15, 0.4);
+  if (n == "A:" || n == "A" || n == "A@" || n == "0") return V(0.85, 0.1, 0.15, 0.3);
+  if (n == "O:" || n == "O" || n == "O@") return V(0.62, -0.55, 0.1, 0.2);
+  if (n == "o" || n == "o:") return V(0.5, -0.7, 0.1, 0.2);
+  if (n == "u:" || n == "u") return V(0.28, -0.95, 0.05, 0.1);
+  if (n == "U") return V(0.32, -0.6, 0.05, 0.15);
+  if (n == "V" || n == "3" || n == "3:" || n == "@" || n == "@2" || n == "@5" || n == "a#" || n == "@L")
+    return V(0.42, 0.05, 0.1, 0.3);
+  // Consonants.
+  if (n == "p" || n == "b" || n == "m") return C(0.12, 0.0, 2.0, 0.0, 0, 0, 1.0);
+  if (n == "f" || n == "v") return C(0.16, 0.2, 1.6, 0.8, 0, 1.0, 0);
+  if (n == "T" || n == "D") return C(0.22, 0.2, 1.2, 0.7, 1.0);
+  if (n == "s" || n == "z") return C(0.12, 0.5, 1.3, 1.0);
+  if (n == "S" || n == "Z" || n == "tS" || n == "dZ") return C(0.16, -0.65, 1.4, 0.9);
+  if (n == "t" || n == "d" || n == "n" || n == "t#" || n == "d#") return C(0.2, 0.2, 0.7, 0.6);
+  if (n == "l" || n == "L") return C(0.28, 0.15, 0.6, 0.5, 0.6);
+  if (n == "k" || n == "g" || n == "N" || n == "x") return C(0.3, 0.1, 0.5, 0.4);
+  if (n == "r" || n == "r-" || n == "R") return C(0.22, -0.45, 0.8, 0.3);
+  if (n == "w" || n == "W") return C(0.15, -1.0, 1.5, 0.0);
+  if (n == "j") return C(0.2, 0.5, 0.8, 0.5);
+  if (n == "h") return C(0.4, 0.0, 0.2, 0.3);
+  if (n == "?") return C(0.2, 0.0, 0.3, 0.2);
+  return C(0.3, 0.0, 0.5, 0.3);  // unknown: neutral, weak
+}
+
+double smoothstep(double e0, double e1, double x) {
+  const double t = std::min(1.0, std::max(0.0, (x - e0) / (e1 - e0)));
+  return t * t * (3 - 2 * t);
+}
+
+FaceState articulate(const std::vector<Phone> &phones, double t) {
+  // Cohen-Massaro dominance blending: each segment pulls each parameter toward
+  // its target with a dominance that decays exponentially with the distance
+  // from the segment (a plateau inside it). Pauses pull toward the rest pose.
+  const double theta = 1.0 / 0.055;
+  double wsum = 0, jaw = 0, spread = 0, upper = 0, teeth = 0, tongue = 0;
+  double closure = 0, tuck = 0;
+  for (const Phone &p : phones) {
+    if (p.end < t - 0.5 || p.start > t + 0.5) continue;
+    const double dur = std::max(1e-3, p.end - p.start);
+    const double c = 0.5 * (p.start + p.end);
+    const double dist = std::max(0.0, std::abs(t - c) - 0.3 * dur);
+    if (p.pause) {
+      // Rest: lips closed and relaxed. Its dominance grows with the pause's length.
+      const double a = 2.5 * std::min(1.0, dur / 0.15);
+      const double w = a * std::exp(-theta * 1.3 * dist);
+      wsum += w;
+      jaw += w * 0.0; spread += w * 0.0; upper += 0; teeth += 0; tongue += 0;
+      continue;
+    }
+    const double part = (t - p.start) / dur;
+    const Target tg = target_of(p.name, part);
+    const double w = tg.alpha * std::exp(-theta * dist);
+    wsum += w;
+    jaw += w * tg.jaw; spread += w * tg.spread; upper += w * tg.upper; teeth += w * tg.teeth;
+    tongue += w * tg.tongue;
+    // Closure and tuck are critical gestures: reached inside the segment, with
+    // a 35 ms ramp on either side.
+    const double ramp = 0.035;
+    const double bump = smoothstep(p.start - ramp, p.start + 0.25 * dur, t) *
+                        (1.0 - smoothstep(p.end - 0.25 * dur, p.end + ramp, t));
+    closure = std::max(closure, tg.closure * bump);
+    tuck = std::max(tuck, tg.tuck * bump);
+  }
+  FaceState s;
+  if (wsum > 1e-9) {
+    s.jaw = jaw / wsum; s.spread = spread / wsum; s.upper = upper / wsum; s.teeth = teeth / wsum;
+    s.tongue = tongue / wsum;
+  }
+  s.closure = closure;
+  s.tuck = tuck;
+  return s;
+}
+
+}  // namespace
+
+// --- Landmarks ---------------------------------------------------------------
+
+Eigen::VectorXd face_landmarks(const FaceState &s, int width, int height, double eye_px) {
+  Eigen::VectorXd p(136);
+  auto set = [&](int i, double x, double y) { p(2 * i) = x; p(2 * i + 1) = y; };
+  const double drop = 0.36 * s.jaw;  // chin drop, eye-corner units
+  // Jaw 0-16.
+  for (int i = 0; i <= 16; ++i) {
+    const double th = M_PI * i / 16.0;
+    const double sn = std::sin(th), cs = std::cos(th);
+    const double w = sn * sn * (i >= 3 && i <= 13 ? 1.0 : 0.6);
+    // A superellipse: a rounded chin, not a pointed one.
+    const double x = -0.86 * (cs < 0 ? -1 : 1) * std::pow(std::abs(cs), 0.85) * (1.0 - 0.04 * s.jaw * w);
+    const double y = 0.05 + 1.22 * std::pow(sn, 1.35) + drop * w;
+    set(i, x, y);
+  }
+  // Brows 17-26.
+  for (int k = 0; k < 5; ++k) {
+    const double x = -0.63 + 0.12 * k;
+    const double y = -0.29 - 0.075 * std::sin(M_PI * (k + 0.7) / 5.4);
+    set(17 + k, x, y);
+    set(26 - k, -x, y);
+  }
+  // Nose 27-35.
+  set(27, 0, 0.02); set(28, 0, 0.20); set(29, 0, 0.38); set(30, 0, 0.55);
+  set(31, -0.16, 0.64); set(32, -0.08, 0.67); set(33, 0, 0.685); set(34, 0.08, 0.67); set(35, 0.16, 0.64);
+  // Eyes 36-47 (blink lowers the upper lid onto the lower one).
+  const double b = std::min(1.0, std::max(0.0, s.blink)) * 0.92;
+  const double up = -0.068, lo = 0.046;
+  const double lid = up + (lo - 0.004 - up) * b;
+  set(36, -0.50, 0); set(37, -0.40, lid); set(38, -0.28, lid); set(39, -0.18, 0.0); set(40, -0.28, lo); set(41, -0.40, lo);
+  set(42, 0.18, 0.0); set(43, 0.28, lid); set(44, 0.40, lid); set(45, 0.50, 0); set(46, 0.40, lo); set(47, 0.28, lo);
+  // Mouth 48-67.
+  const double y0 = 0.90 + 0.18 * drop;
+  const double hw = 0.31 * (1.0 + 0.16 * s.spread) * (1.0 - 0.05 * s.jaw);
+  const double round = std::max(0.0, -s.spread);
+  const double tu = 0.080 * (1.0 + 0.35 * round);
+  const double tl = 0.105 * (1.0 + 0.25 * round) * (1.0 - 0.3 * s.tuck);
+  double gap = (0.80 * drop + 0.012 * s.upper + 0.05 * round * s.jaw) * (1.0 - s.closure);
+  gap *= (1.0 - 0.85 * s.tuck);
+  const double yui = y0 - 0.22 * gap - 0.012 * s.upper;  // upper inner lip at the centre
+  const double yli = yui + gap;                          // lower inner lip at the centre
+  // Opening profile across the width: rounder when rounded.
+  auto prof = [&](double f) { return std::pow(std::max(0.0, 1.0 - f * f), 0.6 - 0.3 * round); };
+  set(48, -hw, y0); set(54, hw, y0);
+  set(60, -0.88 * hw, y0); set(64, 0.88 * hw, y0);
+  const double f4 = 0.45;
+  set(61, -f4 * hw, y0 + (yui - y0) * prof(f4)); set(62, 0, yui); set(63, f4 * hw, y0 + (yui - y0) * prof(f4));
+  set(67, -f4 * hw, y0 + (yli - y0) * prof(f4)); set(66, 0, yli); set(65, f4 * hw, y0 + (yli - y0) * prof(f4));
+  const double yu61 = p(2 * 61 + 1), yl67 = p(2 * 67 + 1);
+  set(49, -0.62 * hw, yu61 - 0.85 * tu); set(50, -0.24 * hw, yui - 1.08 * tu); set(51, 0, yui - 0.92 * tu);
+  set(53, 0.62 * hw, yu61 - 0.85 * tu); set(52, 0.24 * hw, yui - 1.08 * tu);
+  set(59, -0.62 * hw, yl67 + 0.8 * tl); set(58, -0.26 * hw, yli + 0.98 * tl); set(57, 0, yli + 1.02 * tl);
+  set(55, 0.62 * hw, yl67 + 0.8 * tl); set(56, 0.26 * hw, yli + 0.98 * tl);
+  // Pose: eye midpoint at (W/2, 0.40 H), eye_px pixels per unit.
+  const double sc = eye_px * s.scale, cr = std::cos(s.rot), sr = std::sin(s.rot);
+  const double cx = 0.5 * width + s.tx, cy = 0.40 * height + s.ty;
+  for (int i = 0; i < 68; ++i) {
+    const double x = p(2 * i), y = p(2 * i + 1);
+    p(2 * i) = cx + sc * (cr * x - sr * y);
+    p(2 * i + 1) = cy + sc * (sr * x + cr * y);
+  }
+  return p;
+}
+
+// --- The corpus ----------------------------------------------------------------
+
+Corpus make_corpus(const CorpusOptions &opt) {
+  Corpus c;
+  c.options = opt;
+  if (opt.sentences.empty()) throw Error("corpus: no sentences");
+  if (opt.width < 64 || opt.height < 64) throw Error("corpus: frame size too small");
+  Rng rng(opt.seed);
+  {
+    std::lock_guard<std::mutex> lock(espeak_mutex());
+    c.sample_rate = espeak_rate();
+    if (c.sample_rate <= 0) throw Error("espeak-ng could not initialise (is espeak-ng-data installed?)");
+    auto silence = [&](double sec) {
+      const double t0 = c.duration();
+      c.audio.insert(c.audio.end(), size_t(std::lround(sec * c.sample_rate)), 0.0f);
+      c.phones.push_back({"_", t0, c.duration(), true});
+    };
+    silence(opt.lead_s);
+    for (size_t i = 0; i < opt.sentences.size(); ++i) {
+      const SynthOut so = speak(opt.voice, opt.sentences[i]);
+      const double t0 = c.duration();
+      const size_t base = c.audio.size();
+      for (short v : so.pcm) c.audio.push_back(float(v) / 32768.0f);
+      for (size_t k = 0; k < so.events.size(); ++k) {
+        const std::string &nm = so.events[k].first;
+        const double st = t0 + double(so.events[k].second) / c.sample_rate;
+        const double en = k + 1 < so.events.size() ? t0 + double(so.events[k + 1].second) / c.sample_rate
+                                                   : t0 + double(so.pcm.size()) / c.sample_rate;
+        if (en <= st) continue;
+        const bool pause = !nm.empty() && nm[0] == '_';
+        c.phones.push_back({nm, st, en, pause});
+      }
+      (void)base;
+      if (i + 1 < opt.sentences.size()) silence(0.35 + 0.5 * rng.uniform());
+    }
+    silence(opt.tail_s);
+  }
+  // Phones from espeak start a little after the audio; fill any hole with a pause.
+  std::sort(c.phones.begin(), c.phones.end(), [](const Phone &a, const Phone &b) { return a.start < b.start; });
+  // Blinks and head motion.
+  std::vector<double> blinks;
+  for (double t = 1.0 + 2.0 * rng.uniform(); t < c.duration(); t += 2.0 + 3.0 * rng.uniform()) blinks.push_back(t);
+  double ph[5];
+  for (double &v : ph) v = 2 * M_PI * rng.uniform();
+  const int nframes = int(std::ceil(c.duration() * opt.fps_n / opt.fps_d - 1e-9));
+  c.states.resize(size_t(nframes));
+  c.shapes.resize(size_t(nframes));
+  for (int n = 0; n < nframes; ++n) {
+    const double t = double(n) * opt.fps_d / opt.fps_n;
+    FaceState s = articulate(c.phones, t);
+    for (double tb : blinks) {
+      const double d = t - tb;
+      if (d < 0 || d > 0.16) continue;
+      s.blink = d < 0.06 ? d / 0.06 : d < 0.09 ? 1.0 : 1.0 - (d - 0.09) / 0.07;
+    }
+    s.rot = 0.018 * std::sin(2 * M_PI * 0.13 * t + ph[0]) + 0.008 * std::sin(2 * M_PI * 0.31 * t + ph[1]);
+    s.tx = 1.5 * std::sin(2 * M_PI * 0.09 * t + ph[2]);
+    s.ty = 1.0 * std::sin(2 * M_PI * 0.17 * t + ph[3]);
+    s.scale = 1.0 + 0.006 * std::sin(2 * M_PI * 0.07 * t + ph[4]);
+    c.states[size_t(n)] = s;
+    c.shapes[size_t(n)] = face_landmarks(s, opt.width, opt.height, opt.eye_px);
+  }
+  return c;
+}
+
+void write_wav(const std::string &path, const std::vector<float> &audio, int rate) {
+  std::ofstream f(path, std::ios::binary);
+  if (!f) throw Error(path + ": cannot open for writing");
+  auto u32 = [&](uint32_t v) { f.put(char(v)); f.put(char(v >> 8)); f.put(char(v >> 16)); f.put(char(v >> 24)); };
+  auto u16 = [&](uint16_t v) { f.put(char(v)); f.put(char(v >> 8)); };
+  const uint32_t bytes = uint32_t(audio.size() * 2);
+  f.write("RIFF", 4); u32(36 + bytes); f.write("WAVE", 4);
+  f.write("fmt ", 4); u32(16); u16(1); u16(1); u32(uint32_t(rate)); u32(uint32_t(rate) * 2); u16(2); u16(16);
+  f.write("data", 4); u32(bytes);
+  for (float v : audio) {
+    const int s = int(std::lround(std::max(-1.0f, std::min(1.0f, v)) * 32767.0f));
+    u16(uint16_t(int16_t(s)));
+  }
+  if (!f) throw Error(path + ": write failed");
+}
+
+}  // namespace corpus
+}  // namespace speechface

@@ -1,0 +1,281 @@
+#include "speechface/geometry/warp.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "speechface/error.h"
+
+namespace speechface {
+
+std::vector<std::array<int, 3>> delaunay(const std::vector<float> &pts) {
+  const int n = int(pts.size() / 2);
+  float minx = 1e30f, miny = 1e30f, maxx = -1e30f, maxy = -1e30f;
+  for (int i = 0; i < n; ++i) {
+    minx = std::min(minx, pts[2 * i]); maxx = std::max(maxx, pts[2 * i]);
+    miny = std::min(miny, pts[2 * i + 1]); maxy = std::max(maxy, pts[2 * i + 1]);
+  }
+  cv::Subdiv2D sub(cv::Rect(int(std::floor(minx)) - 10, int(std::floor(miny)) - 10,
+                            int(std::ceil(maxx - minx)) + 21, int(std::ceil(maxy - miny)) + 21));
+  std::vector<int> vid_to_pt;
+  for (int i = 0; i < n; ++i) {
+    const int v = sub.insert(cv::Point2f(pts[2 * i], pts[2 * i + 1]));
+    if (v >= int(vid_to_pt.size())) vid_to_pt.resize(size_t(v) + 1, -1);
+    if (vid_to_pt[size_t(v)] < 0) vid_to_pt[size_t(v)] = i;  // duplicate points share a vertex
+  }
+  std::vector<cv::Vec6f> tris;
+  sub.getTriangleList(tris);
+  std::vector<std::array<int, 3>> out;
+  for (const cv::Vec6f &t : tris) {
+    std::array<int, 3> idx{};
+    bool ok = true;
+    for (int k = 0; k < 3 && ok; ++k) {
+      int vertex = 0, edge = 0;
+      (void)edge;
+      const int loc = sub.locate(cv::Point2f(t[2 * k], t[2 * k + 1]), edge, vertex);
+      if (loc != cv::Subdiv2D::PTLOC_VERTEX || vertex >= int(vid_to_pt.size()) || vid_to_pt[size_t(vertex)] < 0)
+        ok = false;
+      else
+        idx[size_t(k)] = vid_to_pt[size_t(vertex)];
+    }
+    if (!ok) continue;
+    // Orient counter-clockwise in image coordinates (y down): positive signed area.
+    const float ax = pts[2 * idx[0]], ay = pts[2 * idx[0] + 1];
+    const float area = (pts[2 * idx[1]] - ax) * (pts[2 * idx[2] + 1] - ay) -
+                       (pts[2 * idx[2]] - ax) * (pts[2 * idx[1] + 1] - ay);
+    if (std::abs(area) < 1e-6f) continue;
+    if (area < 0) std::swap(idx[1], idx[2]);
+    std::sort(idx.begin(), idx.end());
+    out.push_back(idx);
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+TextureFrame make_texture_frame(const Eigen::VectorXd &mean_shape, double px_per_unit, int margin_px,
+                                float feather_px) {
+  const int n = int(mean_shape.size() / 2);
+  double minx = 1e30, miny = 1e30, maxx = -1e30, maxy = -1e30;
+  for (int i = 0; i < n; ++i) {
+    minx = std::min(minx, mean_shape(2 * i)); maxx = std::max(maxx, mean_shape(2 * i));
+    miny = std::min(miny, mean_shape(2 * i + 1)); maxy = std::max(maxy, mean_shape(2 * i + 1));
+  }
+  TextureFrame f;
+  f.vertices.resize(size_t(2 * n));
+  for (int i = 0; i < n; ++i) {
+    f.vertices[size_t(2 * i)] = float((mean_shape(2 * i) - minx) * px_per_unit + margin_px);
+    f.vertices[size_t(2 * i + 1)] = float((mean_shape(2 * i + 1) - miny) * px_per_unit + margin_px);
+  }
+  f.width = int(std::ceil((maxx - minx) * px_per_unit)) + 2 * margin_px + 1;
+  f.height = int(std::ceil((maxy - miny) * px_per_unit)) + 2 * margin_px + 1;
+  f.triangles = delaunay(f.vertices);
+  f.feather_px = feather_px;
+  f.prepare();
+  return f;
+}
+
+void TextureFrame::prepare() {
+  const int nv = int(vertices.size() / 2);
+  if (width < 2 || height < 2 || width > 8192 || height > 8192)
+    throw Error("texture frame size " + std::to_string(width) + "x" + std::to_string(height) + " is out of range");
+  for (const auto &t : triangles)
+    for (int k : t)
+      if (k < 0 || k >= nv) throw Error("texture frame: triangle refers to vertex " + std::to_string(k) +
+                                        " of " + std::to_string(nv));
+  pixels.clear(); pixel_tri.clear(); bary.clear(); alpha.clear(); pad.clear();
+  std::vector<int> owner(size_t(width) * height, -1);
+  std::vector<float> ob(size_t(width) * height * 3, 0.0f);
+  for (size_t ti = 0; ti < triangles.size(); ++ti) {
+    const auto &t = triangles[ti];
+    const float x0 = vertices[2 * t[0]], y0 = vertices[2 * t[0] + 1];
+    const float x1 = vertices[2 * t[1]], y1 = vertices[2 * t[1] + 1];
+    const float x2 = vertices[2 * t[2]], y2 = vertices[2 * t[2] + 1];
+    const float det = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2);
+    if (std::abs(det) < 1e-9f) continue;
+    const int bx0 = std::max(0, int(std::floor(std::min({x0, x1, x2})))), bx1 = std::min(width - 1, int(std::ceil(std::max({x0, x1, x2}))));
+    const int by0 = std::max(0, int(std::floor(std::min({y0, y1, y2})))), by1 = std::min(height - 1, int(std::ceil(std::max({y0, y1, y2}))));
+    for (int y = by0; y <= by1; ++y)
+      for (int x = bx0; x <= bx1; ++x) {
+        const float l0 = ((y1 - y2) * (x - x2) + (x2 - x1) * (y - y2)) / det;
+        const float l1 = ((y2 - y0) * (x - x2) + (x0 - x2) * (y - y2)) / det;
+        const float l2 = 1.0f - l0 - l1;
+        const float eps = -1e-5f;
+        if (l0 < eps || l1 < eps || l2 < eps) continue;
+        const size_t p = size_t(y) * width + x;
+        if (owner[p] >= 0) continue;
+        owner[p] = int(ti);
+        ob[3 * p] = l0; ob[3 * p + 1] = l1; ob[3 * p + 2] = l2;
+      }
+  }
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const size_t p = size_t(y) * width + x;
+      if (owner[p] < 0) continue;
+      pixels.push_back(int(p));
+      pixel_tri.push_back(owner[p]);
+      bary.insert(bary.end(), {ob[3 * p], ob[3 * p + 1], ob[3 * p + 2]});
+    }
+  if (pixels.empty()) throw Error("texture frame: the mesh covers no pixel");
+  // Feather weight: distance to the nearest pixel outside the mesh.
+  cv::Mat inside(height, width, CV_8U, cv::Scalar(0));
+  for (int p : pixels) inside.data[p] = 255;
+  cv::Mat dist;
+  cv::Mat padded;
+  cv::copyMakeBorder(inside, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::distanceTransform(padded, dist, cv::DIST_L2, 3);
+  alpha.resize(pixels.size());
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    const int x = pixels[i] % width, y = pixels[i] / width;
+    const float d = dist.at<float>(y + 1, x + 1);
+    alpha[i] = feather_px > 0 ? std::min(1.0f, d / (feather_px + 1.0f)) : 1.0f;
+  }
+  // Two-pixel ring outside the mesh, each copied from its nearest inside pixel.
+  cv::Mat grown;
+  cv::dilate(inside, grown, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const size_t p = size_t(y) * width + x;
+      if (inside.data[p] || !grown.data[p]) continue;
+      int best = -1, bd = std::numeric_limits<int>::max();
+      for (int dy = -2; dy <= 2; ++dy)
+        for (int dx = -2; dx <= 2; ++dx) {
+          const int xx = x + dx, yy = y + dy;
+          if (xx < 0 || yy < 0 || xx >= width || yy >= height) continue;
+          const size_t q = size_t(yy) * width + xx;
+          if (!inside.data[q]) continue;
+          const int dd = dx * dx + dy * dy;
+          if (dd < bd) { bd = dd; best = int(q); }
+        }
+      if (best >= 0) pad.emplace_back(int(p), best);
+    }
+}
+
+static inline void bilinear_rgb8(const ConstImageView &img, float x, float y, float *out) {
+  x = std::min(std::max(x, 0.0f), float(img.width - 1));
+  y = std::min(std::max(y, 0.0f), float(img.height - 1));
+  const int x0 = std::min(int(x), img.width - 2 < 0 ? 0 : img.width - 2);
+  const int y0 = std::min(int(y), img.height - 2 < 0 ? 0 : img.height - 2);
+  const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
+  const float fx = x - x0, fy = y - y0;
+  const uint8_t *r0 = img.data + size_t(y0) * img.stride, *r1 = img.data + size_t(y1) * img.stride;
+  const int c = img.channels;
+  for (int k = 0; k < 3; ++k) {
+    const float a = r0[x0 * c + k] + fx * (r0[x1 * c + k] - r0[x0 * c + k]);
+    const float b = r1[x0 * c + k] + fx * (r1[x1 * c + k] - r1[x0 * c + k]);
+    out[k] = a + fy * (b - a);
+  }
+}
+
+void sample_texture(const TextureFrame &f, const ConstImageView &img, const float *shape, float *g) {
+  for (size_t i = 0; i < f.pixels.size(); ++i) {
+    const auto &t = f.triangles[size_t(f.pixel_tri[i])];
+    const float *b = &f.bary[3 * i];
+    const float x = b[0] * shape[2 * t[0]] + b[1] * shape[2 * t[1]] + b[2] * shape[2 * t[2]];
+    const float y = b[0] * shape[2 * t[0] + 1] + b[1] * shape[2 * t[1] + 1] + b[2] * shape[2 * t[2] + 1];
+    bilinear_rgb8(img, x, y, g + 3 * i);
+  }
+}
+
+void fill_canvas(const TextureFrame &f, const float *g, const float *gain, const float *offset, TextureCanvas &cv,
+                 bool feather) {
+  float *c = cv.rgba.data();
+  const size_t n = f.pixels.size();
+  if (!feather) {
+    const float one[3] = {1, 1, 1}, zero[3] = {0, 0, 0};
+    if (!gain) gain = one;
+    if (!offset) offset = zero;
+    for (size_t i = 0; i < n; ++i) {
+      float *p = c + 4 * size_t(f.pixels[i]);
+      p[0] = gain[0] * g[3 * i] + offset[0];
+      p[1] = gain[1] * g[3 * i + 1] + offset[1];
+      p[2] = gain[2] * g[3 * i + 2] + offset[2];
+      p[3] = 1.0f;
+    }
+  } else if (gain && offset) {
+    for (size_t i = 0; i < n; ++i) {
+      float *p = c + 4 * size_t(f.pixels[i]);
+      p[0] = gain[0] * g[3 * i] + offset[0];
+      p[1] = gain[1] * g[3 * i + 1] + offset[1];
+      p[2] = gain[2] * g[3 * i + 2] + offset[2];
+      p[3] = f.alpha[i];
+    }
+  } else {
+    for (size_t i = 0; i < n; ++i) {
+      float *p = c + 4 * size_t(f.pixels[i]);
+      p[0] = g[3 * i]; p[1] = g[3 * i + 1]; p[2] = g[3 * i + 2];
+      p[3] = f.alpha[i];
+    }
+  }
+  for (const auto &pr : f.pad) {
+    float *d = c + 4 * size_t(pr.first);
+    const float *s = c + 4 * size_t(pr.second);
+    d[0] = s[0]; d[1] = s[1]; d[2] = s[2]; d[3] = 0.0f;
+  }
+}
+
+void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const float *dst, const ImageView &out,
+                    float opacity) {
+  const float *tex = canvas.rgba.data();
+  const int tw = f.width, th = f.height;
+  const int ri = out.bgr ? 2 : 0, bi = out.bgr ? 0 : 2;
+  for (const auto &t : f.triangles) {
+    const float x0 = dst[2 * t[0]], y0 = dst[2 * t[0] + 1];
+    const float x1 = dst[2 * t[1]], y1 = dst[2 * t[1] + 1];
+    const float x2 = dst[2 * t[2]], y2 = dst[2 * t[2] + 1];
+    const float det = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2);
+    if (std::abs(det) < 1e-6f) continue;
+    const float inv = 1.0f / det;
+    const float u0 = f.vertices[2 * t[0]], v0 = f.vertices[2 * t[0] + 1];
+    const float u1 = f.vertices[2 * t[1]], v1 = f.vertices[2 * t[1] + 1];
+    const float u2 = f.vertices[2 * t[2]], v2 = f.vertices[2 * t[2] + 1];
+    // Pixel centres at integer coordinates, as in sample_texture.
+    const int bx0 = std::max(0, int(std::ceil(std::min({x0, x1, x2}))));
+    const int bx1 = std::min(out.width - 1, int(std::floor(std::max({x0, x1, x2}))));
+    const int by0 = std::max(0, int(std::ceil(std::min({y0, y1, y2}))));
+    const int by1 = std::min(out.height - 1, int(std::floor(std::max({y0, y1, y2}))));
+    if (bx0 > bx1 || by0 > by1) continue;
+    // Barycentric coordinates are affine in (x, y): l = a x + b y + c.
+    const float a0 = (y1 - y2) * inv, b0 = (x2 - x1) * inv, c0 = -(a0 * x2 + b0 * y2);
+    const float a1 = (y2 - y0) * inv, b1 = (x0 - x2) * inv, c1 = -(a1 * x2 + b1 * y2);
+    const float eps = -1e-4f;
+    for (int y = by0; y <= by1; ++y) {
+      uint8_t *row = out.data + size_t(y) * out.stride;
+      for (int x = bx0; x <= bx1; ++x) {
+        const float l0 = a0 * x + b0 * y + c0;
+        const float l1 = a1 * x + b1 * y + c1;
+        const float l2 = 1.0f - l0 - l1;
+        if (l0 < eps || l1 < eps || l2 < eps) continue;
+        float su = l0 * u0 + l1 * u1 + l2 * u2;
+        float sv = l0 * v0 + l1 * v1 + l2 * v2;
+        su = std::min(std::max(su, 0.0f), float(tw - 1) - 1e-3f);
+        sv = std::min(std::max(sv, 0.0f), float(th - 1) - 1e-3f);
+        const int iu = int(su), iv = int(sv);
+        const float fu = su - iu, fv = sv - iv;
+        const float *p00 = tex + 4 * (size_t(iv) * tw + iu);
+        const float *p10 = p00 + 4;
+        const float *p01 = p00 + 4 * size_t(tw);
+        const float *p11 = p01 + 4;
+        const float w00 = (1 - fu) * (1 - fv), w10 = fu * (1 - fv), w01 = (1 - fu) * fv, w11 = fu * fv;
+        const float al = (w00 * p00[3] + w10 * p10[3] + w01 * p01[3] + w11 * p11[3]) * opacity;
+        if (al <= 0.0f) continue;
+        uint8_t *px = row + size_t(x) * out.channels;
+        float col[3];
+        for (int k = 0; k < 3; ++k) col[k] = w00 * p00[k] + w10 * p10[k] + w01 * p01[k] + w11 * p11[k];
+        const float r = col[0], g = col[1], b = col[2];
+        auto put = [al](uint8_t &d, float v) {
+          const float o = al >= 1.0f ? v : d + al * (v - d);
+          d = uint8_t(std::min(255.0f, std::max(0.0f, o + 0.5f)));
+        };
+        put(px[ri], r);
+        put(px[1], g);
+        put(px[bi], b);
+        if (out.channels == 4) px[3] = 255;
+      }
+    }
+  }
+}
+
+}  // namespace speechface

@@ -1,0 +1,85 @@
+#include "speechface/model/model.h"
+
+#include <sstream>
+
+#include "speechface/error.h"
+
+namespace speechface {
+
+const char *to_string(FeatureNorm n) { return n == FeatureNorm::Cmvn ? "cmvn" : "none"; }
+
+FeatureNorm feature_norm_from_string(const std::string &s) {
+  if (s == "none") return FeatureNorm::None;
+  if (s == "cmvn") return FeatureNorm::Cmvn;
+  throw Error("unknown feature normalisation '" + s + "' (known: none, cmvn)");
+}
+
+std::string FeatureOptions::to_string() const {
+  std::ostringstream o;
+  o << mfcc.to_string() << " norm=" << speechface::to_string(norm) << " cmvn_time_constant_s=" << cmvn_time_constant_s
+    << " context=" << context;
+  return o.str();
+}
+
+void Model::prepare() {
+  const LandmarkScheme &sch = scheme();
+  auto bad = [](const std::string &what) { throw Error("model is inconsistent: " + what); };
+  if (frame_width < 16 || frame_height < 16 || frame_width > 8192 || frame_height > 8192)
+    bad("frame size " + std::to_string(frame_width) + "x" + std::to_string(frame_height));
+  if (fps_n <= 0 || fps_d <= 0 || fps() > 1000 || fps() < 1) bad("frame rate");
+  speech.features.mfcc.validate();
+  if (speech.features.context < 0 || speech.features.context > 10) bad("feature context");
+  if (!(speech.features.cmvn_time_constant_s > 0.05 && speech.features.cmvn_time_constant_s < 1e4)) bad("CMVN time constant");
+  const int fd = speech.frame_dim(), ad = speech.input_dim();
+  if (speech.feat_mean.size() != fd || speech.feat_sd.size() != fd) bad("feature statistics size");
+  for (int i = 0; i < fd; ++i)
+    if (!(speech.feat_sd(i) > 0) || !std::isfinite(speech.feat_mean(i))) bad("feature statistics values");
+  if (speech.pca.mean.size() != ad || speech.pca.P.rows() != ad || speech.pca.lambda.size() != speech.pca.P.cols() ||
+      speech.pca.P.cols() < 1)
+    bad("speech PCA dimensions");
+  for (int i = 0; i < speech.pca.lambda.size(); ++i)
+    if (!(speech.pca.lambda(i) > 0)) bad("speech variances must be positive");
+  if (nodes.empty() || nodes.size() != sch.nodes.size()) bad("node count differs from scheme '" + sch.name + "'");
+  if (plate.width != frame_width || plate.height != frame_height ||
+      plate.rgb.size() != size_t(frame_width) * frame_height * 3)
+    bad("background plate size");
+  if (!(pose.scale() > 0)) bad("pose scale");
+  if (smoothing < 1 || smoothing > 25) bad("smoothing window");
+  derived.assign(nodes.size(), Derived{});
+  const int ns = speech.n_s();
+  for (size_t ni = 0; ni < nodes.size(); ++ni) {
+    NodeModel &n = nodes[ni];
+    const std::string nn = "node '" + n.name + "': ";
+    if (n.points != sch.nodes[ni].points) bad(nn + "landmark indices differ from the scheme");
+    const int P = int(n.points.size());
+    if (int(n.frame.vertices.size()) != 2 * P) bad(nn + "texture frame vertex count");
+    n.frame.prepare();
+    const int S = n.frame.samples();
+    if (n.shape.mean.size() != 2 * P || n.shape.P.rows() != 2 * P || n.shape.lambda.size() != n.shape.P.cols())
+      bad(nn + "shape model dimensions");
+    if (n.texture.mean.size() != 3 * S || n.texture.P.rows() != 3 * S || n.texture.lambda.size() != n.texture.P.cols())
+      bad(nn + "texture model has " + std::to_string(n.texture.mean.size()) + " values, frame has " +
+          std::to_string(3 * S));
+    const int nb = n.n_shape() + n.n_tex();
+    if (n.combined.P.rows() != nb || n.combined.lambda.size() != n.combined.P.cols() || n.n_c() < 1 ||
+        n.combined.mean.size() != nb)
+      bad(nn + "combined model dimensions");
+    if (!(n.ws > 0) || !(n.wc > 0)) bad(nn + "weights W_s/W_c must be positive");
+    if (n.clusters.empty()) bad(nn + "no clusters");
+    for (size_t ci = 0; ci < n.clusters.size(); ++ci) {
+      const Cluster &c = n.clusters[ci];
+      if (c.mean.size() != n.n_c() + ns || c.R.rows() != c.mean.size() || c.lambda.size() != c.R.cols() ||
+          c.c_sd.size() != n.n_c())
+        bad(nn + "cluster " + std::to_string(ci) + " dimensions");
+    }
+    for (int k = 0; k < 3; ++k)
+      if (!(n.tex_sd[k] > 0)) bad(nn + "texture s.d.");
+    Derived &d = derived[ni];
+    const int nsh = n.n_shape();
+    // eq. (1): x = x̄ + P_s W_s^-1 Q_s c ; eq. (2): g = ḡ + P_g Q_g c
+    d.Ax = n.shape.P * (n.combined.P.topRows(nsh) / float(n.ws));
+    d.Ag = n.texture.P * n.combined.P.bottomRows(n.n_tex());
+  }
+}
+
+}  // namespace speechface

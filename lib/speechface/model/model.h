@@ -1,0 +1,141 @@
+// speechface: the hierarchical non-linear speech-appearance model.
+//
+// What it represents: for one speaker, a hierarchy of facial areas (node 0 =
+// the whole face, node 1 = the mouth), each with
+//   - an appearance model: shape PCA, shape-free texture PCA, combined PCA
+//     (paper eqs. (1)-(3));
+//   - clusters of its appearance parameters (a Gaussian mixture initialised
+//     by k-means, section 4.2), each with a joint PCA of [W_c c; s]
+//     (eqs. (6)-(7));
+// plus one speech model shared by the nodes (MFCC features -> s, eqs. (4)-(5)),
+// the background plate and mean pose used to composite the face.
+//
+// Thread safety: a Model is immutable once built or loaded; share it as
+// std::shared_ptr<const Model> between any number of Synthesizers on any
+// threads.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "speechface/audio/mfcc.h"
+#include "speechface/geometry/landmarks.h"
+#include "speechface/geometry/procrustes.h"
+#include "speechface/geometry/warp.h"
+
+namespace speechface {
+
+using MatF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic>;
+using VecF = Eigen::Matrix<float, Eigen::Dynamic, 1>;
+
+enum class FeatureNorm : uint32_t {
+  None = 0,     // the paper: raw MFCCs
+  Cmvn = 1,     // running cepstral mean/variance normalisation (speaker independence)
+};
+const char *to_string(FeatureNorm n);
+FeatureNorm feature_norm_from_string(const std::string &s);  // "none" | "cmvn"; throws Error
+
+struct FeatureOptions {
+  MfccOptions mfcc;
+  FeatureNorm norm = FeatureNorm::Cmvn;
+  double cmvn_time_constant_s = 2.0;  // running statistics' time constant
+  int context = 2;                    // frames stacked on each side: a = [f(n-k) .. f(n+k)]; 0 = the paper
+  std::string to_string() const;
+};
+
+enum class Photometric : uint32_t {
+  None = 0,           // raw RGB
+  MeanVariance = 1,   // each texture's channels scaled to zero mean, unit variance (Cootes et al.)
+};
+
+struct PcaF {
+  VecF mean;
+  MatF P;       // d x k
+  VecF lambda;  // k
+  double total_variance = 0.0;
+};
+
+struct Cluster {
+  uint32_t size = 0;   // training frames
+  VecF mean;           // M̄_i = [c̄_i; s̄_i], n_c + n_s  (c̄_i in W_c-scaled units)
+  MatF R;              // eigenvectors of the cluster's joint PCA, (n_c + n_s) x m, eq. (7)
+  VecF lambda;         // their variances
+  VecF c_sd;           // s.d. of the cluster's appearance parameters c (unscaled), for the +-3 s.d. clamp
+};
+
+struct NodeModel {
+  std::string name;
+  int parent = -1;
+  std::vector<int> points;      // landmark indices
+  TextureFrame frame;           // shape-free texture frame (mean shape, triangles)
+  double px_per_unit = 1.0;     // texture frame pixels per aligned-shape unit
+  Photometric photometric = Photometric::MeanVariance;
+  float tex_mean[3] = {0, 0, 0};  // average per-channel mean of the training textures
+  float tex_sd[3] = {1, 1, 1};    // average per-channel s.d.
+  PcaF shape;                   // x = x̄ + P_s b_s (aligned coordinates)
+  PcaF texture;                 // g = ḡ + P_g b_g
+  double ws = 1.0;              // W_s = ws I: sqrt(total texture variance / total shape variance)
+  PcaF combined;                // b = [W_s b_s; b_g] = Q c, eq. (3): P = Q, lambda = var(c)
+  double wc = 1.0;              // W_c = wc I: sqrt(total speech variance / total appearance variance)
+  std::vector<Cluster> clusters;
+
+  int n_shape() const { return int(shape.P.cols()); }
+  int n_tex() const { return int(texture.P.cols()); }
+  int n_c() const { return int(combined.P.cols()); }
+};
+
+struct SpeechModel {
+  FeatureOptions features;
+  VecF feat_mean, feat_sd;  // per-coefficient statistics of the training MFCCs (CMVN's starting point)
+  PcaF pca;                 // a = ā + P_a s, eq. (4); lambda = diag(Σ) for eq. (8)
+  int frame_dim() const { return features.mfcc.n_ceps; }
+  int input_dim() const { return frame_dim() * (2 * features.context + 1); }
+  int n_s() const { return int(pca.P.cols()); }
+};
+
+struct Plate {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;  // width * height * 3
+};
+
+struct Model {
+  uint32_t format_version = 1;
+  std::map<std::string, std::string> meta;  // scheme, fps, summary, ...
+  std::string scheme_name = "ibug68";
+  int frame_width = 0, frame_height = 0;   // training frame size
+  int fps_n = 25, fps_d = 1;               // training frame rate
+  SpeechModel speech;
+  std::vector<NodeModel> nodes;            // nodes[0] = root
+  Similarity pose;                         // root aligned coordinates -> training image pixels
+  Plate plate;
+  // Synthesis defaults recorded at training (the synthesiser may override).
+  int smoothing = 3;                       // local averaging window, frames (section 4.5)
+
+  // Derived, float, computed by prepare() (after training or loading):
+  struct Derived {
+    MatF Ax;   // P_s W_s^-1 Q_s: c -> shape offset, eq. (1)
+    MatF Ag;   // P_g Q_g:        c -> texture offset, eq. (2)
+  };
+  std::vector<Derived> derived;
+  // Throws Error naming the first inconsistency (dimension mismatch, bad
+  // index, empty node); builds derived data and the texture frames' tables.
+  void prepare();
+  const LandmarkScheme &scheme() const { return scheme_by_name(scheme_name); }
+  double fps() const { return double(fps_n) / fps_d; }
+};
+
+// Model file (*.sfm): see docs/model-format.md. Throws Error naming the file
+// and the problem; never allocates more than the file's own size implies.
+std::shared_ptr<const Model> load_model(const std::string &path);
+std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &bytes, const std::string &name);
+std::vector<uint8_t> serialize_model(const Model &m);
+void save_model(const Model &m, const std::string &path);  // writes to a temporary then renames
+
+uint32_t crc32(const uint8_t *data, size_t n, uint32_t crc = 0);
+
+}  // namespace speechface

@@ -1,0 +1,335 @@
+// The *.sfm model file. Layout (all little-endian), see docs/model-format.md:
+//   "SPEECHFM" | u32 version | u64 total file length | u32 section count |
+//   sections: char tag[4] | u64 payload length | payload |
+//   u32 CRC-32 (IEEE) of every preceding byte.
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+
+#include <unistd.h>
+
+#include "speechface/error.h"
+#include "speechface/model/model.h"
+
+namespace speechface {
+
+static const char kMagic[8] = {'S', 'P', 'E', 'E', 'C', 'H', 'F', 'M'};
+static const uint32_t kVersion = 1;
+
+uint32_t crc32(const uint8_t *data, size_t n, uint32_t crc) {
+  static uint32_t table[256];
+  static bool init = [] {
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      table[i] = c;
+    }
+    return true;
+  }();
+  (void)init;
+  crc = ~crc;
+  for (size_t i = 0; i < n; ++i) crc = table[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+namespace {
+
+class Writer {
+public:
+  std::vector<uint8_t> b;
+  void raw(const void *p, size_t n) { const uint8_t *c = static_cast<const uint8_t *>(p); b.insert(b.end(), c, c + n); }
+  void u32(uint32_t v) { uint8_t t[4]; for (int i = 0; i < 4; ++i) t[i] = uint8_t(v >> (8 * i)); raw(t, 4); }
+  void u64(uint64_t v) { uint8_t t[8]; for (int i = 0; i < 8; ++i) t[i] = uint8_t(v >> (8 * i)); raw(t, 8); }
+  void i32(int32_t v) { u32(uint32_t(v)); }
+  void f64(double v) { uint64_t u; std::memcpy(&u, &v, 8); u64(u); }
+  void f32(float v) { uint32_t u; std::memcpy(&u, &v, 4); u32(u); }
+  void str(const std::string &s) { u32(uint32_t(s.size())); raw(s.data(), s.size()); }
+  void vec(const VecF &v) { u64(uint64_t(v.size())); for (Eigen::Index i = 0; i < v.size(); ++i) f32(v(i)); }
+  void mat(const MatF &m) {
+    u32(uint32_t(m.rows())); u32(uint32_t(m.cols()));
+    for (Eigen::Index c = 0; c < m.cols(); ++c)
+      for (Eigen::Index r = 0; r < m.rows(); ++r) f32(m(r, c));  // column-major
+  }
+  void pca(const PcaF &p) { vec(p.mean); mat(p.P); vec(p.lambda); f64(p.total_variance); }
+  void ivec(const std::vector<int> &v) { u64(v.size()); for (int x : v) i32(x); }
+  void fvec(const std::vector<float> &v) { u64(v.size()); for (float x : v) f32(x); }
+};
+
+class Reader {
+public:
+  Reader(const uint8_t *p, size_t n, std::string file) : p_(p), left_(n), file_(std::move(file)) {}
+  void section(const std::string &s) { sec_ = s; }
+  [[noreturn]] void fail(const std::string &what) const {
+    throw Error(file_ + ": " + (sec_.empty() ? "" : "section '" + sec_ + "': ") + what);
+  }
+  void need(uint64_t n, const char *what) {
+    if (n > left_)
+      fail(std::string(what) + " claims " + std::to_string(n) + " bytes, " + std::to_string(left_) + " left");
+  }
+  void raw(void *dst, size_t n, const char *what) { need(n, what); std::memcpy(dst, p_, n); p_ += n; left_ -= n; }
+  uint32_t u32(const char *what = "value") { uint8_t t[4]; raw(t, 4, what); uint32_t v = 0; for (int i = 0; i < 4; ++i) v |= uint32_t(t[i]) << (8 * i); return v; }
+  uint64_t u64(const char *what = "value") { uint8_t t[8]; raw(t, 8, what); uint64_t v = 0; for (int i = 0; i < 8; ++i) v |= uint64_t(t[i]) << (8 * i); return v; }
+  int32_t i32(const char *what = "value") { return int32_t(u32(what)); }
+  double f64(const char *what = "value") {
+    const uint64_t u = u64(what); double v; std::memcpy(&v, &u, 8);
+    if (!std::isfinite(v)) fail(std::string(what) + " is not finite");
+    return v;
+  }
+  float f32(const char *what = "value") {
+    const uint32_t u = u32(what); float v; std::memcpy(&v, &u, 4);
+    if (!std::isfinite(v)) fail(std::string(what) + " is not finite");
+    return v;
+  }
+  std::string str(const char *what = "string") {
+    const uint32_t n = u32(what);
+    need(n, what);
+    std::string s(reinterpret_cast<const char *>(p_), n);
+    p_ += n; left_ -= n;
+    return s;
+  }
+  VecF vec(const char *what) {
+    const uint64_t n = u64(what);
+    if (n > left_ / 4) need(n * 4, what);
+    VecF v(static_cast<Eigen::Index>(n));
+    for (uint64_t i = 0; i < n; ++i) v(Eigen::Index(i)) = f32(what);
+    return v;
+  }
+  MatF mat(const char *what) {
+    const uint64_t r = u32(what), c = u32(what);
+    if (r * c > left_ / 4) need(r * c * 4, what);
+    MatF m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
+    for (uint64_t j = 0; j < c; ++j)
+      for (uint64_t i = 0; i < r; ++i) m(Eigen::Index(i), Eigen::Index(j)) = f32(what);
+    return m;
+  }
+  PcaF pca(const char *what) {
+    PcaF p;
+    p.mean = vec(what); p.P = mat(what); p.lambda = vec(what); p.total_variance = f64(what);
+    return p;
+  }
+  std::vector<int> ivec(const char *what) {
+    const uint64_t n = u64(what);
+    if (n > left_ / 4) need(n * 4, what);
+    std::vector<int> v(n);
+    for (auto &x : v) x = i32(what);
+    return v;
+  }
+  std::vector<float> fvec(const char *what) {
+    const uint64_t n = u64(what);
+    if (n > left_ / 4) need(n * 4, what);
+    std::vector<float> v(n);
+    for (auto &x : v) x = f32(what);
+    return v;
+  }
+  size_t left() const { return left_; }
+  const uint8_t *pos() const { return p_; }
+  void skip(size_t n) { need(n, "section"); p_ += n; left_ -= n; }
+
+private:
+  const uint8_t *p_;
+  size_t left_;
+  std::string file_, sec_;
+};
+
+void write_section(Writer &out, const char tag[4], const Writer &payload) {
+  out.raw(tag, 4);
+  out.u64(payload.b.size());
+  out.raw(payload.b.data(), payload.b.size());
+}
+
+}  // namespace
+
+std::vector<uint8_t> serialize_model(const Model &m) {
+  std::vector<std::pair<std::string, Writer>> secs;
+  {
+    Writer w;
+    w.u32(uint32_t(m.meta.size()));
+    for (const auto &kv : m.meta) { w.str(kv.first); w.str(kv.second); }
+    secs.emplace_back("META", std::move(w));
+  }
+  {
+    Writer w;
+    w.str(m.scheme_name);
+    w.i32(m.frame_width); w.i32(m.frame_height); w.i32(m.fps_n); w.i32(m.fps_d);
+    w.i32(m.smoothing);
+    w.f64(m.pose.a); w.f64(m.pose.b); w.f64(m.pose.tx); w.f64(m.pose.ty);
+    secs.emplace_back("HEAD", std::move(w));
+  }
+  {
+    Writer w;
+    const FeatureOptions &f = m.speech.features;
+    w.f64(f.mfcc.window_s); w.f64(f.mfcc.preemphasis); w.i32(f.mfcc.n_mels); w.f64(f.mfcc.fmin_hz);
+    w.f64(f.mfcc.fmax_hz); w.i32(f.mfcc.n_ceps); w.f64(f.mfcc.lifter); w.u32(f.mfcc.use_energy ? 1 : 0);
+    w.f64(f.mfcc.energy_floor);
+    w.u32(uint32_t(f.norm)); w.f64(f.cmvn_time_constant_s); w.i32(f.context);
+    w.vec(m.speech.feat_mean); w.vec(m.speech.feat_sd);
+    w.pca(m.speech.pca);
+    secs.emplace_back("SPCH", std::move(w));
+  }
+  for (const NodeModel &n : m.nodes) {
+    Writer w;
+    w.str(n.name); w.i32(n.parent); w.ivec(n.points);
+    w.i32(n.frame.width); w.i32(n.frame.height); w.fvec(n.frame.vertices);
+    w.u64(n.frame.triangles.size());
+    for (const auto &t : n.frame.triangles) { w.i32(t[0]); w.i32(t[1]); w.i32(t[2]); }
+    w.f32(n.frame.feather_px);
+    w.f64(n.px_per_unit);
+    w.u32(uint32_t(n.photometric));
+    for (int k = 0; k < 3; ++k) { w.f32(n.tex_mean[k]); w.f32(n.tex_sd[k]); }
+    w.pca(n.shape); w.pca(n.texture); w.f64(n.ws); w.pca(n.combined); w.f64(n.wc);
+    w.u32(uint32_t(n.clusters.size()));
+    for (const Cluster &c : n.clusters) { w.u32(c.size); w.vec(c.mean); w.mat(c.R); w.vec(c.lambda); w.vec(c.c_sd); }
+    secs.emplace_back("NODE", std::move(w));
+  }
+  {
+    Writer w;
+    w.i32(m.plate.width); w.i32(m.plate.height);
+    w.u64(m.plate.rgb.size());
+    w.raw(m.plate.rgb.data(), m.plate.rgb.size());
+    secs.emplace_back("PLAT", std::move(w));
+  }
+  Writer out;
+  out.raw(kMagic, 8);
+  out.u32(kVersion);
+  out.u64(0);  // total length, patched below
+  out.u32(uint32_t(secs.size()));
+  for (auto &s : secs) write_section(out, s.first.c_str(), s.second);
+  const uint64_t total = out.b.size() + 4;
+  for (int i = 0; i < 8; ++i) out.b[12 + size_t(i)] = uint8_t(total >> (8 * i));
+  out.u32(crc32(out.b.data(), out.b.size()));
+  return out.b;
+}
+
+void save_model(const Model &m, const std::string &path) {
+  const std::vector<uint8_t> bytes = serialize_model(m);
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw Error(path + ": cannot open for writing");
+    f.write(reinterpret_cast<const char *>(bytes.data()), std::streamsize(bytes.size()));
+    f.flush();
+    if (!f) { std::remove(tmp.c_str()); throw Error(path + ": write failed (disk full?)"); }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) { std::remove(tmp.c_str()); throw Error(path + ": cannot rename into place"); }
+}
+
+std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &bytes, const std::string &name) {
+  const size_t n = bytes.size();
+  if (n < 28) throw Error(name + ": " + std::to_string(n) + " bytes is too short to be a speechface model");
+  if (std::memcmp(bytes.data(), kMagic, 8) != 0) throw Error(name + ": not a speechface model (bad magic)");
+  Reader hdr(bytes.data() + 8, n - 8, name);
+  const uint32_t version = hdr.u32();
+  if (version != kVersion)
+    throw Error(name + ": model format version " + std::to_string(version) + ", this build reads version " +
+                std::to_string(kVersion));
+  const uint64_t total = hdr.u64();
+  if (total != n)
+    throw Error(name + ": file is " + std::to_string(n) + " bytes but its header says " + std::to_string(total) +
+                (n < total ? " (truncated)" : " (trailing data or corrupted header)"));
+  uint32_t stored = 0;
+  for (int i = 0; i < 4; ++i) stored |= uint32_t(bytes[n - 4 + size_t(i)]) << (8 * i);
+  if (crc32(bytes.data(), n - 4) != stored) throw Error(name + ": checksum mismatch: the file is corrupted");
+
+  auto m = std::make_shared<Model>();
+  Reader r(bytes.data() + 24, n - 24 - 4, name);
+  const uint32_t count = bytes[20] | (uint32_t(bytes[21]) << 8) | (uint32_t(bytes[22]) << 16) | (uint32_t(bytes[23]) << 24);
+  if (count > 64) r.fail("claims " + std::to_string(count) + " sections");
+  bool have_head = false, have_spch = false, have_plat = false;
+  for (uint32_t si = 0; si < count; ++si) {
+    char tag[5] = {0, 0, 0, 0, 0};
+    r.section("");
+    r.raw(tag, 4, "section tag");
+    const uint64_t len = r.u64("section length");
+    r.section(tag);
+    r.need(len, "payload");
+    Reader s(r.pos(), size_t(len), name);
+    s.section(tag);
+    const std::string t(tag);
+    if (t == "META") {
+      const uint32_t k = s.u32("entry count");
+      for (uint32_t i = 0; i < k; ++i) { std::string key = s.str("key"); m->meta[key] = s.str("value"); }
+    } else if (t == "HEAD") {
+      m->scheme_name = s.str("scheme");
+      try { scheme_by_name(m->scheme_name); } catch (const Error &e) { s.fail(e.what()); }
+      m->frame_width = s.i32(); m->frame_height = s.i32(); m->fps_n = s.i32(); m->fps_d = s.i32();
+      m->smoothing = s.i32();
+      m->pose.a = s.f64(); m->pose.b = s.f64(); m->pose.tx = s.f64(); m->pose.ty = s.f64();
+      have_head = true;
+    } else if (t == "SPCH") {
+      FeatureOptions &f = m->speech.features;
+      f.mfcc.window_s = s.f64(); f.mfcc.preemphasis = s.f64(); f.mfcc.n_mels = s.i32(); f.mfcc.fmin_hz = s.f64();
+      f.mfcc.fmax_hz = s.f64(); f.mfcc.n_ceps = s.i32(); f.mfcc.lifter = s.f64(); f.mfcc.use_energy = s.u32() != 0;
+      f.mfcc.energy_floor = s.f64();
+      const uint32_t norm = s.u32("normalisation");
+      if (norm > 1) s.fail("unknown feature normalisation " + std::to_string(norm));
+      f.norm = FeatureNorm(norm);
+      f.cmvn_time_constant_s = s.f64(); f.context = s.i32();
+      m->speech.feat_mean = s.vec("feature mean"); m->speech.feat_sd = s.vec("feature s.d.");
+      m->speech.pca = s.pca("speech PCA");
+      have_spch = true;
+    } else if (t == "NODE") {
+      NodeModel nd;
+      nd.name = s.str("name"); nd.parent = s.i32(); nd.points = s.ivec("points");
+      nd.frame.width = s.i32(); nd.frame.height = s.i32();
+      if (nd.frame.width < 2 || nd.frame.height < 2 || nd.frame.width > 8192 || nd.frame.height > 8192)
+        s.fail("texture frame size out of range");
+      nd.frame.vertices = s.fvec("vertices");
+      const uint64_t nt = s.u64("triangle count");
+      if (nt > s.left() / 12) s.need(nt * 12, "triangles");
+      nd.frame.triangles.resize(nt);
+      for (auto &tr : nd.frame.triangles) { tr[0] = s.i32(); tr[1] = s.i32(); tr[2] = s.i32(); }
+      nd.frame.feather_px = s.f32();
+      nd.px_per_unit = s.f64();
+      const uint32_t ph = s.u32("photometric");
+      if (ph > 1) s.fail("unknown photometric normalisation " + std::to_string(ph));
+      nd.photometric = Photometric(ph);
+      for (int k = 0; k < 3; ++k) { nd.tex_mean[k] = s.f32(); nd.tex_sd[k] = s.f32(); }
+      nd.shape = s.pca("shape PCA"); nd.texture = s.pca("texture PCA"); nd.ws = s.f64();
+      nd.combined = s.pca("appearance PCA"); nd.wc = s.f64();
+      const uint32_t nc = s.u32("cluster count");
+      if (nc > 10000) s.fail("claims " + std::to_string(nc) + " clusters");
+      nd.clusters.resize(nc);
+      for (Cluster &c : nd.clusters) { c.size = s.u32(); c.mean = s.vec("cluster mean"); c.R = s.mat("cluster R"); c.lambda = s.vec("cluster lambda"); c.c_sd = s.vec("cluster s.d."); }
+      m->nodes.push_back(std::move(nd));
+    } else if (t == "PLAT") {
+      m->plate.width = s.i32(); m->plate.height = s.i32();
+      const uint64_t sz = s.u64("plate size");
+      s.need(sz, "plate pixels");
+      m->plate.rgb.resize(sz);
+      s.raw(m->plate.rgb.data(), sz, "plate pixels");
+      have_plat = true;
+    }  // unknown sections are skipped (forward compatible within a version)
+    else {
+      s.skip(s.left());
+    }
+    if (s.left() != 0) s.fail(std::to_string(s.left()) + " unread bytes at the end of the section");
+    r.skip(size_t(len));
+  }
+  r.section("");
+  if (r.left() != 0) r.fail(std::to_string(r.left()) + " bytes after the last section");
+  if (!have_head) throw Error(name + ": missing section 'HEAD'");
+  if (!have_spch) throw Error(name + ": missing section 'SPCH'");
+  if (!have_plat) throw Error(name + ": missing section 'PLAT'");
+  try {
+    m->prepare();
+  } catch (const Error &e) {
+    throw Error(name + ": " + e.what());
+  }
+  return m;
+}
+
+std::shared_ptr<const Model> load_model(const std::string &path) {
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
+  if (!f) throw Error(path + ": cannot open model file (" + std::strerror(errno) + ")");
+  const std::streamoff size = f.tellg();
+  if (size < 0) throw Error(path + ": cannot read model file");
+  if (uint64_t(size) > (uint64_t(2) << 30)) throw Error(path + ": " + std::to_string(size) + " bytes is larger than any speechface model (2 GiB limit)");
+  std::vector<uint8_t> bytes(static_cast<size_t>(size));
+  f.seekg(0);
+  f.read(reinterpret_cast<char *>(bytes.data()), size);
+  if (!f) throw Error(path + ": read failed");
+  return load_model_from_memory(bytes, path);
+}
+
+}  // namespace speechface

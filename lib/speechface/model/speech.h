@@ -1,0 +1,51 @@
+// speechface: from MFCC frames to speech parameters s (paper eqs. (4)-(5)).
+//
+// SpeechPipeline is the one place where MFCC frames become the vectors the
+// model sees, so training and synthesis cannot drift apart:
+//   MFCC f_n -> normalisation (none | running CMVN) -> context stacking
+//   a_n = [f_{n-k}; ...; f_{n+k}] (edges replicate the first/last frame)
+//   -> s_n = P_a^T (a_n - ā)   (eq. (5))
+// It is streaming: push one normalised frame, pull the frames whose context is
+// complete; it delays by `context` frames. Allocation-free after construction.
+#pragma once
+
+#include <vector>
+
+#include "speechface/model/model.h"
+
+namespace speechface {
+
+class SpeechPipeline {
+public:
+  // features/stats: the model's feature options and training statistics;
+  // pca: may be null while training (then only stacked vectors a are produced).
+  SpeechPipeline(const FeatureOptions &features, const VecF &feat_mean, const VecF &feat_sd, double fps,
+                 const PcaF *pca);
+
+  int frame_dim() const { return fd_; }
+  int input_dim() const { return fd_ * (2 * k_ + 1); }
+  int delay() const { return k_; }
+
+  // in: one MFCC frame (frame_dim values).
+  void push(const float *mfcc);
+  // No more frames: the last `delay()` frames become available.
+  void finish();
+  int ready() const;
+  // out: a (input_dim values) and, with a PCA, s (n_s values; may be null).
+  void pull(float *a, float *s);
+  void reset();
+
+private:
+  FeatureOptions opt_;
+  int fd_, k_;
+  VecF mean0_, var0_;
+  VecF mean_, var_;
+  float alpha_;
+  const PcaF *pca_;
+  std::vector<float> ring_;  // (2k+1) frames, circular by absolute index
+  long pushed_ = 0, pulled_ = 0;
+  bool finished_ = false;
+  VecF a_;
+};
+
+}  // namespace speechface

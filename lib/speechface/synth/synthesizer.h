@@ -1,0 +1,113 @@
+// speechface: streaming synthesis of the trained speaker's face from speech.
+//
+// Push audio samples in any amounts; pull finished frames. Frame n shows the
+// face for the speech around t_n = n / fps and is ready once the audio up to
+// t_n + latency is in. finish() at end of stream makes the remaining frames
+// ready (one frame per started frame period of audio); reset() forgets the
+// stream (after a seek or flush).
+//
+// Per frame (paper sections 4.4-4.5 and 5): MFCC -> s (eqs. (4)-(5)); per
+// node: cluster by Mahalanobis distance (eq. (8)), d (eq. (11)), W_c c
+// (eq. (9)), clamp to +-3 s.d.; local averaging over `smoothing` frames;
+// x and g by eqs. (1)-(2); top-down recombination of the mouth into the face;
+// composite onto the background plate.
+//
+// Thread safety: one Synthesizer per stream, used by one thread at a time;
+// any number may share one Model. No heap allocation per frame once the first
+// frame has been rendered (buffers are sized at construction).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "speechface/model/model.h"
+#include "speechface/model/speech.h"
+
+namespace speechface {
+
+enum class Mapping { Paper, LeastSquares };     // d = R_s^T (s - s̄) (eq. 11) | regularised least squares
+enum class Selection { Hard, Soft };            // nearest cluster (eq. 8) | posterior-weighted blend
+
+struct SynthOptions {
+  int smoothing = 0;              // local averaging window in frames (odd); 0 = the model's default; 1 = off
+  Mapping mapping = Mapping::Paper;
+  Selection selection = Selection::Hard;
+  double soft_temperature = 1.0;  // Selection::Soft: weights exp(-D / (2 T)) over clusters
+  double clamp_sd = 3.0;          // clamp c to +- this many s.d. of its cluster (section 4.4); 0 = off
+  bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
+  bool intensity_match = true;    // mean/variance matching of the mouth patch (section 5)
+  bool mouth_node = true;         // false: render the root node only
+  int width = 0, height = 0;      // output size; 0 = the model's frame size
+  int channels = 3;               // 3 = RGB/BGR, 4 = RGBx/BGRx/RGBA/BGRA
+  bool bgr = false;
+  std::string to_string() const;
+};
+
+struct FrameInfo {
+  long index = 0;                 // frame number in the stream
+  std::vector<float> landmarks;   // 2N, output pixels
+  std::vector<int> cluster;       // chosen cluster per node (the nearest, also under soft selection)
+  float openness = 0.0f;          // mean inner-lip gap / eye-corner distance
+};
+
+class Synthesizer {
+public:
+  // Throws Error for an unusable option or audio rate.
+  Synthesizer(std::shared_ptr<const Model> model, const SynthOptions &opt, int sample_rate, int fps_n = 0,
+              int fps_d = 0);
+  ~Synthesizer();
+
+  const Model &model() const { return *model_; }
+  const SynthOptions &options() const { return opt_; }
+  int width() const { return w_; }
+  int height() const { return h_; }
+  int fps_n() const { return fps_n_; }
+  int fps_d() const { return fps_d_; }
+
+  // Algorithmic latency: how far past a frame's time the audio must reach
+  // before the frame is ready.
+  double latency_seconds() const;
+  long long latency_samples() const;
+
+  // Mono samples, full scale +-1. NaN/Inf become 0, values are clipped to
+  // +-1. Returns how many samples needed sanitising.
+  size_t push(const float *samples, size_t n);
+  void finish();
+  int frames_ready();
+  long next_frame() const { return rendered_; }
+
+  // Renders the next frame into dst (width() x height(), options' channel
+  // layout). info may be null. Requires frames_ready() > 0.
+  void render(const ImageView &dst, FrameInfo *info);
+  // Parameters only (no pixels): fills info for the next frame and advances.
+  void skip(FrameInfo *info);
+
+  void reset();
+
+  // Changes the smoothing window between frames (takes effect on the next frame).
+  void set_smoothing(int frames);
+
+private:
+  struct NodeState;
+  void pump();
+  void estimate(size_t node, const float *s, float *c, int *cluster);
+  void shape_for(long n, FrameInfo *info);
+  std::shared_ptr<const Model> model_;
+  SynthOptions opt_;
+  int rate_, fps_n_, fps_d_, w_, h_;
+  std::unique_ptr<FrameFeatures> ff_;
+  std::unique_ptr<SpeechPipeline> sp_;
+  std::vector<NodeState> nodes_;
+  std::vector<float> mfcc_, s_, a_;
+  long estimated_ = 0;  // frames whose raw c is known
+  long rendered_ = 0;
+  bool finished_ = false;
+  int half_ = 1;        // smoothing half-width
+  std::vector<uint8_t> plate_;  // plate at output size and layout
+  std::vector<float> shape_;    // composite aligned shape (2N)
+  std::vector<float> img_shape_;
+  float sx_ = 1, sy_ = 1;
+};
+
+}  // namespace speechface

@@ -1,0 +1,367 @@
+#include "speechface/train/trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "speechface/error.h"
+#include "speechface/model/speech.h"
+#include "speechface/stats/cluster.h"
+#include "speechface/stats/pca.h"
+
+namespace speechface {
+
+namespace {
+
+PcaF to_float(const Pca &p) {
+  PcaF f;
+  f.mean = p.mean.cast<float>();
+  f.P = p.P.cast<float>();
+  f.lambda = p.lambda.cast<float>();
+  f.total_variance = p.total_variance;
+  return f;
+}
+
+Eigen::VectorXd subset(const Eigen::VectorXd &shape, const std::vector<int> &idx) {
+  Eigen::VectorXd o(2 * idx.size());
+  for (size_t i = 0; i < idx.size(); ++i) { o(2 * i) = shape(2 * idx[i]); o(2 * i + 1) = shape(2 * idx[i] + 1); }
+  return o;
+}
+
+double eye_distance(const Eigen::VectorXd &s, const LandmarkScheme &sch) {
+  const double dx = s(2 * sch.eye_outer_left) - s(2 * sch.eye_outer_right);
+  const double dy = s(2 * sch.eye_outer_left + 1) - s(2 * sch.eye_outer_right + 1);
+  return std::sqrt(dx * dx + dy * dy);
+}
+
+double openness(const Eigen::VectorXd &s, const LandmarkScheme &sch) {
+  double g = 0;
+  for (auto &p : sch.inner_lip_pairs) g += std::abs(s(2 * p.second + 1) - s(2 * p.first + 1));
+  return g / sch.inner_lip_pairs.size() / eye_distance(s, sch);
+}
+
+// Photometric normalisation: per channel zero mean, unit s.d.; returns the statistics.
+void normalise_texture(float *g, int samples, float mean[3], float sd[3]) {
+  for (int k = 0; k < 3; ++k) {
+    double s = 0, s2 = 0;
+    for (int i = 0; i < samples; ++i) { s += g[3 * i + k]; s2 += double(g[3 * i + k]) * g[3 * i + k]; }
+    const double m = s / samples;
+    const double v = std::max(1e-6, s2 / samples - m * m);
+    mean[k] = float(m);
+    sd[k] = float(std::sqrt(v));
+    const float inv = 1.0f / sd[k];
+    for (int i = 0; i < samples; ++i) g[3 * i + k] = (g[3 * i + k] - mean[k]) * inv;
+  }
+}
+
+}  // namespace
+
+std::string TrainSummary::to_string() const {
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(1);
+  o << "frames: " << frames_used << " used of " << frames_total;
+  if (frames_no_face) o << ", " << frames_no_face << " without a usable face";
+  if (frames_unreadable) o << ", " << frames_unreadable << " unreadable or without audio";
+  o << "\n";
+  o << "speech: " << speech_modes << " modes keep " << 100.0 * speech_kept << "% of the MFCC variance\n";
+  for (const NodeSummary &n : nodes) {
+    o << "node '" << n.name << "': shape " << n.shape_modes << " modes (" << 100 * n.shape_kept << "%), texture "
+      << n.texture_modes << " modes (" << 100 * n.texture_kept << "%) over " << n.texture_samples
+      << " pixels, appearance " << n.appearance_modes << " modes (" << 100 * n.appearance_kept << "%)\n";
+    o << "  " << n.cluster_sizes.size() << " clusters, sizes:";
+    for (int s : n.cluster_sizes) o << " " << s;
+    o << "\n";
+    o.precision(2);
+    o << "  appearance-model fit: landmarks " << n.shape_fit_px << " px RMS, texture " << n.texture_fit
+      << " grey levels RMS\n";
+    o.precision(1);
+  }
+  for (const std::string &w : warnings) o << "warning: " << w << "\n";
+  o << "training took " << seconds << " s\n";
+  return o.str();
+}
+
+Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *out_summary) {
+  const auto t0 = std::chrono::steady_clock::now();
+  TrainSummary summary;
+  const LandmarkScheme &sch = scheme_by_name(opt.scheme);
+  const int N = sch.n_points;
+  auto progress = [&](const char *stage, double f) { if (opt.progress) opt.progress(stage, f); };
+  if (seqs.empty()) throw Error("training needs at least one sequence");
+  opt.features.mfcc.validate();
+  const double fps = double(opt.fps_n) / opt.fps_d;
+  const int W = seqs[0].width, H = seqs[0].height;
+  for (const TrainingSequence &s : seqs) {
+    if (s.width != W || s.height != H)
+      throw Error("sequence '" + s.name + "' is " + std::to_string(s.width) + "x" + std::to_string(s.height) +
+                  ", the first is " + std::to_string(W) + "x" + std::to_string(H));
+    if (s.audio.empty()) throw Error("sequence '" + s.name + "' has no audio");
+    if (!s.read_frame) throw Error("sequence '" + s.name + "' has no frame reader");
+    for (const auto &sh : s.shapes)
+      if (sh.size() != 0 && sh.size() != 2 * N)
+        throw Error("sequence '" + s.name + "': a shape has " + std::to_string(sh.size() / 2) + " landmarks, scheme '" +
+                    sch.name + "' has " + std::to_string(N));
+  }
+
+  // --- Speech features, eqs. (4)-(5) -------------------------------------
+  // Raw MFCCs per video frame of every sequence.
+  std::vector<std::vector<Eigen::VectorXf>> raw(seqs.size());
+  for (size_t si = 0; si < seqs.size(); ++si) {
+    const TrainingSequence &s = seqs[si];
+    FrameFeatures ff(opt.features.mfcc, s.sample_rate, opt.fps_n, opt.fps_d);
+    ff.push(s.audio.data(), s.audio.size());
+    ff.finish();
+    const long n = std::min<long>(ff.frames_ready(), long(s.shapes.size()));
+    raw[si].resize(size_t(n));
+    for (long i = 0; i < n; ++i) { raw[si][size_t(i)].resize(ff.dim()); ff.pull(raw[si][size_t(i)].data()); }
+  }
+  // Frames used: a face and audio.
+  struct Ref { int seq, frame; };
+  std::vector<Ref> used;
+  for (size_t si = 0; si < seqs.size(); ++si)
+    for (size_t fi = 0; fi < seqs[si].shapes.size(); ++fi) {
+      ++summary.frames_total;
+      if (seqs[si].shapes[fi].size() == 0) { ++summary.frames_no_face; continue; }
+      if (fi >= raw[si].size()) { ++summary.frames_unreadable; continue; }
+      used.push_back({int(si), int(fi)});
+    }
+  if (int(used.size()) < kMinTrainingFrames)
+    throw Error("only " + std::to_string(used.size()) + " frames have both a face and audio; training needs at least " +
+                std::to_string(kMinTrainingFrames) + " (about 400 for a stable model, 700 for good results)");
+  const int nf = opt.features.mfcc.n_ceps;
+  Eigen::VectorXd fmean = Eigen::VectorXd::Zero(nf), fsq = Eigen::VectorXd::Zero(nf);
+  long fcount = 0;
+  for (const auto &seqraw : raw)
+    for (const auto &f : seqraw) { fmean += f.cast<double>(); fsq += f.cast<double>().array().square().matrix(); ++fcount; }
+  fmean /= double(fcount);
+  Eigen::VectorXd fsd = (fsq / double(fcount) - fmean.array().square().matrix()).cwiseMax(1e-8).cwiseSqrt();
+
+  Model m;
+  m.scheme_name = sch.name;
+  m.frame_width = W;
+  m.frame_height = H;
+  m.fps_n = opt.fps_n;
+  m.fps_d = opt.fps_d;
+  m.smoothing = opt.smoothing;
+  m.speech.features = opt.features;
+  m.speech.feat_mean = fmean.cast<float>();
+  m.speech.feat_sd = fsd.cast<float>();
+
+  // Stacked, normalised speech vectors a for every used frame.
+  const int ad = m.speech.input_dim();
+  Eigen::MatrixXd A(used.size(), ad);
+  {
+    std::vector<std::vector<Eigen::VectorXf>> stacked(seqs.size());
+    for (size_t si = 0; si < seqs.size(); ++si) {
+      SpeechPipeline sp(opt.features, m.speech.feat_mean, m.speech.feat_sd, fps, nullptr);
+      Eigen::VectorXf a(ad);
+      for (const auto &f : raw[si]) {
+        sp.push(f.data());
+        while (sp.ready() > 0) { sp.pull(a.data(), nullptr); stacked[si].push_back(a); }
+      }
+      sp.finish();
+      while (sp.ready() > 0) { sp.pull(a.data(), nullptr); stacked[si].push_back(a); }
+    }
+    for (size_t j = 0; j < used.size(); ++j) A.row(Eigen::Index(j)) = stacked[size_t(used[j].seq)][size_t(used[j].frame)].cast<double>().transpose();
+  }
+  const Pca speech = fit_pca(A, opt.speech_keep, opt.max_speech_modes);
+  m.speech.pca = to_float(speech);
+  summary.speech_modes = speech.modes();
+  summary.speech_kept = speech.kept_fraction();
+  const Eigen::MatrixXd S = (A.rowwise() - speech.mean.transpose()) * speech.P;  // eq. (5), one row per frame
+  progress("speech", 1.0);
+
+  // --- Shapes: generalised Procrustes on the root's landmarks ---------------
+  std::vector<Eigen::VectorXd> shapes;
+  shapes.reserve(used.size());
+  for (const Ref &r : used) shapes.push_back(seqs[size_t(r.seq)].shapes[size_t(r.frame)]);
+  const ProcrustesResult gpa = generalized_procrustes(shapes);
+  {
+    Similarity mp{0, 0, 0, 0};
+    for (const Similarity &t : gpa.to_image) { mp.a += t.a; mp.b += t.b; mp.tx += t.tx; mp.ty += t.ty; }
+    const double k = double(gpa.to_image.size());
+    mp.a /= k; mp.b /= k; mp.tx /= k; mp.ty /= k;
+    m.pose = mp;
+  }
+  const double eye_units = eye_distance(gpa.mean, sch);
+  progress("shapes", 1.0);
+
+  // Background plate: the frame with the most closed mouth and the pose
+  // nearest the mean pose (so the plate's own jaw never shows below the
+  // synthesised one).
+  size_t plate_j = 0;
+  {
+    double best = 1e300;
+    for (size_t j = 0; j < used.size(); ++j) {
+      const Similarity &t = gpa.to_image[j];
+      const double pose_dev = std::hypot(t.tx - m.pose.tx, t.ty - m.pose.ty) / (m.pose.scale() * eye_units) +
+                              std::abs(t.scale() / m.pose.scale() - 1.0) +
+                              std::abs(std::atan2(t.b, t.a) - std::atan2(m.pose.b, m.pose.a));
+      const double score = openness(shapes[j], sch) + 0.5 * pose_dev;
+      if (score < best) { best = score; plate_j = j; }
+    }
+  }
+
+  // --- Per node: texture frames, then one pass over the footage -------------
+  const size_t nn = sch.nodes.size();
+  m.nodes.resize(nn);
+  std::vector<Eigen::MatrixXf> T(nn);
+  std::vector<std::array<double, 6>> photo(nn, std::array<double, 6>{0, 0, 0, 0, 0, 0});
+  for (size_t ni = 0; ni < nn; ++ni) {
+    const NodeDef &def = sch.nodes[ni];
+    NodeModel &node = m.nodes[ni];
+    node.name = def.name;
+    node.parent = def.parent;
+    node.points = def.points;
+    node.photometric = opt.photometric;
+    node.px_per_unit = def.texture_px / eye_units;
+    const float feather = ni == 0 ? 2.0f : float(0.08 * def.texture_px);
+    node.frame = make_texture_frame(subset(gpa.mean, def.points), node.px_per_unit, 3, feather);
+    T[ni].resize(Eigen::Index(used.size()), 3 * node.frame.samples());
+  }
+  {
+    std::vector<uint8_t> rgb;
+    std::vector<float> pts, row;  // row: one texture, copied into the column-major matrix
+    size_t j = 0;
+    for (size_t si = 0; si < seqs.size(); ++si) {
+      for (; j < used.size() && used[j].seq == int(si); ++j) {
+        const int fi = used[j].frame;
+        rgb.assign(size_t(W) * H * 3, 0);
+        if (!seqs[si].read_frame(fi, rgb) || rgb.size() != size_t(W) * H * 3)
+          throw Error("sequence '" + seqs[si].name + "': cannot read frame " + std::to_string(fi));
+        if (j == plate_j) { m.plate.width = W; m.plate.height = H; m.plate.rgb = rgb; }
+        const ConstImageView img{rgb.data(), W, H, size_t(W) * 3, 3};
+        for (size_t ni = 0; ni < nn; ++ni) {
+          NodeModel &node = m.nodes[ni];
+          const Eigen::VectorXd sub = subset(shapes[j], node.points);
+          pts.resize(size_t(sub.size()));
+          for (Eigen::Index k = 0; k < sub.size(); ++k) pts[size_t(k)] = float(sub(k));
+          row.resize(size_t(T[ni].cols()));
+          sample_texture(node.frame, img, pts.data(), row.data());
+          if (opt.photometric == Photometric::MeanVariance) {
+            float mu[3], sd[3];
+            normalise_texture(row.data(), node.frame.samples(), mu, sd);
+            for (int k = 0; k < 3; ++k) { photo[ni][size_t(k)] += mu[k]; photo[ni][size_t(3 + k)] += sd[k]; }
+          }
+          T[ni].row(Eigen::Index(j)) = Eigen::Map<Eigen::RowVectorXf>(row.data(), Eigen::Index(row.size()));
+        }
+        progress("textures", double(j + 1) / used.size());
+      }
+    }
+  }
+
+  // --- Appearance models, eqs. (1)-(3), clusters, joint speech-appearance PCA
+  const double speech_total = speech.lambda.sum();
+  for (size_t ni = 0; ni < nn; ++ni) {
+    NodeModel &node = m.nodes[ni];
+    NodeSummary ns;
+    ns.name = node.name;
+    ns.texture_samples = node.frame.samples();
+    for (int k = 0; k < 3; ++k) {
+      node.tex_mean[k] = opt.photometric == Photometric::MeanVariance ? float(photo[ni][size_t(k)] / used.size()) : 0.0f;
+      node.tex_sd[k] = opt.photometric == Photometric::MeanVariance ? float(photo[ni][size_t(3 + k)] / used.size()) : 1.0f;
+    }
+    Eigen::MatrixXd X(Eigen::Index(used.size()), Eigen::Index(2 * node.points.size()));
+    for (size_t j = 0; j < used.size(); ++j) X.row(Eigen::Index(j)) = subset(gpa.aligned[j], node.points).transpose();
+    const Pca shape = fit_pca(X, opt.shape_keep);
+    const Pca tex = fit_pca(T[ni], opt.texture_keep, opt.max_texture_modes);
+    progress("texture model", double(ni + 1) / nn);
+    const Eigen::MatrixXd Bs = (X.rowwise() - shape.mean.transpose()) * shape.P;
+    const Eigen::MatrixXd Bg = ((T[ni].rowwise() - tex.mean.cast<float>().transpose()) * tex.P.cast<float>()).cast<double>();
+    T[ni].resize(0, 0);
+    const double ws = std::sqrt(std::max(tex.lambda.sum(), 1e-12) / std::max(shape.lambda.sum(), 1e-12));
+    Eigen::MatrixXd B(Bs.rows(), Bs.cols() + Bg.cols());
+    B << ws * Bs, Bg;
+    Pca app = fit_pca(B, opt.appearance_keep);
+    app.mean.setZero();  // b has zero mean by construction; eq. (3) is c = Q^T b
+    const Eigen::MatrixXd C = B * app.P;  // eq. (3), one row per frame
+    node.shape = to_float(shape);
+    node.texture = to_float(tex);
+    node.ws = ws;
+    node.combined = to_float(app);
+    ns.shape_modes = shape.modes(); ns.shape_kept = shape.kept_fraction();
+    ns.texture_modes = tex.modes(); ns.texture_kept = tex.kept_fraction();
+    ns.appearance_modes = app.modes(); ns.appearance_kept = app.kept_fraction();
+    {
+      const Eigen::MatrixXd Brec = C * app.P.transpose();
+      const Eigen::MatrixXd xs = Brec.leftCols(Bs.cols()) / ws * shape.P.transpose();
+      const Eigen::MatrixXd xe = (X.rowwise() - shape.mean.transpose()) - xs;
+      ns.shape_fit_px = std::sqrt(xe.array().square().mean() * 2.0) * m.pose.scale();
+      const Eigen::MatrixXd ge = Bg - Brec.rightCols(Bg.cols());  // error in the texture PCA's subspace
+      const double sd = (node.tex_sd[0] + node.tex_sd[1] + node.tex_sd[2]) / 3.0;
+      ns.texture_fit = std::sqrt(ge.array().square().sum() / (double(ge.rows()) * 3 * node.frame.samples()) +
+                                 std::max(0.0, tex.total_variance - tex.lambda.sum()) / (3.0 * node.frame.samples())) *
+                       sd;
+    }
+
+    // Section 4.2: Gaussian mixture over c, initialised by k-means.
+    int k = opt.clusters;
+    const int kmax = std::max(1, int(used.size()) / std::max(1, opt.min_frames_per_cluster));
+    if (k > kmax) {
+      summary.warnings.push_back("node '" + node.name + "': " + std::to_string(used.size()) + " frames support " +
+                                 std::to_string(kmax) + " clusters, not the " + std::to_string(k) + " asked for");
+      k = kmax;
+    }
+    const KMeansResult km = kmeans(C, k, opt.seed + ni);
+    const Gmm gmm = fit_gmm(C, km, 50, 1e-3, 2);
+    const int kk = int(gmm.means.rows());
+
+    // Section 4.3: W_c, eq. (6), and a PCA per cluster, eq. (7).
+    node.wc = std::sqrt(speech_total / std::max(app.lambda.sum(), 1e-12));
+    const int nc = app.modes(), nsd = speech.modes();
+    const Eigen::RowVectorXd c_sd_all = (C.array().square().colwise().mean()).sqrt();
+    std::vector<std::vector<int>> members(static_cast<size_t>(kk));
+    for (size_t j = 0; j < used.size(); ++j) members[size_t(gmm.labels[j])].push_back(int(j));
+    for (int ci = 0; ci < kk; ++ci) {
+      const auto &mem = members[size_t(ci)];
+      if (mem.empty()) continue;
+      Eigen::MatrixXd M(Eigen::Index(mem.size()), nc + nsd);
+      for (size_t r = 0; r < mem.size(); ++r) {
+        M.row(Eigen::Index(r)).head(nc) = node.wc * C.row(mem[r]);  // W_c c_j
+        M.row(Eigen::Index(r)).tail(nsd) = S.row(mem[r]);           // s_j
+      }
+      Cluster cl;
+      cl.size = uint32_t(mem.size());
+      const Pca cp = fit_pca(M, opt.cluster_keep);
+      cl.mean = cp.mean.cast<float>();
+      cl.R = cp.P.cast<float>();
+      cl.lambda = cp.lambda.cast<float>();
+      Eigen::RowVectorXd csd(nc);
+      for (int d = 0; d < nc; ++d) {
+        double v = 0;
+        for (int r : mem) { const double e = C(r, d) - cp.mean(d) / node.wc; v += e * e; }
+        csd(d) = std::max(std::sqrt(v / double(mem.size())), 0.05 * c_sd_all(d));
+      }
+      cl.c_sd = csd.transpose().cast<float>();
+      node.clusters.push_back(std::move(cl));
+      ns.cluster_sizes.push_back(int(mem.size()));
+    }
+    summary.nodes.push_back(ns);
+    progress("clusters", double(ni + 1) / nn);
+  }
+
+  if (summary.frames_used = int(used.size()); summary.frames_used < 400)
+    summary.warnings.push_back(std::to_string(summary.frames_used) +
+                               " training frames: the paper found models unstable below about 400 frames and good "
+                               "from about 700 (30 s of speech at 25 fps)");
+  m.meta["scheme"] = sch.name;
+  m.meta["fps"] = std::to_string(opt.fps_n) + "/" + std::to_string(opt.fps_d);
+  m.meta["frames"] = std::to_string(summary.frames_used);
+  m.meta["features"] = opt.features.to_string();
+  m.meta["generator"] = "speechface 0.1.0";
+  {
+    std::ostringstream o;
+    o << "clusters:";
+    for (const auto &n : summary.nodes) o << " " << n.name << "=" << n.cluster_sizes.size();
+    o << " speech_modes=" << summary.speech_modes;
+    m.meta["summary"] = o.str();
+  }
+  m.prepare();
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (out_summary) *out_summary = summary;
+  return m;
+}
+
+}  // namespace speechface

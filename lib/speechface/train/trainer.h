@@ -1,0 +1,80 @@
+// speechface: learning a hierarchical speech-appearance model from footage.
+//
+// in:  one or more training sequences of one speaker's face: frames (read in
+//      order through a callback, so footage never has to fit in memory),
+//      landmarks per frame (image pixels; frames without a face are skipped)
+//      and the speech of the sequence.
+// out: a Model (paper sections 4.1-4.3) and a summary of what was learned.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "speechface/model/model.h"
+
+namespace speechface {
+
+// Reads frame `index` (called with increasing indices) into rgb (width*height*3,
+// RGB8). Returns false when the frame cannot be read.
+using FrameReader = std::function<bool(int index, std::vector<uint8_t> &rgb)>;
+
+struct TrainingSequence {
+  std::string name;
+  int width = 0, height = 0;
+  std::vector<Eigen::VectorXd> shapes;  // per frame, 2N image pixels; size 0 = no face in that frame
+  FrameReader read_frame;
+  std::vector<float> audio;             // mono, full scale +-1
+  int sample_rate = 0;
+};
+
+struct TrainOptions {
+  FeatureOptions features;
+  int fps_n = 25, fps_d = 1;
+  std::string scheme = "ibug68";
+  int clusters = 60;                 // k (section 4.2); reduced when frames are few
+  int min_frames_per_cluster = 8;    // k <= frames / this
+  double shape_keep = 0.98;          // variance kept by each PCA
+  double texture_keep = 0.98;
+  double appearance_keep = 0.98;
+  double speech_keep = 0.95;
+  double cluster_keep = 0.98;
+  int max_texture_modes = 80;
+  int max_speech_modes = 24;
+  Photometric photometric = Photometric::MeanVariance;
+  int smoothing = 3;                 // default synthesis window stored in the model
+  uint64_t seed = 1;
+  std::function<void(const std::string &stage, double fraction)> progress;
+};
+
+struct NodeSummary {
+  std::string name;
+  int shape_modes = 0, texture_modes = 0, appearance_modes = 0;
+  double shape_kept = 0, texture_kept = 0, appearance_kept = 0;
+  int texture_samples = 0;
+  std::vector<int> cluster_sizes;
+  double shape_fit_px = 0;      // RMS landmark error of the appearance model's reconstruction (image pixels)
+  double texture_fit = 0;       // RMS texture error of the reconstruction (0-255 units)
+};
+
+struct TrainSummary {
+  int frames_total = 0, frames_used = 0, frames_no_face = 0, frames_unreadable = 0;
+  int speech_modes = 0;
+  double speech_kept = 0;
+  std::vector<NodeSummary> nodes;
+  std::vector<std::string> warnings;
+  double seconds = 0;
+  std::string to_string() const;
+};
+
+// Throws Error when the data cannot make a model (too few frames, sizes that
+// differ, landmark count mismatch, no audio).
+Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *summary);
+
+// The number of frames below which training refuses to run.
+constexpr int kMinTrainingFrames = 20;
+
+}  // namespace speechface

@@ -1,0 +1,26 @@
+project('speechface', 'cpp',
+  version : '0.1.0',
+  license : 'LGPL-2.1-or-later',
+  meson_version : '>= 0.63',
+  default_options : ['cpp_std=c++17', 'buildtype=release', 'warning_level=2', 'b_ndebug=if-release'])
+
+cxx = meson.get_compiler('cpp')
+add_project_arguments('-DEIGEN_NO_DEBUG', '-DEIGEN_DONT_PARALLELIZE', language : 'cpp')
+
+glib_dep   = dependency('glib-2.0', version : '>= 2.66')
+eigen_dep  = dependency('eigen3', version : '>= 3.3')
+opencv_dep = dependency('opencv4', version : '>= 4.5')
+fftw_dep   = dependency('fftw3f')
+thread_dep = dependency('threads')
+espeak_dep = dependency('espeak-ng', required : get_option('corpus'))
+gst_dep    = dependency('gstreamer-1.0', version : '>= 1.20', required : get_option('tools'))
+gstapp_dep = dependency('gstreamer-app-1.0', version : '>= 1.20', required : get_option('tools'))
+
+pkgdatadir = get_option('prefix') / get_option('datadir') / 'speechface'
+
+subdir('lib')
+if gst_dep.found()
+  subdir('tools')
+endif
+subdir('models')
+subdir('tests')

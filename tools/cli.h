@@ -1,0 +1,78 @@
+// speechface tools: a tiny, strict command-line parser shared by the programs.
+#pragma once
+
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace cli {
+
+class Args {
+public:
+  // flags: options without a value; options: with a value.
+  Args(int argc, char **argv, const std::set<std::string> &options, const std::set<std::string> &flags,
+       const char *usage)
+      : usage_(usage) {
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "-h" || a == "--help") { std::fputs(usage, stdout); std::exit(0); }
+      if (flags.count(a)) { flags_.insert(a); continue; }
+      if (options.count(a)) {
+        if (i + 1 >= argc) fail("option " + a + " needs a value");
+        values_[a] = argv[++i];
+        all_[a].push_back(values_[a]);
+        continue;
+      }
+      fail("unknown argument '" + a + "'");
+    }
+  }
+  [[noreturn]] void fail(const std::string &msg) const {
+    std::fprintf(stderr, "error: %s\n\n%s", msg.c_str(), usage_);
+    std::exit(2);
+  }
+  bool has(const std::string &k) const { return values_.count(k) > 0; }
+  bool flag(const std::string &k) const { return flags_.count(k) > 0; }
+  std::string get(const std::string &k, const std::string &def = "") const {
+    auto it = values_.find(k);
+    return it == values_.end() ? def : it->second;
+  }
+  std::string require(const std::string &k) const {
+    if (!has(k)) fail("missing " + k);
+    return get(k);
+  }
+  int get_int(const std::string &k, int def, int lo, int hi) const {
+    if (!has(k)) return def;
+    char *end = nullptr;
+    const long v = std::strtol(get(k).c_str(), &end, 10);
+    if (!end || *end || v < lo || v > hi)
+      fail(k + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + get(k) + "'");
+    return int(v);
+  }
+  double get_double(const std::string &k, double def, double lo, double hi) const {
+    if (!has(k)) return def;
+    char *end = nullptr;
+    const double v = std::strtod(get(k).c_str(), &end);
+    if (!end || *end || !(v >= lo && v <= hi))
+      fail(k + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + get(k) + "'");
+    return v;
+  }
+
+private:
+  const char *usage_;
+  std::map<std::string, std::string> values_;
+  std::map<std::string, std::vector<std::string>> all_;
+
+public:
+  std::vector<std::string> get_all(const std::string &k) const {
+    auto it = all_.find(k);
+    return it == all_.end() ? std::vector<std::string>{} : it->second;
+  }
+
+private:
+  std::set<std::string> flags_;
+};
+
+}  // namespace cli

@@ -1,0 +1,36 @@
+// speechface tools: media input and output through GStreamer (the library
+// itself never touches GStreamer).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace media {
+
+// The rate the tools analyse speech at: every input is resampled to it.
+constexpr int kAnalysisRate = 16000;
+
+// Decodes the audio track of any file GStreamer can read to mono float at
+// `rate`. Throws speechface::Error naming the file when it cannot be read or
+// has no audio track.
+std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate);
+
+// Writes an MP4 (H.264 video, AAC audio) from RGB frames pushed one by one.
+class Mp4Writer {
+public:
+  Mp4Writer(const std::string &path, int width, int height, int fps_n, int fps_d, const std::vector<float> &audio,
+            int audio_rate);
+  ~Mp4Writer();
+  void push(const uint8_t *rgb);  // width * height * 3
+  void finish();                  // waits until the file is complete; throws Error on failure
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+void init();  // gst_init once
+
+}  // namespace media

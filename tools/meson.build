@@ -1,0 +1,10 @@
+tools_common = static_library('speechface-tools', 'media.cpp', dependencies : [speechface_dep, gst_dep, gstapp_dep])
+tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechface_dep, gst_dep, gstapp_dep],
+  compile_args : ['-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
+                  '-DSPEECHFACE_BUILD_MODEL="' + meson.project_build_root() / 'models' / 'default.sfm' + '"'])
+speechface_train = executable('speechface-train', 'speechface-train.cpp', dependencies : [tools_dep], install : true)
+speechface_render = executable('speechface-render', 'speechface-render.cpp', dependencies : [tools_dep], install : true)
+if espeak_dep.found()
+  speechface_corpus = executable('speechface-corpus', 'speechface-corpus.cpp',
+    dependencies : [corpus_dep], install : true)
+endif

@@ -1,0 +1,129 @@
+// speechface-train: learns a speaker's hierarchical speech-appearance model
+// from a video of them talking and the landmarks of each frame.
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "cli.h"
+#include "media.h"
+#include "progress.h"
+#include "speechface/error.h"
+#include "speechface/geometry/landmark_io.h"
+#include "speechface/train/trainer.h"
+
+static const char *kUsage =
+    "usage: speechface-train --video V [--audio A] --landmarks L.csv -o MODEL.sfm [options]\n"
+    "\n"
+    "Learns the speaker's model from a video of them talking (any format OpenCV or\n"
+    "GStreamer decodes). The speech comes from the video's own audio track unless\n"
+    "--audio is given. Repeat --video/--audio/--landmarks to pool several sequences\n"
+    "of the same face (same frame size).\n"
+    "\n"
+    "  --video V          training footage\n"
+    "  --audio A          speech for V (WAV or anything GStreamer decodes)\n"
+    "  --landmarks L      68 iBUG landmarks per frame: CSV (frame,time_s,x0,y0,...) or a directory of .pts files\n"
+    "  -o MODEL.sfm       the model to write\n"
+    "  --clusters K       mixture components per node (default 60; fewer when frames are few)\n"
+    "  --norm N           speech feature normalisation: cmvn (default) or none (the paper)\n"
+    "  --context K        MFCC frames stacked each side (default 2; 0 = the paper)\n"
+    "  --smoothing N      default synthesis smoothing window in frames (default 3)\n"
+    "  --photometric P    texture normalisation: meanvar (default) or none\n"
+    "  --seed N           k-means seed (default 1)\n"
+    "  --quiet            no progress bar or summary\n";
+
+namespace {
+
+void fps_fraction(double fps, int &n, int &d) {
+  if (std::abs(fps - std::round(fps)) < 1e-3) { n = int(std::round(fps)); d = 1; return; }
+  if (std::abs(fps * 1.001 - std::round(fps * 1.001)) < 1e-3) { n = int(std::round(fps * 1.001)) * 1000; d = 1001; return; }
+  n = int(std::round(fps * 1000)); d = 1000;
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+  cli::Args args(argc, argv,
+                 {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
+                  "--photometric", "--seed"},
+                 {"--quiet"}, kUsage);
+  using namespace speechface;
+  const std::vector<std::string> videos = args.get_all("--video");
+  const std::vector<std::string> audios = args.get_all("--audio");
+  const std::vector<std::string> marks = args.get_all("--landmarks");
+  if (videos.empty()) args.fail("missing --video");
+  if (marks.size() != videos.size()) args.fail("give one --landmarks per --video (automatic landmarks are not built yet)");
+  if (!audios.empty() && audios.size() != videos.size()) args.fail("give one --audio per --video, or none");
+  const std::string out = args.require("-o");
+  TrainOptions opt;
+  opt.clusters = args.get_int("--clusters", 60, 1, 1000);
+  opt.smoothing = args.get_int("--smoothing", 3, 1, 25);
+  opt.seed = uint64_t(args.get_int("--seed", 1, 0, 1 << 30));
+  opt.features.context = args.get_int("--context", 2, 0, 10);
+  const bool quiet = args.flag("--quiet");
+  try {
+    opt.features.norm = feature_norm_from_string(args.get("--norm", "cmvn"));
+    const std::string ph = args.get("--photometric", "meanvar");
+    if (ph == "meanvar") opt.photometric = Photometric::MeanVariance;
+    else if (ph == "none") opt.photometric = Photometric::None;
+    else args.fail("--photometric must be meanvar or none");
+
+    std::vector<TrainingSequence> seqs;
+    std::vector<std::unique_ptr<cv::VideoCapture>> caps(videos.size());
+    std::vector<int> positions(videos.size(), 0);
+    for (size_t i = 0; i < videos.size(); ++i) {
+      caps[i] = std::make_unique<cv::VideoCapture>(videos[i]);
+      cv::VideoCapture &cap = *caps[i];
+      if (!cap.isOpened()) throw Error(videos[i] + ": cannot open video");
+      TrainingSequence s;
+      s.name = videos[i];
+      s.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
+      s.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
+      const double fps = cap.get(cv::CAP_PROP_FPS);
+      if (!(fps > 0 && fps < 1000)) throw Error(videos[i] + ": unknown frame rate");
+      int fn, fd;
+      fps_fraction(fps, fn, fd);
+      if (i == 0) { opt.fps_n = fn; opt.fps_d = fd; }
+      else if (fn != opt.fps_n || fd != opt.fps_d) throw Error(videos[i] + ": frame rate differs from the first video");
+      LandmarkTrack track;
+      {
+        const std::string &lm = marks[i];
+        const bool dir = lm.size() < 4 || lm.substr(lm.size() - 4) != ".csv";
+        track = dir ? read_pts_dir(lm, fps) : read_landmarks_csv(lm);
+      }
+      s.shapes = track.shapes;
+      s.audio = media::decode_audio(audios.empty() ? videos[i] : audios[i]);
+      s.sample_rate = media::kAnalysisRate;
+      const size_t idx = i;
+      s.read_frame = [&caps, &positions, idx, w = s.width, h = s.height](int index, std::vector<uint8_t> &rgb) {
+        cv::VideoCapture &c = *caps[idx];
+        while (positions[idx] < index) {
+          if (!c.grab()) return false;
+          ++positions[idx];
+        }
+        cv::Mat bgr;
+        if (!c.read(bgr)) return false;
+        ++positions[idx];
+        if (bgr.cols != w || bgr.rows != h || bgr.type() != CV_8UC3) return false;
+        cv::Mat dst(h, w, CV_8UC3, rgb.data());
+        cv::cvtColor(bgr, dst, cv::COLOR_BGR2RGB);
+        return true;
+      };
+      seqs.push_back(std::move(s));
+    }
+    Progress bar(quiet);
+    opt.progress = [&bar](const std::string &st, double f) { bar(st, f); };
+    TrainSummary summary;
+    Model m = train_model(seqs, opt, &summary);
+    save_model(m, out);
+    if (!quiet) {
+      std::printf("%s", summary.to_string().c_str());
+      std::printf("wrote %s\n", out.c_str());
+    }
+  } catch (const std::exception &e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

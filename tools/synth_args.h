@@ -1,0 +1,60 @@
+// speechface tools: synthesis options from the command line, shared by
+// speechface-render and the evaluation programs.
+#pragma once
+
+#include <cstdlib>
+#include <string>
+
+#include "cli.h"
+#include "speechface/synth/synthesizer.h"
+
+#ifndef SPEECHFACE_DATADIR
+#define SPEECHFACE_DATADIR "/usr/local/share/speechface"
+#endif
+
+inline const char *kSynthUsage =
+    "  --smoothing N      local averaging window in frames (default: the model's)\n"
+    "  --mapping M        paper (d = R_s^T (s - s_i), eq. 11) or conditional (default)\n"
+    "  --selection S      hard (nearest cluster, eq. 8) or soft (posterior blend, default)\n"
+    "  --clamp SD         clamp c to +-SD s.d. of its cluster (default 3; 0 = off)\n"
+    "  --no-feather       paste the mouth with a hard edge (the paper)\n"
+    "  --no-match         no mean/variance intensity matching of the mouth\n"
+    "  --root-only        synthesise the root node only (no mouth node)\n"
+    "  --paper            all of the paper's settings: paper mapping, hard selection, no feather\n";
+
+inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp"};
+inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper"};
+
+inline speechface::SynthOptions synth_options(const cli::Args &a) {
+  speechface::SynthOptions o;
+  o.mapping = speechface::Mapping::LeastSquares;
+  o.selection = speechface::Selection::Soft;
+  if (a.flag("--paper")) {
+    o.mapping = speechface::Mapping::Paper;
+    o.selection = speechface::Selection::Hard;
+    o.feather = false;
+  }
+  o.smoothing = a.get_int("--smoothing", 0, 0, 25);
+  const std::string m = a.get("--mapping", "");
+  if (m == "paper") o.mapping = speechface::Mapping::Paper;
+  else if (m == "conditional") o.mapping = speechface::Mapping::LeastSquares;
+  else if (!m.empty()) a.fail("--mapping must be paper or conditional");
+  const std::string s = a.get("--selection", "");
+  if (s == "hard") o.selection = speechface::Selection::Hard;
+  else if (s == "soft") o.selection = speechface::Selection::Soft;
+  else if (!s.empty()) a.fail("--selection must be hard or soft");
+  o.clamp_sd = a.get_double("--clamp", 3.0, 0.0, 100.0);
+  if (a.flag("--no-feather")) o.feather = false;
+  if (a.flag("--no-match")) o.intensity_match = false;
+  if (a.flag("--root-only")) o.mouth_node = false;
+  return o;
+}
+
+// The default model: $SPEECHFACE_MODEL, else the build tree's, else the installed one.
+inline std::string default_model_path() {
+  if (const char *e = std::getenv("SPEECHFACE_MODEL")) return e;
+#ifdef SPEECHFACE_BUILD_MODEL
+  if (FILE *f = std::fopen(SPEECHFACE_BUILD_MODEL, "rb")) { std::fclose(f); return SPEECHFACE_BUILD_MODEL; }
+#endif
+  return std::string(SPEECHFACE_DATADIR) + "/default.sfm";
+}
