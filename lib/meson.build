@@ -1,5 +1,6 @@
 speechface_sources = files(
   'speechface/audio/mfcc.cpp',
+  'speechface/audio/resampler.cpp',
   'speechface/geometry/landmarks.cpp',
   'speechface/geometry/landmark_io.cpp',
   'speechface/geometry/procrustes.cpp',

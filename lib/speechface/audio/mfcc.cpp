@@ -23,7 +23,7 @@ double hz_to_mel(double f) { return 2595.0 * std::log10(1.0 + f / 700.0); }  // 
 
 std::string MfccOptions::to_string() const {
   std::ostringstream s;
-  s << "window_s=" << window_s << " preemphasis=" << preemphasis << " n_mels=" << n_mels
+  s << "analysis_rate=" << analysis_rate << " window_s=" << window_s << " preemphasis=" << preemphasis << " n_mels=" << n_mels
     << " fmin_hz=" << fmin_hz << " fmax_hz=" << fmax_hz << " n_ceps=" << n_ceps
     << " lifter=" << lifter << " use_energy=" << (use_energy ? 1 : 0)
     << " energy_floor=" << energy_floor << " mel=htk window=hamming";
@@ -34,6 +34,8 @@ void MfccOptions::validate() const {
   auto bad = [](const char *f, const char *why) {
     throw Error(std::string("MFCC option ") + f + ": " + why);
   };
+  if (analysis_rate < 8000 || analysis_rate > 96000) bad("analysis_rate", "must be in [8000, 96000] Hz");
+  if (analysis_rate < 2.0 * fmax_hz) bad("fmax_hz", "must be at most half the analysis rate");
   if (!(window_s >= 0.005 && window_s <= 0.2)) bad("window_s", "must be in [0.005, 0.2] s");
   if (!(preemphasis >= 0.0 && preemphasis < 1.0)) bad("preemphasis", "must be in [0, 1)");
   if (n_mels < 4 || n_mels > 128) bad("n_mels", "must be in [4, 128]");
@@ -169,13 +171,25 @@ void Mfcc::compute(const float *window, float *out) {
 
 // ---------------------------------------------------------------------------
 
-FrameFeatures::FrameFeatures(const MfccOptions &opt, int sample_rate, int fps_n, int fps_d)
-    : mfcc_(opt, sample_rate), fps_n_(fps_n), fps_d_(fps_d) {
+static int checked_rate(int r) {
+  if (r < 8000 || r > 384000) throw Error("audio rate " + std::to_string(r) + " Hz is outside [8000, 384000]");
+  return r;
+}
+
+FrameFeatures::FrameFeatures(const MfccOptions &opt, int input_rate, int fps_n, int fps_d)
+    : mfcc_(opt, opt.analysis_rate), resampler_(checked_rate(input_rate), opt.analysis_rate), in_rate_(input_rate),
+      fps_n_(fps_n), fps_d_(fps_d) {
   if (fps_n <= 0 || fps_d <= 0 || double(fps_n) / fps_d > 1000.0 || double(fps_n) / fps_d < 1.0)
     throw Error("frame rate " + std::to_string(fps_n) + "/" + std::to_string(fps_d) + " is outside [1, 1000] fps");
   half_ = mfcc_.window_length() / 2;
   window_.resize(mfcc_.window_length());
-  ring_.reserve(size_t(mfcc_.window_length()) + size_t(sample_rate));
+  ring_.reserve(size_t(mfcc_.window_length()) + size_t(opt.analysis_rate));
+  resampled_.reserve(size_t(opt.analysis_rate));
+}
+
+int FrameFeatures::lookahead_samples() const {
+  const int win_end = mfcc_.window_length() - half_;  // analysis samples past the centre
+  return int(std::ceil(double(win_end) * in_rate_ / mfcc_.sample_rate())) + resampler_.half_width() + 1;
 }
 
 long long FrameFeatures::frame_centre(long n) const {
@@ -186,21 +200,35 @@ long long FrameFeatures::frame_centre(long n) const {
 
 size_t FrameFeatures::push(const float *samples, size_t n) {
   size_t fixed = 0;
-  const size_t old = ring_.size();
-  ring_.resize(old + n);
-  float *dst = ring_.data() + old;
-  for (size_t i = 0; i < n; ++i) {
-    float v = samples[i];
-    if (!std::isfinite(v)) { v = 0.0f; ++fixed; }
-    else if (v > 1.0f) { v = 1.0f; ++fixed; }
-    else if (v < -1.0f) { v = -1.0f; ++fixed; }
-    dst[i] = v;
+  // Sanitise in blocks into a scratch buffer, then resample into the ring.
+  float block[1024];
+  for (size_t i = 0; i < n;) {
+    const size_t m = std::min<size_t>(1024, n - i);
+    for (size_t k = 0; k < m; ++k) {
+      float v = samples[i + k];
+      if (!std::isfinite(v)) { v = 0.0f; ++fixed; }
+      else if (v > 1.0f) { v = 1.0f; ++fixed; }
+      else if (v < -1.0f) { v = -1.0f; ++fixed; }
+      block[k] = v;
+    }
+    resampled_.clear();
+    resampler_.push(block, m, resampled_);
+    ring_.insert(ring_.end(), resampled_.begin(), resampled_.end());
+    total_an_ += (long long)resampled_.size();
+    i += m;
   }
   total_in_ += (long long)n;
   return fixed;
 }
 
-void FrameFeatures::finish() { finished_ = true; }
+void FrameFeatures::finish() {
+  if (finished_) return;
+  resampled_.clear();
+  resampler_.finish(resampled_);
+  ring_.insert(ring_.end(), resampled_.begin(), resampled_.end());
+  total_an_ += (long long)resampled_.size();
+  finished_ = true;
+}
 
 long FrameFeatures::frames_ready() const {
   // Frame n is ready when its window end (centre - half + len) is inside the input,
@@ -209,11 +237,11 @@ long FrameFeatures::frames_ready() const {
   if (finished_) {
     // frames with t_n < duration  ->  n < total_in * fps / rate
     const long long num = total_in_ * fps_n_;
-    const long long den = (long long)fps_d_ * mfcc_.sample_rate();
+    const long long den = (long long)fps_d_ * in_rate_;
     const long nframes = long((num + den - 1) / den);
     ready = nframes - next_frame_;
   } else {
-    const long long avail = total_in_ - (mfcc_.window_length() - half_);  // last centre we can analyse
+    const long long avail = total_an_ - (mfcc_.window_length() - half_);  // last centre we can analyse
     if (avail < 0) return 0;
     // largest n with frame_centre(n) <= avail
     long n = long((long double)avail * fps_n_ / ((long double)fps_d_ * mfcc_.sample_rate())) + 1;
@@ -243,6 +271,8 @@ void FrameFeatures::pull(float *out) {
 }
 
 void FrameFeatures::reset() {
+  resampler_.reset();
+  total_an_ = 0;
   ring_.clear();
   ring_start_ = 0;
   total_in_ = 0;

@@ -25,9 +25,12 @@
 #include <string>
 #include <vector>
 
+#include "speechface/audio/resampler.h"
+
 namespace speechface {
 
 struct MfccOptions {
+  int analysis_rate = 16000;   // Hz; input at any other rate is resampled to it first
   double window_s = 0.025;     // analysis window length, seconds (Hamming)
   double preemphasis = 0.97;   // y[n] = x[n] - k x[n-1] inside the window; 0 = off
   int n_mels = 26;             // triangular mel filters
@@ -70,18 +73,20 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
-// Streaming, frame-synchronous feature extractor: push samples in any amounts,
+// Streaming, frame-synchronous feature extractor: push samples (at any rate in
+// [8000, 384000] Hz; they are resampled to the analysis rate) in any amounts,
 // pull one feature vector per video frame. Frame n needs the samples up to
-// t_n + window/2, so the extractor's latency is half a window.
+// t_n + window/2 (+ the resampler's half width), its latency.
 class FrameFeatures {
 public:
   // fps as a fraction fps_n/fps_d (25/1, 30000/1001, ...).
-  FrameFeatures(const MfccOptions &opt, int sample_rate, int fps_n, int fps_d);
+  FrameFeatures(const MfccOptions &opt, int input_rate, int fps_n, int fps_d);
 
   int dim() const { return mfcc_.dim(); }
-  // Number of samples the extractor must see beyond a frame's time before that
-  // frame is ready (half a window).
-  int lookahead_samples() const { return half_; }
+  int input_rate() const { return in_rate_; }
+  // Input samples the extractor must see beyond a frame's time before that
+  // frame is ready.
+  int lookahead_samples() const;
 
   // Appends samples; non-finite values are replaced by 0 and values are clipped
   // to [-1, 1]. Returns the number of samples that needed sanitising.
@@ -98,18 +103,22 @@ public:
   long next_frame() const { return next_frame_; }
   // Forgets all audio; the next sample pushed is at time 0 of a new stream.
   void reset();
-  // Total samples consumed so far.
+  // Total input samples consumed so far.
   long long samples_in() const { return total_in_; }
 
 private:
-  long long frame_centre(long n) const;  // sample index of frame n's time
+  long long frame_centre(long n) const;  // analysis-rate sample index of frame n's time
   Mfcc mfcc_;
+  Resampler resampler_;
+  int in_rate_;
+  std::vector<float> resampled_;
   int fps_n_, fps_d_;
   int half_;
   std::vector<float> ring_;   // holds the most recent samples
   long long ring_start_ = 0;  // absolute index of ring_[0]
   std::vector<float> window_;
-  long long total_in_ = 0;
+  long long total_in_ = 0;   // input samples
+  long long total_an_ = 0;   // analysis-rate samples
   long next_frame_ = 0;
   bool finished_ = false;
 };

@@ -350,10 +350,11 @@ Corpus make_corpus(const CorpusOptions &opt) {
       if (d < 0 || d > 0.16) continue;
       s.blink = d < 0.06 ? d / 0.06 : d < 0.09 ? 1.0 : 1.0 - (d - 0.09) / 0.07;
     }
-    s.rot = 0.018 * std::sin(2 * M_PI * 0.13 * t + ph[0]) + 0.008 * std::sin(2 * M_PI * 0.31 * t + ph[1]);
-    s.tx = 1.5 * std::sin(2 * M_PI * 0.09 * t + ph[2]);
-    s.ty = 1.0 * std::sin(2 * M_PI * 0.17 * t + ph[3]);
-    s.scale = 1.0 + 0.006 * std::sin(2 * M_PI * 0.07 * t + ph[4]);
+    // Slight head motion: up to about 0.8 degrees, 1 px and 0.3 % in scale.
+    s.rot = 0.010 * std::sin(2 * M_PI * 0.13 * t + ph[0]) + 0.004 * std::sin(2 * M_PI * 0.31 * t + ph[1]);
+    s.tx = 1.0 * std::sin(2 * M_PI * 0.09 * t + ph[2]);
+    s.ty = 0.7 * std::sin(2 * M_PI * 0.17 * t + ph[3]);
+    s.scale = 1.0 + 0.003 * std::sin(2 * M_PI * 0.07 * t + ph[4]);
     c.states[size_t(n)] = s;
     c.shapes[size_t(n)] = face_landmarks(s, opt.width, opt.height, opt.eye_px);
   }

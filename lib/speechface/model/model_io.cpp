@@ -159,6 +159,7 @@ std::vector<uint8_t> serialize_model(const Model &m) {
   {
     Writer w;
     const FeatureOptions &f = m.speech.features;
+    w.i32(f.mfcc.analysis_rate);
     w.f64(f.mfcc.window_s); w.f64(f.mfcc.preemphasis); w.i32(f.mfcc.n_mels); w.f64(f.mfcc.fmin_hz);
     w.f64(f.mfcc.fmax_hz); w.i32(f.mfcc.n_ceps); w.f64(f.mfcc.lifter); w.u32(f.mfcc.use_energy ? 1 : 0);
     w.f64(f.mfcc.energy_floor);
@@ -258,6 +259,7 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
       have_head = true;
     } else if (t == "SPCH") {
       FeatureOptions &f = m->speech.features;
+      f.mfcc.analysis_rate = s.i32();
       f.mfcc.window_s = s.f64(); f.mfcc.preemphasis = s.f64(); f.mfcc.n_mels = s.i32(); f.mfcc.fmin_hz = s.f64();
       f.mfcc.fmax_hz = s.f64(); f.mfcc.n_ceps = s.i32(); f.mfcc.lifter = s.f64(); f.mfcc.use_energy = s.u32() != 0;
       f.mfcc.energy_floor = s.f64();

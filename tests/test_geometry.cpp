@@ -1,0 +1,137 @@
+// Procrustes, triangulation and the piecewise-affine warp.
+#include "check.h"
+#include "speechface/geometry/landmarks.h"
+#include "speechface/geometry/procrustes.h"
+#include "speechface/geometry/warp.h"
+#include "speechface/stats/cluster.h"
+
+using namespace speechface;
+
+static Eigen::VectorXd random_shape(int n, uint64_t seed) {
+  Rng rng(seed);
+  Eigen::VectorXd s(2 * n);
+  for (int i = 0; i < 2 * n; ++i) s(i) = 50 * rng.normal();
+  return s;
+}
+
+TEST(procrustes_recovers_a_known_similarity) {
+  const Eigen::VectorXd src = random_shape(20, 1);
+  Similarity t;
+  const double scale = 1.7, angle = 0.6;
+  t.a = scale * std::cos(angle); t.b = scale * std::sin(angle); t.tx = 12.5; t.ty = -40.25;
+  const Eigen::VectorXd dst = t.apply(src);
+  const Similarity r = align_similarity(src, dst);
+  CHECK_NEAR(r.a, t.a, 1e-12); CHECK_NEAR(r.b, t.b, 1e-12);
+  CHECK_NEAR(r.tx, t.tx, 1e-9); CHECK_NEAR(r.ty, t.ty, 1e-9);
+  CHECK_NEAR(r.scale(), scale, 1e-12);
+  CHECK((r.inverse().apply(dst) - src).cwiseAbs().maxCoeff() < 1e-9);
+}
+
+TEST(generalized_procrustes_aligns_transformed_copies) {
+  const Eigen::VectorXd base = random_shape(15, 2);
+  Rng rng(3);
+  std::vector<Eigen::VectorXd> shapes;
+  for (int i = 0; i < 30; ++i) {
+    Similarity t;
+    const double s = 0.5 + rng.uniform() * 2, a = rng.uniform() * 0.8 - 0.4;
+    t.a = s * std::cos(a); t.b = s * std::sin(a); t.tx = 100 * rng.normal(); t.ty = 100 * rng.normal();
+    shapes.push_back(t.apply(base));
+  }
+  const ProcrustesResult g = generalized_procrustes(shapes);
+  CHECK_NEAR(g.mean.norm(), 1.0, 1e-12);
+  for (size_t i = 0; i < shapes.size(); ++i) {
+    CHECK((g.aligned[i] - g.mean).cwiseAbs().maxCoeff() < 1e-9);
+    CHECK((g.to_image[i].apply(g.aligned[i]) - shapes[i]).cwiseAbs().maxCoeff() < 1e-6);
+  }
+}
+
+static TextureFrame test_frame() {
+  Eigen::VectorXd mean(2 * 6);
+  mean << 0, 0, 1, 0, 2, 0.2, 0.1, 1, 1.1, 1.3, 2, 1.1;
+  return make_texture_frame(mean, 40.0, 3, 0.0f);
+}
+
+TEST(delaunay_covers_the_convex_hull) {
+  const TextureFrame f = test_frame();
+  CHECK(f.triangles.size() == 4);  // 6 points, 4 on the hull: 2n - 2 - h = 6 - ... = 4
+  double area = 0;
+  for (const auto &t : f.triangles) {
+    const float *v = f.vertices.data();
+    area += 0.5 * std::abs((v[2 * t[1]] - v[2 * t[0]]) * (v[2 * t[2] + 1] - v[2 * t[0] + 1]) -
+                           (v[2 * t[2]] - v[2 * t[0]]) * (v[2 * t[1] + 1] - v[2 * t[0] + 1]));
+  }
+  CHECK_NEAR(double(f.samples()), area, 0.08 * area);  // one sample per pixel of the mesh
+}
+
+TEST(warp_maps_triangle_vertices_exactly) {
+  const TextureFrame f = test_frame();
+  // A destination shape: the frame's vertices moved by an arbitrary per-vertex offset.
+  std::vector<float> dst(f.vertices.size());
+  for (size_t i = 0; i < dst.size(); ++i) dst[i] = f.vertices[i] * 1.3f + (i % 2 ? 7.0f : 11.0f) + float(i % 3);
+  // Each sample's barycentric image position: vertices of its triangle map onto dst's.
+  for (size_t i = 0; i < f.pixels.size(); ++i) {
+    const auto &t = f.triangles[size_t(f.pixel_tri[i])];
+    const float *b = &f.bary[3 * i];
+    const float x = float(f.pixels[i] % f.width), y = float(f.pixels[i] / f.width);
+    // The barycentric coordinates reproduce the sample's own position in the frame.
+    const float rx = b[0] * f.vertices[2 * t[0]] + b[1] * f.vertices[2 * t[1]] + b[2] * f.vertices[2 * t[2]];
+    const float ry = b[0] * f.vertices[2 * t[0] + 1] + b[1] * f.vertices[2 * t[1] + 1] + b[2] * f.vertices[2 * t[2] + 1];
+    if (std::abs(rx - x) > 1e-3f || std::abs(ry - y) > 1e-3f) { CHECK(false); break; }
+  }
+  // Render a texture that encodes each sample's frame coordinates, then read the
+  // rendered pixels at each destination vertex: they carry the source vertex.
+  TextureCanvas canvas;
+  canvas.resize(f);
+  std::vector<float> g(3 * f.pixels.size());
+  for (size_t i = 0; i < f.pixels.size(); ++i) {
+    g[3 * i] = float(f.pixels[i] % f.width);
+    g[3 * i + 1] = float(f.pixels[i] / f.width);
+    g[3 * i + 2] = 0;
+  }
+  fill_canvas(f, g.data(), nullptr, nullptr, canvas, false);
+  const int W = 200, H = 120;
+  std::vector<uint8_t> img(size_t(W) * H * 3, 0);
+  ImageView v{img.data(), W, H, size_t(W) * 3, 3, false};
+  // Use integer destination vertices so a pixel centre sits on each vertex.
+  for (auto &x : dst) x = std::round(x);
+  render_texture(f, canvas, dst.data(), v);
+  int checked = 0;
+  for (size_t k = 0; k < dst.size() / 2; ++k) {
+    const int x = int(dst[2 * k]), y = int(dst[2 * k + 1]);
+    const uint8_t *p = &img[(size_t(y) * W + x) * 3];
+    // The canvas is clamped to [0, 255] on output; the frame is smaller than that.
+    if (std::abs(p[0] - f.vertices[2 * k]) <= 0.51 + 1e-3 && std::abs(p[1] - f.vertices[2 * k + 1]) <= 0.51 + 1e-3) ++checked;
+    else std::printf("  vertex %zu: rendered (%d, %d), source (%.2f, %.2f)\n", k, p[0], p[1], f.vertices[2 * k], f.vertices[2 * k + 1]);
+  }
+  CHECK(checked == int(dst.size() / 2));
+}
+
+TEST(sample_then_render_round_trips_an_image) {
+  const TextureFrame f = test_frame();
+  const int W = f.width, H = f.height;
+  std::vector<uint8_t> src(size_t(W) * H * 3);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      for (int k = 0; k < 3; ++k) src[(size_t(y) * W + x) * 3 + k] = uint8_t((x * 3 + y * 5 + k * 40) % 200 + 20);
+  std::vector<float> g(3 * f.pixels.size());
+  sample_texture(f, ConstImageView{src.data(), W, H, size_t(W) * 3, 3}, f.vertices.data(), g.data());
+  TextureCanvas c;
+  c.resize(f);
+  fill_canvas(f, g.data(), nullptr, nullptr, c, false);
+  std::vector<uint8_t> out(src.size(), 0);
+  render_texture(f, c, f.vertices.data(), ImageView{out.data(), W, H, size_t(W) * 3, 3, false});
+  double maxd = 0;
+  for (int p : f.pixels)
+    for (int k = 0; k < 3; ++k) maxd = std::max(maxd, std::abs(double(out[size_t(p) * 3 + k]) - src[size_t(p) * 3 + k]));
+  CHECK(maxd <= 1.0);
+}
+
+TEST(ibug68_scheme_is_valid) {
+  const LandmarkScheme &s = ibug68();
+  CHECK(s.n_points == 68);
+  CHECK(s.nodes.size() == 2);
+  CHECK(s.node_index("mouth") == 1);
+  CHECK_THROWS_WITH(scheme_by_name("ibug82"), "unknown landmark scheme");
+}
+
+TEST_MAIN

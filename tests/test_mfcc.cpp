@@ -1,0 +1,156 @@
+// MFCC against the independent reference of tests/mfcc_reference.py, and the
+// frame-synchronous streaming contract.
+#include <fstream>
+#include <sstream>
+
+#include "check.h"
+#include "speechface/audio/mfcc.h"
+#include "speechface/error.h"
+#include "speechface/stats/cluster.h"
+
+#ifndef TEST_DATA_DIR
+#define TEST_DATA_DIR "."
+#endif
+
+using namespace speechface;
+
+static std::vector<float> signal(int n, int rate) {
+  std::vector<float> out(static_cast<size_t>(n));
+  uint64_t state = 12345;
+  for (int i = 0; i < n; ++i) {
+    const double t = double(i) / rate;
+    state = (1103515245ull * state + 12345ull) % 2147483648ull;
+    const double noise = (double(state) / 2147483648.0 - 0.5) * 0.05;
+    double x = 0.3 * std::sin(2 * M_PI * 220 * t) + 0.2 * std::sin(2 * M_PI * 1375 * t);
+    x += 0.1 * std::sin(2 * M_PI * (300 * t + 2000 * t * t)) + noise;
+    out[size_t(i)] = float(x * (0.2 + 0.8 * std::min(1.0, t / 0.15)));
+  }
+  return out;
+}
+
+static std::vector<std::vector<float>> features(const std::vector<float> &x, int rate, size_t chunk, bool finish) {
+  FrameFeatures ff(MfccOptions{}, rate, 25, 1);
+  std::vector<std::vector<float>> out;
+  Rng rng(4);
+  for (size_t i = 0; i < x.size();) {
+    const size_t n = chunk ? chunk : 1 + size_t(rng.uniform() * 3000);
+    const size_t m = std::min(n, x.size() - i);
+    ff.push(x.data() + i, m);
+    i += m;
+    while (ff.frames_ready() > 0) { out.emplace_back(size_t(ff.dim())); ff.pull(out.back().data()); }
+  }
+  if (finish) {
+    ff.finish();
+    while (ff.frames_ready() > 0) { out.emplace_back(size_t(ff.dim())); ff.pull(out.back().data()); }
+  }
+  return out;
+}
+
+TEST(mfcc_matches_the_independent_reference) {
+  std::ifstream f(std::string(TEST_DATA_DIR) + "/mfcc_reference.txt");
+  CHECK(bool(f));
+  std::string line;
+  std::vector<std::vector<double>> ref;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream s(line);
+    int frame;
+    s >> frame;
+    std::vector<double> v;
+    double x;
+    while (s >> x) v.push_back(x);
+    ref.push_back(v);
+  }
+  CHECK(ref.size() == 8);
+  const int rate = 16000;
+  const std::vector<float> x = signal(rate * 9 / 25, rate);
+  const auto got = features(x, rate, 0, false);
+  CHECK(got.size() >= ref.size());
+  double worst = 0;
+  for (size_t n = 0; n < ref.size() && n < got.size(); ++n)
+    for (size_t c = 0; c < ref[n].size(); ++c) {
+      const double d = std::abs(got[n][c] - ref[n][c]) / (1.0 + std::abs(ref[n][c]));
+      worst = std::max(worst, d);
+    }
+  std::printf("  worst relative difference from the reference: %.2e\n", worst);
+  CHECK(worst < 2e-3);
+}
+
+TEST(features_do_not_depend_on_buffer_sizes) {
+  const std::vector<float> x = signal(16000, 16000);
+  const auto a = features(x, 16000, 1, true), b = features(x, 16000, 4096, true), c = features(x, 16000, 0, true);
+  CHECK(a.size() == 25 && b.size() == 25 && c.size() == 25);
+  CHECK(a == b);
+  CHECK(a == c);
+}
+
+TEST(one_frame_per_started_frame_period) {
+  for (int n : {16000, 16001, 16640, 15999}) {
+    const auto f = features(std::vector<float>(size_t(n), 0.01f), 16000, 0, true);
+    CHECK(int(f.size()) == (n * 25 + 15999) / 16000);
+  }
+}
+
+TEST(window_is_centred_on_the_frame_time) {
+  std::vector<float> x(32000, 0.0f);
+  for (int i = -40; i <= 40; ++i) x[size_t(16000 + i)] = 0.9f;  // a click at t = 1.0 s
+  const auto f = features(x, 16000, 0, true);
+  size_t best = 0;
+  for (size_t n = 0; n < f.size(); ++n)
+    if (f[n][0] > f[best][0]) best = n;
+  CHECK(best == 25);
+}
+
+// Band-limited content below 7.6 kHz in every mel band, amplitude-modulated.
+static std::vector<float> tones(int n, int rate) {
+  std::vector<float> out(static_cast<size_t>(n));
+  const double f[] = {180, 420, 760, 1250, 1900, 2700, 3600, 4700, 5900, 6800};
+  for (int i = 0; i < n; ++i) {
+    const double t = double(i) / rate;
+    double x = 0;
+    for (int k = 0; k < 10; ++k) x += 0.05 * std::sin(2 * M_PI * f[k] * t + k) * (1 + 0.8 * std::sin(2 * M_PI * (1.3 + 0.7 * k) * t));
+    out[size_t(i)] = float(x);
+  }
+  return out;
+}
+
+TEST(features_barely_depend_on_the_sample_rate) {
+  double diff = 0, spread = 0;
+  const auto a = features(tones(16000, 16000), 16000, 0, true);
+  const auto b = features(tones(48000, 48000), 48000, 0, true);
+  const auto c = features(tones(22050, 22050), 22050, 0, true);
+  CHECK(a.size() == b.size());
+  for (size_t n = 1; n < std::min(a.size(), b.size()); ++n)
+    for (size_t k = 0; k < a[n].size(); ++k) {
+      diff += std::abs(a[n][k] - b[n][k]) + std::abs(a[n][k] - c[n][k]);
+      spread += std::abs(a[n][k] - a[n - 1][k]) * 2;  // frame-to-frame change, as a scale
+    }
+  std::printf("  rate difference %.3f vs frame-to-frame change %.3f\n", diff, spread);
+  CHECK(diff < 0.01 * spread);
+}
+
+TEST(bad_rates_and_options_are_rejected) {
+  CHECK_THROWS_WITH(Mfcc(MfccOptions{}, 8000), "resample to at least");
+  CHECK_THROWS_WITH(Mfcc(MfccOptions{}, 1000000), "outside");
+  MfccOptions o;
+  o.n_ceps = 40;
+  CHECK_THROWS_WITH(Mfcc(o, 16000), "n_ceps");
+  CHECK_THROWS_WITH(FrameFeatures(MfccOptions{}, 16000, 0, 1), "frame rate");
+}
+
+TEST(nan_and_clipping_are_sanitised) {
+  FrameFeatures ff(MfccOptions{}, 16000, 25, 1);
+  std::vector<float> x(16000, 0.1f);
+  x[100] = NAN; x[200] = INFINITY; x[300] = 5.0f;
+  CHECK(ff.push(x.data(), x.size()) == 3);
+  ff.finish();
+  std::vector<float> f(size_t(ff.dim()));
+  bool finite = true;
+  while (ff.frames_ready() > 0) {
+    ff.pull(f.data());
+    for (float v : f) finite = finite && std::isfinite(v);
+  }
+  CHECK(finite);
+}
+
+TEST_MAIN
