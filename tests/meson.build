@@ -1,4 +1,8 @@
 if espeak_dep.found()
+  foreach name : ['model_io', 'synth']
+    test(name, executable('test-' + name, 'test_' + name + '.cpp', dependencies : [corpus_dep]),
+      suite : 'unit', timeout : 120)
+  endforeach
   speechface_quality = executable('speechface-quality', 'quality.cpp',
     dependencies : [corpus_dep],
     cpp_args : ['-DSPEECHFACE_DATADIR="' + pkgdatadir + '"'])
@@ -13,3 +17,16 @@ foreach name, src : unit_tests
   test(name, executable('test-' + name, src, dependencies : [speechface_dep],
     cpp_args : ['-DTEST_DATA_DIR="' + meson.current_source_dir() / 'data' + '"']), suite : 'unit')
 endforeach
+
+if espeak_dep.found() and gst_dep.found()
+  test('tools', find_program('bash'), args : [files('tools.sh'), meson.project_build_root()],
+    depends : [speechface_render, speechface_train, speechface_corpus, default_model],
+    suite : 'tools', timeout : 300)
+  test('quality', speechface_quality, args : ['--model', default_model.full_path(), '--check'],
+    depends : [default_model], suite : 'quality', timeout : 600)
+  test('deterministic-model', find_program('bash'),
+    args : ['-c', '"$1" "$2" -o "$3" >/dev/null && cmp "$3" "$4" && echo "1 passed, 0 failed"; r=$?; rm -f "$3"; exit $r',
+            'sh', make_model.full_path(), files('../models/default.recipe'),
+            meson.current_build_dir() / 'default-again.sfm', default_model.full_path()],
+    depends : [make_model, default_model], suite : 'quality', timeout : 300)
+endif

@@ -2,6 +2,7 @@
 // held-out sentences against exact ground truth.
 //
 //   speechface-quality --model M.sfm [--voice V ...] [--paper | synthesis options] [--check] [--psnr-frames N]
+//                      [--strip OUT.png]   (truth over synthesis, six frames of the first voice)
 //
 // Metrics per voice (docs/quality.md explains each):
 //   r_open    Pearson r of synthesised vs true mouth openness
@@ -21,6 +22,7 @@
 #include <cstdio>
 #include <numeric>
 
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "../tools/cli.h"
@@ -62,7 +64,8 @@ struct Result {
   int lag = 0, frames = 0, silent = 0;
 };
 
-Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, const std::string &voice, int psnr_frames) {
+Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, const std::string &voice, int psnr_frames,
+                const std::string &strip = "") {
   const LandmarkScheme &sch = model->scheme();
   corpus::CorpusOptions co;
   co.voice = voice;
@@ -84,12 +87,25 @@ Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, cons
   long se_n = 0;
   FrameInfo info;
   const int stride = psnr_frames > 0 ? std::max(1, c.frames() / psnr_frames) : 0;
+  // Optional picture: truth (top) over synthesis (bottom) for six frames.
+  const std::vector<long> strip_frames = {95, 112, 160, 233, 300, 345};
+  cv::Mat strip_img;
+  if (!strip.empty()) strip_img = cv::Mat(2 * H, W * int(strip_frames.size()), CV_8UC3, cv::Scalar(0, 0, 0));
   auto drain = [&]() {
     while (syn.frames_ready() > 0) {
       const long n = syn.next_frame();
-      const bool pix = stride > 0 && n % stride == 0 && n < c.frames();
+      const auto sit = std::find(strip_frames.begin(), strip_frames.end(), n);
+      const bool in_strip = !strip.empty() && sit != strip_frames.end() && n < c.frames();
+      const bool pix = (stride > 0 && n % stride == 0 && n < c.frames()) || in_strip;
       if (pix) syn.render(view, &info);
       else syn.skip(&info);
+      if (in_strip) {
+        std::vector<uint8_t> t;
+        renderer.render(c.states[size_t(n)], c.shapes[size_t(n)], t);
+        const int col = int(sit - strip_frames.begin()) * W;
+        cv::Mat(H, W, CV_8UC3, t.data()).copyTo(strip_img(cv::Rect(col, 0, W, H)));
+        cv::Mat(H, W, CV_8UC3, rgb.data()).copyTo(strip_img(cv::Rect(col, H, W, H)));
+      }
       Eigen::VectorXd s(long(info.landmarks.size()));
       for (size_t k = 0; k < info.landmarks.size(); ++k) s(long(k)) = info.landmarks[k];
       syn_shapes.push_back(s);
@@ -120,6 +136,11 @@ Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, cons
   }
   syn.finish();
   drain();
+  if (!strip.empty()) {
+    cv::Mat bgr;
+    cv::cvtColor(strip_img, bgr, cv::COLOR_RGB2BGR);
+    if (!cv::imwrite(strip, bgr)) throw Error(strip + ": cannot write");
+  }
   Result r;
   r.voice = voice;
   const int n = std::min(int(syn_shapes.size()), c.frames());
@@ -187,7 +208,7 @@ int main(int argc, char **argv) {
   static const std::string usage =
       std::string("usage: speechface-quality --model M.sfm [--voice V]... [--psnr-frames N] [--check] [options]\n") +
       kSynthUsage;
-  std::set<std::string> opts = {"--model", "--voice", "--psnr-frames"};
+  std::set<std::string> opts = {"--model", "--voice", "--psnr-frames", "--strip"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
   std::set<std::string> flags = {"--check"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
@@ -205,7 +226,7 @@ int main(int argc, char **argv) {
     bool ok = true;
     const std::string train_voice = corpus::voices()[0].name;
     for (const std::string &v : vs) {
-      const Result r = evaluate(model, so, v, pf);
+      const Result r = evaluate(model, so, v, pf, v == vs[0] ? args.get("--strip") : "");
       const bool same = v == train_voice;
       std::vector<std::string> miss;
       if (r.r_open < (same ? 0.75 : 0.6)) miss.push_back(same ? "r_open<0.75" : "r_open<0.6");

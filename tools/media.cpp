@@ -62,9 +62,22 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
   std::vector<float> out;
   gst_element_set_state(pipe, GST_STATE_PLAYING);
   std::string error;
+  GstBus *bus = gst_element_get_bus(pipe);
   for (;;) {
-    GstSample *s = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 10 * GST_SECOND);
-    if (!s) break;
+    GstSample *s = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 50 * GST_MSECOND);
+    if (!s) {
+      if (gst_app_sink_is_eos(GST_APP_SINK(sink))) break;
+      GstMessage *msg = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+      if (msg) {
+        GError *e = nullptr;
+        gst_message_parse_error(msg, &e, nullptr);
+        error = e ? e->message : "unknown error";
+        g_clear_error(&e);
+        gst_message_unref(msg);
+        break;
+      }
+      continue;
+    }
     GstBuffer *b = gst_sample_get_buffer(s);
     GstMapInfo mi;
     if (gst_buffer_map(b, &mi, GST_MAP_READ)) {
@@ -74,8 +87,8 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
     }
     gst_sample_unref(s);
   }
-  const bool at_eos = gst_app_sink_is_eos(GST_APP_SINK(sink));
-  if (!at_eos) error = bus_error(pipe, 0, nullptr);
+  gst_object_unref(bus);
+  const bool at_eos = error.empty() && gst_app_sink_is_eos(GST_APP_SINK(sink));
   gst_element_set_state(pipe, GST_STATE_NULL);
   gst_object_unref(sink);
   gst_object_unref(pipe);

@@ -6,6 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <glib.h>
+
 #include "cli.h"
 #include "media.h"
 #include "progress.h"
@@ -89,7 +91,7 @@ int main(int argc, char **argv) {
       LandmarkTrack track;
       {
         const std::string &lm = marks[i];
-        const bool dir = lm.size() < 4 || lm.substr(lm.size() - 4) != ".csv";
+        const bool dir = g_file_test(lm.c_str(), G_FILE_TEST_IS_DIR);
         track = dir ? read_pts_dir(lm, fps) : read_landmarks_csv(lm);
       }
       s.shapes = track.shapes;

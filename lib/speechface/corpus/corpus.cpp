@@ -7,6 +7,10 @@
 #include <fstream>
 #include <mutex>
 
+#include <sys/wait.h>
+#include <unistd.h>
+#include <cerrno>
+
 #include <espeak-ng/speak_lib.h>
 
 #include "speechface/error.h"
@@ -75,11 +79,6 @@ bool Corpus::silent(int n, double margin) const {
 
 namespace {
 
-std::mutex &espeak_mutex() {
-  static std::mutex m;
-  return m;
-}
-
 struct SynthOut {
   std::vector<short> pcm;
   std::vector<std::pair<std::string, long>> events;  // phoneme, sample
@@ -97,26 +96,105 @@ int synth_cb(short *wav, int n, espeak_EVENT *ev) {
   return 0;
 }
 
-int espeak_rate() {
-  static int rate = [] {
-    const int r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr,
-                                    espeakINITIALIZE_PHONEME_EVENTS | espeakINITIALIZE_DONT_EXIT);
-    if (r > 0) espeak_SetSynthCallback(synth_cb);
-    return r;
-  }();
-  return rate;
+bool write_all(int fd, const void *p, size_t n) {
+  const char *c = static_cast<const char *>(p);
+  while (n > 0) {
+    const ssize_t w = ::write(fd, c, n);
+    if (w <= 0) { if (w < 0 && errno == EINTR) continue; return false; }
+    c += w; n -= size_t(w);
+  }
+  return true;
 }
 
-SynthOut speak(const std::string &voice, const std::string &text) {
-  SynthOut out;
-  g_out = &out;
-  if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) throw Error("espeak-ng: unknown voice '" + voice + "'");
-  if (espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_UTF8, nullptr, nullptr) != EE_OK)
-    throw Error("espeak-ng could not speak: " + text);
-  espeak_Synchronize();
-  g_out = nullptr;
-  return out;
+bool read_all(int fd, void *p, size_t n) {
+  char *c = static_cast<char *>(p);
+  while (n > 0) {
+    const ssize_t r = ::read(fd, c, n);
+    if (r <= 0) { if (r < 0 && errno == EINTR) continue; return false; }
+    c += r; n -= size_t(r);
+  }
+  return true;
 }
+
+// espeak-ng keeps synthesis state from one utterance to the next (the same
+// sentence comes out a few samples longer or shorter the second time), so a
+// corpus is spoken by a fresh espeak-ng in a child process: the same options
+// give the same audio in any process, whatever was spoken before.
+// Wire format per sentence: i32 status (0 ok, 1 unknown voice, 2 synth error),
+// i32 rate, u64 n samples, samples, u64 n events, {u8 len, name, i64 sample}.
+std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std::string> &texts, int &rate) {
+  int fds[2];
+  if (::pipe(fds) != 0) throw Error("corpus: cannot create a pipe for espeak-ng");
+  const pid_t pid = ::fork();
+  if (pid < 0) { ::close(fds[0]); ::close(fds[1]); throw Error("corpus: cannot fork for espeak-ng"); }
+  if (pid == 0) {
+    ::close(fds[0]);
+    const int r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr,
+                                    espeakINITIALIZE_PHONEME_EVENTS | espeakINITIALIZE_DONT_EXIT);
+    espeak_SetSynthCallback(synth_cb);
+    for (const std::string &text : texts) {
+      SynthOut out;
+      g_out = &out;
+      int32_t status = 0;
+      if (r <= 0) status = 3;
+      else if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) status = 1;
+      else if (espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_UTF8, nullptr, nullptr) != EE_OK)
+        status = 2;
+      else
+        espeak_Synchronize();
+      const int32_t rr = r;
+      const uint64_t ns = out.pcm.size(), ne = out.events.size();
+      bool ok = write_all(fds[1], &status, 4) && write_all(fds[1], &rr, 4) && write_all(fds[1], &ns, 8) &&
+                write_all(fds[1], out.pcm.data(), ns * sizeof(short)) && write_all(fds[1], &ne, 8);
+      for (const auto &e : out.events) {
+        const uint8_t len = uint8_t(std::min<size_t>(8, e.first.size()));
+        const int64_t smp = e.second;
+        ok = ok && write_all(fds[1], &len, 1) && write_all(fds[1], e.first.data(), len) && write_all(fds[1], &smp, 8);
+      }
+      if (!ok || status != 0) break;
+    }
+    ::close(fds[1]);
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::vector<SynthOut> outs;
+  std::string error;
+  for (const std::string &text : texts) {
+    int32_t status = 0, r = 0;
+    uint64_t ns = 0, ne = 0;
+    if (!read_all(fds[0], &status, 4) || !read_all(fds[0], &r, 4)) { error = "espeak-ng stopped unexpectedly"; break; }
+    if (status == 3) { error = "espeak-ng could not initialise (is espeak-ng-data installed?)"; break; }
+    if (status == 1) { error = "espeak-ng: unknown voice '" + voice + "'"; break; }
+    if (status == 2) { error = "espeak-ng could not speak: " + text; break; }
+    rate = r;
+    SynthOut o;
+    if (!read_all(fds[0], &ns, 8) || ns > (uint64_t(1) << 32)) { error = "espeak-ng output unreadable"; break; }
+    o.pcm.resize(ns);
+    if (!read_all(fds[0], o.pcm.data(), ns * sizeof(short)) || !read_all(fds[0], &ne, 8) || ne > 1000000) {
+      error = "espeak-ng output unreadable"; break;
+    }
+    for (uint64_t k = 0; k < ne; ++k) {
+      uint8_t len = 0;
+      char name[9] = {0};
+      int64_t smp = 0;
+      if (!read_all(fds[0], &len, 1) || len > 8 || !read_all(fds[0], name, len) || !read_all(fds[0], &smp, 8)) {
+        error = "espeak-ng output unreadable"; break;
+      }
+      o.events.emplace_back(std::string(name, len), long(smp));
+    }
+    if (!error.empty()) break;
+    outs.push_back(std::move(o));
+  }
+  ::close(fds[0]);
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  if (!error.empty()) throw Error(error);
+  return outs;
+}
+
+}  // namespace
+
+namespace {
 
 // --- Visemes and coarticulation ---------------------------------------------
 
@@ -304,9 +382,9 @@ Corpus make_corpus(const CorpusOptions &opt) {
   if (opt.width < 64 || opt.height < 64) throw Error("corpus: frame size too small");
   Rng rng(opt.seed);
   {
-    std::lock_guard<std::mutex> lock(espeak_mutex());
-    c.sample_rate = espeak_rate();
-    if (c.sample_rate <= 0) throw Error("espeak-ng could not initialise (is espeak-ng-data installed?)");
+    int rate = 0;
+    const std::vector<SynthOut> spoken = speak_all(opt.voice, opt.sentences, rate);
+    c.sample_rate = rate;
     auto silence = [&](double sec) {
       const double t0 = c.duration();
       c.audio.insert(c.audio.end(), size_t(std::lround(sec * c.sample_rate)), 0.0f);
@@ -314,7 +392,7 @@ Corpus make_corpus(const CorpusOptions &opt) {
     };
     silence(opt.lead_s);
     for (size_t i = 0; i < opt.sentences.size(); ++i) {
-      const SynthOut so = speak(opt.voice, opt.sentences[i]);
+      const SynthOut &so = spoken[i];
       const double t0 = c.duration();
       const size_t base = c.audio.size();
       for (short v : so.pcm) c.audio.push_back(float(v) / 32768.0f);

@@ -10,7 +10,7 @@
 // the very points the renderer draws with, so they are exact.
 //
 // Determinism: the same options give the same audio, landmarks and pixels.
-// espeak-ng is not re-entrant: make_corpus serialises its use internally.
+// espeak-ng is not re-entrant: make_corpus runs it in a child process, fresh for every corpus.
 #pragma once
 
 #include <cstdint>

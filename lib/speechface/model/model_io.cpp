@@ -7,6 +7,7 @@
 #include <fstream>
 #include <limits>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "speechface/error.h"
@@ -322,6 +323,9 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
 }
 
 std::shared_ptr<const Model> load_model(const std::string &path) {
+  struct stat sb;
+  if (::stat(path.c_str(), &sb) != 0) throw Error(path + ": cannot open model file (" + std::strerror(errno) + ")");
+  if (!S_ISREG(sb.st_mode)) throw Error(path + ": not a regular file");
   std::ifstream f(path, std::ios::binary | std::ios::ate);
   if (!f) throw Error(path + ": cannot open model file (" + std::strerror(errno) + ")");
   const std::streamoff size = f.tellg();

@@ -1,0 +1,105 @@
+// The *.sfm file: bit-exact round trips, and clear errors for truncated,
+// corrupted and mislabelled files.
+#include <cstdio>
+#include <fstream>
+
+#include "check.h"
+#include "speechface/error.h"
+#include "speechface/model/model.h"
+#include "speechface/stats/cluster.h"
+#include "tiny_model.h"
+
+using namespace speechface;
+
+static void set_crc(std::vector<uint8_t> &b) {
+  const uint32_t c = crc32(b.data(), b.size() - 4);
+  for (int i = 0; i < 4; ++i) b[b.size() - 4 + size_t(i)] = uint8_t(c >> (8 * i));
+}
+
+TEST(save_load_is_bit_exact) {
+  const auto m = tiny_model();
+  const std::vector<uint8_t> a = serialize_model(*m);
+  const auto loaded = load_model_from_memory(a, "tiny.sfm");
+  const std::vector<uint8_t> b = serialize_model(*loaded);
+  CHECK(a == b);
+  CHECK(loaded->nodes.size() == 2);
+  CHECK(loaded->nodes[1].clusters.size() == m->nodes[1].clusters.size());
+  CHECK((loaded->derived[0].Ag - m->derived[0].Ag).cwiseAbs().maxCoeff() == 0.0f);
+  const std::string path = "test-model-io.sfm";
+  save_model(*m, path);
+  const auto from_file = load_model(path);
+  CHECK(serialize_model(*from_file) == a);
+  std::remove(path.c_str());
+}
+
+TEST(training_is_deterministic) {
+  const Model again = make_tiny_model();
+  CHECK(serialize_model(again) == serialize_model(*tiny_model()));
+}
+
+TEST(truncated_files_are_rejected) {
+  const std::vector<uint8_t> a = serialize_model(*tiny_model());
+  for (size_t cut : {size_t(0), size_t(7), size_t(27), size_t(28), size_t(100), a.size() / 3, a.size() / 2, a.size() - 5,
+                     a.size() - 1}) {
+    std::vector<uint8_t> t(a.begin(), a.begin() + long(cut));
+    CHECK_THROWS_WITH(load_model_from_memory(t, "cut.sfm"), "cut.sfm: ");
+    bool named = false;
+    try { load_model_from_memory(t, "cut.sfm"); } catch (const Error &e) {
+      const std::string w = e.what();
+      named = w.find("truncated") != std::string::npos || w.find("too short") != std::string::npos ||
+              w.find("bad magic") != std::string::npos;
+    }
+    CHECK(named);
+  }
+}
+
+TEST(bit_flips_are_rejected) {
+  const std::vector<uint8_t> a = serialize_model(*tiny_model());
+  Rng rng(99);
+  int rejected = 0;
+  const int trials = 200;
+  for (int i = 0; i < trials; ++i) {
+    std::vector<uint8_t> b = a;
+    const size_t pos = size_t(rng.uniform() * double(b.size()));
+    b[pos] ^= uint8_t(1u << (rng.next() % 8));
+    try { load_model_from_memory(b, "flip.sfm"); } catch (const Error &) { ++rejected; }
+  }
+  CHECK(rejected == trials);
+}
+
+TEST(wrong_version_and_magic_are_named) {
+  std::vector<uint8_t> a = serialize_model(*tiny_model());
+  std::vector<uint8_t> v = a;
+  v[8] = 7;
+  set_crc(v);
+  CHECK_THROWS_WITH(load_model_from_memory(v, "v.sfm"), "model format version 7, this build reads version 1");
+  std::vector<uint8_t> m = a;
+  m[0] = 'X';
+  CHECK_THROWS_WITH(load_model_from_memory(m, "m.sfm"), "not a speechface model");
+}
+
+TEST(huge_claimed_sizes_fail_before_allocating) {
+  // Forge files whose checksum is right but whose sizes lie.
+  const std::vector<uint8_t> a = serialize_model(*tiny_model());
+  // The first section is META; its entry count follows the tag and length.
+  std::vector<uint8_t> b = a;
+  for (int i = 0; i < 4; ++i) b[24 + 12 + size_t(i)] = 0xFF;
+  set_crc(b);
+  CHECK_THROWS_WITH(load_model_from_memory(b, "forged.sfm"), "forged.sfm: section 'META'");
+  // A section length beyond the file.
+  std::vector<uint8_t> c = a;
+  for (int i = 0; i < 7; ++i) c[24 + 4 + size_t(i)] = 0xFF;
+  set_crc(c);
+  CHECK_THROWS_WITH(load_model_from_memory(c, "forged.sfm"), "claims");
+}
+
+TEST(unreadable_paths_are_named) {
+  CHECK_THROWS_WITH(load_model("/nonexistent/x.sfm"), "/nonexistent/x.sfm: cannot open");
+  CHECK_THROWS_WITH(load_model("/"), "/: ");
+  const std::string empty = "test-empty.sfm";
+  { std::ofstream f(empty); }
+  CHECK_THROWS_WITH(load_model(empty), "too short");
+  std::remove(empty.c_str());
+}
+
+TEST_MAIN

@@ -1,0 +1,215 @@
+// The streaming synthesiser: exact frame counts whatever the buffer sizes,
+// reset, latency, sanitising, output layouts, sharing one model between
+// threads, and no heap allocation per frame.
+#include <atomic>
+#include <cstdlib>
+#include <new>
+#include <thread>
+
+#include "check.h"
+#include "speechface/error.h"
+#include "speechface/synth/synthesizer.h"
+#include "speechface/stats/cluster.h"
+#include "tiny_model.h"
+
+using namespace speechface;
+
+static std::atomic<long> g_allocs{0};
+void *operator new(size_t n) {
+  ++g_allocs;
+  if (void *p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void *p) noexcept { std::free(p); }
+void operator delete(void *p, size_t) noexcept { std::free(p); }
+
+static const corpus::Corpus &speech() {
+  static const corpus::Corpus c = [] {
+    corpus::CorpusOptions o;
+    o.voice = "en-us+f3";
+    o.sentences = {corpus::heldout_sentences()[0], corpus::heldout_sentences()[1]};
+    o.width = o.height = 160;
+    o.eye_px = 44;
+    return corpus::make_corpus(o);
+  }();
+  return c;
+}
+
+struct Run {
+  std::vector<std::vector<float>> landmarks;
+  std::vector<std::vector<int>> clusters;
+};
+
+static Run run(Synthesizer &s, const std::vector<float> &audio, size_t chunk, bool pixels) {
+  Run r;
+  Rng rng(chunk + 1);
+  std::vector<uint8_t> img(size_t(s.width()) * s.height() * size_t(s.options().channels));
+  ImageView v{img.data(), s.width(), s.height(), size_t(s.width()) * s.options().channels, s.options().channels,
+              s.options().bgr};
+  FrameInfo info;
+  auto drain = [&] {
+    while (s.frames_ready() > 0) {
+      if (pixels) s.render(v, &info); else s.skip(&info);
+      r.landmarks.push_back(info.landmarks);
+      r.clusters.push_back(info.cluster);
+    }
+  };
+  for (size_t i = 0; i < audio.size();) {
+    const size_t n = std::min(audio.size() - i, chunk ? chunk : 1 + size_t(rng.uniform() * 5000));
+    s.push(audio.data() + i, n);
+    i += n;
+    drain();
+  }
+  s.finish();
+  drain();
+  return r;
+}
+
+TEST(frame_count_and_output_do_not_depend_on_buffer_sizes) {
+  const auto &c = speech();
+  for (int fps : {25, 30}) {
+    Synthesizer ref_s(tiny_model(), SynthOptions{}, c.sample_rate, fps, 1);
+    const Run ref = run(ref_s, c.audio, 4096, false);
+    const long expect = long((double(c.audio.size()) * fps + c.sample_rate - 1) / c.sample_rate);
+    CHECK(long(ref.landmarks.size()) == expect);
+    for (size_t chunk : {size_t(1), size_t(160), size_t(640), size_t(1024), size_t(0)}) {
+      Synthesizer s(tiny_model(), SynthOptions{}, c.sample_rate, fps, 1);
+      const Run r = run(s, c.audio, chunk, false);
+      CHECK(r.landmarks == ref.landmarks);
+    }
+  }
+}
+
+TEST(reset_starts_a_new_stream) {
+  const auto &c = speech();
+  Synthesizer s(tiny_model(), SynthOptions{}, c.sample_rate);
+  const Run a = run(s, c.audio, 777, false);
+  s.reset();
+  const Run b = run(s, c.audio, 777, false);
+  CHECK(a.landmarks == b.landmarks);
+  // A reset in the middle of a stream forgets the audio before it.
+  s.reset();
+  s.push(c.audio.data(), c.audio.size() / 2);
+  s.reset();
+  const Run d = run(s, c.audio, 777, false);
+  CHECK(d.landmarks == a.landmarks);
+}
+
+TEST(frames_become_ready_at_the_reported_latency) {
+  const auto &c = speech();
+  Synthesizer s(tiny_model(), SynthOptions{}, c.sample_rate);
+  const long long lat = s.latency_samples();
+  CHECK(s.latency_seconds() > 0 && s.latency_seconds() < 0.5);
+  std::vector<float> x(c.audio.begin(), c.audio.begin() + 40000);
+  long pushed = 0;
+  bool ok = true;
+  for (size_t i = 0; i < x.size(); i += 37) {
+    const size_t n = std::min<size_t>(37, x.size() - i);
+    s.push(x.data() + i, n);
+    pushed += long(n);
+    const long ready_total = s.next_frame() + s.frames_ready();
+    // Frame k is ready once its time plus the latency has been pushed.
+    const long promised = long(std::floor(double(pushed - lat) * 25.0 / c.sample_rate)) + 1;
+    if (ready_total < std::max(0L, promised)) ok = false;
+    // And not much earlier (the latency is not overstated by more than a frame).
+    const long early = long(std::floor(double(pushed - lat) * 25.0 / c.sample_rate + 1.0)) + 1;
+    if (ready_total > std::max(0L, early)) ok = false;
+    FrameInfo info;
+    while (s.frames_ready() > 0) s.skip(&info);
+  }
+  CHECK(ok);
+}
+
+TEST(nan_inf_and_clipping_never_reach_the_picture) {
+  std::vector<float> x(16000);
+  for (size_t i = 0; i < x.size(); ++i) x[i] = i % 3 == 0 ? NAN : i % 3 == 1 ? INFINITY : 40.0f;
+  Synthesizer s(tiny_model(), SynthOptions{}, 16000);
+  CHECK(s.push(x.data(), x.size()) == x.size());
+  const Run r = run(s, {}, 100, true);
+  bool finite = !r.landmarks.empty();
+  for (auto &l : r.landmarks)
+    for (float v : l) finite = finite && std::isfinite(v);
+  CHECK(finite);
+}
+
+TEST(silence_gives_a_closed_mouth) {
+  Synthesizer s(tiny_model(), SynthOptions{}, 48000);
+  const Run r = run(s, std::vector<float>(48000 * 2, 0.0f), 4800, false);
+  CHECK(r.landmarks.size() == 50);
+  const LandmarkScheme &sch = ibug68();
+  int closed = 0;
+  for (auto &l : r.landmarks) {
+    double gap = 0;
+    for (auto &p : sch.inner_lip_pairs) gap += std::abs(l[2 * p.second + 1] - l[2 * p.first + 1]);
+    const double eye = std::hypot(l[2 * 36] - l[2 * 45], l[2 * 36 + 1] - l[2 * 45 + 1]);
+    if (gap / 3 / eye < 0.03) ++closed;
+  }
+  CHECK(closed == 50);
+}
+
+TEST(output_layouts_agree) {
+  const auto &c = speech();
+  std::vector<float> x(c.audio.begin(), c.audio.begin() + 30000);
+  auto frame = [&](int channels, bool bgr, int w, int h) {
+    SynthOptions o;
+    o.channels = channels; o.bgr = bgr; o.width = w; o.height = h;
+    Synthesizer s(tiny_model(), o, c.sample_rate);
+    s.push(x.data(), x.size());
+    std::vector<uint8_t> img(size_t(s.width()) * s.height() * size_t(channels));
+    ImageView v{img.data(), s.width(), s.height(), size_t(s.width()) * channels, channels, bgr};
+    for (int k = 0; k < 10; ++k) s.render(v, nullptr);
+    return img;
+  };
+  const auto rgb = frame(3, false, 0, 0), bgrx = frame(4, true, 0, 0);
+  bool same = true;
+  for (size_t p = 0; p < rgb.size() / 3; ++p)
+    same = same && rgb[3 * p] == bgrx[4 * p + 2] && rgb[3 * p + 1] == bgrx[4 * p + 1] && rgb[3 * p + 2] == bgrx[4 * p] &&
+           bgrx[4 * p + 3] == 255;
+  CHECK(same);
+  const auto big = frame(3, false, 320, 240);
+  CHECK(big.size() == size_t(320) * 240 * 3);
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), SynthOptions{}, 4000), "outside");
+  SynthOptions bad;
+  bad.width = 5;
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "output size");
+}
+
+TEST(threads_share_one_model) {
+  const auto &c = speech();
+  Synthesizer s0(tiny_model(), SynthOptions{}, c.sample_rate);
+  const Run ref = run(s0, c.audio, 1000, true);
+  std::vector<Run> out(4);
+  std::vector<std::thread> th;
+  for (int t = 0; t < 4; ++t)
+    th.emplace_back([&, t] {
+      Synthesizer s(tiny_model(), SynthOptions{}, c.sample_rate);
+      out[size_t(t)] = run(s, c.audio, 1000, true);
+    });
+  for (auto &t : th) t.join();
+  for (const Run &r : out) CHECK(r.landmarks == ref.landmarks);
+}
+
+TEST(no_heap_allocation_per_frame) {
+  const auto &c = speech();
+  Synthesizer s(tiny_model(), SynthOptions{}, c.sample_rate);
+  std::vector<uint8_t> img(size_t(s.width()) * s.height() * 3);
+  ImageView v{img.data(), s.width(), s.height(), size_t(s.width()) * 3, 3, false};
+  FrameInfo info;
+  size_t i = 0;
+  const size_t chunk = 882;  // one frame of 22.05 kHz audio
+  auto step = [&] {
+    s.push(c.audio.data() + i, chunk);
+    i += chunk;
+    while (s.frames_ready() > 0) s.render(v, &info);
+  };
+  for (int k = 0; k < 20; ++k) step();  // warm up: buffers reach their working size
+  const long before = g_allocs.load();
+  int frames = 0;
+  while (i + chunk <= c.audio.size() && frames < 100) { step(); ++frames; }
+  const long allocs = g_allocs.load() - before;
+  std::printf("  %ld heap allocations over %d frames\n", allocs, frames);
+  CHECK(frames >= 50);
+  CHECK(allocs == 0);
+}
+
+TEST_MAIN

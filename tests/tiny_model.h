@@ -1,0 +1,27 @@
+// A small model of the virtual speaker for unit tests: four sentences at
+// 160x160, trained in a couple of seconds.
+#pragma once
+
+#include <memory>
+
+#include "speechface/corpus/corpus.h"
+
+inline speechface::Model make_tiny_model(const std::string &voice = "en-us") {
+  using namespace speechface;
+  corpus::CorpusOptions o;
+  o.voice = voice;
+  o.sentences.assign(corpus::training_sentences().begin(), corpus::training_sentences().begin() + 4);
+  o.width = o.height = 160;
+  o.eye_px = 44;
+  static std::vector<corpus::Corpus> keep;  // the sequences' frame readers refer to it
+  keep.push_back(corpus::make_corpus(o));
+  TrainOptions t;
+  t.clusters = 12;
+  t.max_texture_modes = 30;
+  return train_model(corpus::training_sequences({keep.back()}), t, nullptr);
+}
+
+inline std::shared_ptr<const speechface::Model> tiny_model() {
+  static std::shared_ptr<const speechface::Model> m = std::make_shared<speechface::Model>(make_tiny_model());
+  return m;
+}

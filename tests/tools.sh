@@ -1,0 +1,73 @@
+#!/bin/bash
+# Smoke tests of the three programs as a user runs them: usage errors, one-line
+# errors for bad inputs, a render to MP4 with both streams, and training from a
+# video file. Arguments: BUILD_DIR. Prints "N passed, M failed".
+set -u
+B=$1
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+pass=0; fail=0
+ok() { pass=$((pass + 1)); echo "ok   $1"; }
+bad() { fail=$((fail + 1)); echo "FAIL $1"; }
+expect() {  # expect NAME CODE PATTERN -- command...
+  local name=$1 code=$2 pat=$3; shift 4
+  local out rc
+  out=$("$@" 2>&1); rc=$?
+  if [ "$rc" = "$code" ] && grep -q -- "$pat" <<<"$out"; then ok "$name"; else bad "$name (exit $rc): $(head -c 300 <<<"$out")"; fi
+}
+R=$B/tools/speechface-render
+TR=$B/tools/speechface-train
+C=$B/tools/speechface-corpus
+M=$B/models/default.sfm
+
+expect "render without arguments shows usage" 2 "usage: speechface-render" -- $R
+expect "render with an unknown option" 2 "unknown argument '--bogus'" -- $R --bogus --audio x.wav -o x.mp4
+expect "train without landmarks shows usage" 2 "usage: speechface-train" -- $TR --video x.avi -o m.sfm
+expect "corpus without -o shows usage" 2 "missing -o" -- $C
+expect "missing audio file" 1 "no such file" -- $R --model $M --audio "$T/none.wav" -o "$T/x.mp4"
+expect "missing model file" 1 "cannot open model file" -- $R --model "$T/none.sfm" --audio "$T/none.wav" -o "$T/x.mp4"
+head -c 100000 $M > "$T/cut.sfm"
+$C -o "$T/short" --sentences <(echo "Glue the sheet to the dark blue background.") >/dev/null 2>&1 || bad "corpus for the smoke tests"
+expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/short/audio.wav" -o "$T/x.mp4"
+printf 'garbage' > "$T/garbage.wav"
+expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"
+expect "video without an audio track" 1 "no audio track" -- $TR --video "$T/short/video.avi" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
+
+# A render to MP4: H.264 video and AAC audio, both decodable.
+expect "render to MP4" 0 "frames" -- $R --model $M --audio "$T/short/audio.wav" -o "$T/out.mp4" --landmarks "$T/out.csv"
+if gst-launch-1.0 -q filesrc location="$T/out.mp4" ! qtdemux name=d d.video_0 ! queue ! avdec_h264 ! fakesink \
+     d.audio_0 ! queue ! avdec_aac ! fakesink >/dev/null 2>&1; then ok "MP4 has decodable H.264 video and AAC audio"
+else bad "MP4 has decodable H.264 video and AAC audio"; fi
+frames=$(($(wc -l < "$T/out.csv") - 1))
+dur=$(python3 -c "import wave;w=wave.open('$T/short/audio.wav');print(w.getnframes()/w.getframerate())" 2>/dev/null || echo 0)
+want=$(python3 -c "import math;print(math.ceil($dur*25-1e-9))" 2>/dev/null || echo -1)
+[ "$frames" = "$want" ] && ok "one frame per 40 ms of audio ($frames)" || bad "frame count $frames, expected $want"
+
+# Odd audio: silence, clipping, 8 kHz and 44.1 kHz stereo.
+python3 - "$T" <<'PY'
+import math, struct, sys, wave
+d = sys.argv[1]
+def w(name, rate, ch, samples):
+    f = wave.open(f"{d}/{name}", "wb"); f.setnchannels(ch); f.setsampwidth(2); f.setframerate(rate)
+    f.writeframes(b"".join(struct.pack("<h", max(-32768, min(32767, int(s)))) for s in samples)); f.close()
+w("silence.wav", 16000, 1, [0] * 32000)
+w("clipped.wav", 16000, 1, [40000 * math.sin(i * 0.05) for i in range(32000)])
+w("rate8k.wav", 8000, 1, [8000 * math.sin(i * 0.3) for i in range(16000)])
+w("stereo44k.wav", 44100, 2, [8000 * math.sin(i * 0.01) for i in range(2 * 88200)])
+PY
+for f in silence clipped rate8k stereo44k; do
+  expect "odd audio: $f" 0 "frames" -- $R --model $M --audio "$T/$f.wav" --landmarks "$T/$f.csv"
+done
+
+# Training from a video file plus a WAV, then rendering with the new model.
+expect "train from video" 0 "wrote" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
+  --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm" --clusters 8
+expect "short footage is flagged" 0 "unstable below about 400 frames" -- $TR --video "$T/short/video.avi" \
+  --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/m2.sfm" --clusters 8
+expect "render with the new model" 0 "frames" -- $R --model "$T/m.sfm" --audio "$T/silence.wav" --frames "$T/png"
+[ -f "$T/png/000000.png" ] && ok "PNG frames written" || bad "PNG frames written"
+expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
+  --landmarks "$T/garbage.wav" -o "$T/m3.sfm"
+
+echo "$pass passed, $fail failed"
+[ "$fail" = 0 ]
