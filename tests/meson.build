@@ -3,6 +3,9 @@ if espeak_dep.found()
     test(name, executable('test-' + name, 'test_' + name + '.cpp', dependencies : [corpus_dep]),
       suite : 'unit', timeout : 120)
   endforeach
+  speechface_bench = executable('speechface-bench', 'bench.cpp', dependencies : [corpus_dep])
+  benchmark('synthesis', speechface_bench, args : ['--model', default_model.full_path(), '--repeats', '3'],
+    depends : [default_model], timeout : 600)
   speechface_quality = executable('speechface-quality', 'quality.cpp',
     dependencies : [corpus_dep],
     cpp_args : ['-DSPEECHFACE_DATADIR="' + pkgdatadir + '"'])

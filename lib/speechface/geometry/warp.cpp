@@ -6,6 +6,10 @@
 
 #include <opencv2/imgproc.hpp>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "speechface/error.h"
 
 namespace speechface {
@@ -216,11 +220,38 @@ void fill_canvas(const TextureFrame &f, const float *g, const float *gain, const
   }
 }
 
+namespace {
+
+// Bilinear RGBA read from the canvas at (su, sv) (already clamped to the
+// interior), premultiplied by nothing: returns colour in c[0..2] and alpha in c[3].
+inline void bilinear_rgba(const float *tex, int tw, float su, float sv, float *c) {
+  const int iu = int(su), iv = int(sv);
+  const float fu = su - float(iu), fv = sv - float(iv);
+  const float *p00 = tex + 4 * (size_t(iv) * size_t(tw) + size_t(iu));
+  const float *p01 = p00 + 4 * size_t(tw);
+  const float w00 = (1 - fu) * (1 - fv), w10 = fu * (1 - fv), w01 = (1 - fu) * fv, w11 = fu * fv;
+#if defined(__SSE2__)
+  __m128 acc = _mm_mul_ps(_mm_loadu_ps(p00), _mm_set1_ps(w00));
+  acc = _mm_add_ps(acc, _mm_mul_ps(_mm_loadu_ps(p00 + 4), _mm_set1_ps(w10)));
+  acc = _mm_add_ps(acc, _mm_mul_ps(_mm_loadu_ps(p01), _mm_set1_ps(w01)));
+  acc = _mm_add_ps(acc, _mm_mul_ps(_mm_loadu_ps(p01 + 4), _mm_set1_ps(w11)));
+  _mm_storeu_ps(c, acc);
+#else
+  for (int k = 0; k < 4; ++k) c[k] = w00 * p00[k] + w10 * p00[4 + k] + w01 * p01[k] + w11 * p01[4 + k];
+#endif
+}
+
+inline uint8_t to_u8(float v) { return uint8_t(v <= 0.0f ? 0.0f : v >= 255.0f ? 255.0f : v + 0.5f); }
+
+}  // namespace
+
 void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const float *dst, const ImageView &out,
                     float opacity) {
   const float *tex = canvas.rgba.data();
   const int tw = f.width, th = f.height;
+  const float umax = float(tw - 1) - 1e-3f, vmax = float(th - 1) - 1e-3f;
   const int ri = out.bgr ? 2 : 0, bi = out.bgr ? 0 : 2;
+  const int ch = out.channels;
   for (const auto &t : f.triangles) {
     const float x0 = dst[2 * t[0]], y0 = dst[2 * t[0] + 1];
     const float x1 = dst[2 * t[1]], y1 = dst[2 * t[1] + 1];
@@ -232,47 +263,45 @@ void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const fl
     const float u1 = f.vertices[2 * t[1]], v1 = f.vertices[2 * t[1] + 1];
     const float u2 = f.vertices[2 * t[2]], v2 = f.vertices[2 * t[2] + 1];
     // Pixel centres at integer coordinates, as in sample_texture.
-    const int bx0 = std::max(0, int(std::ceil(std::min({x0, x1, x2}))));
-    const int bx1 = std::min(out.width - 1, int(std::floor(std::max({x0, x1, x2}))));
     const int by0 = std::max(0, int(std::ceil(std::min({y0, y1, y2}))));
     const int by1 = std::min(out.height - 1, int(std::floor(std::max({y0, y1, y2}))));
-    if (bx0 > bx1 || by0 > by1) continue;
-    // Barycentric coordinates are affine in (x, y): l = a x + b y + c.
+    const float fx0 = std::min({x0, x1, x2}), fx1 = std::max({x0, x1, x2});
+    if (by0 > by1 || fx1 < 0 || fx0 > float(out.width - 1)) continue;
+    // Barycentric coordinates are affine in (x, y): l_i = a_i x + b_i y + c_i,
+    // and so is the source position: (su, sv) = (du x + eu y + gu, dv x + ev y + gv).
     const float a0 = (y1 - y2) * inv, b0 = (x2 - x1) * inv, c0 = -(a0 * x2 + b0 * y2);
     const float a1 = (y2 - y0) * inv, b1 = (x0 - x2) * inv, c1 = -(a1 * x2 + b1 * y2);
+    const float a2 = -a0 - a1, b2 = -b0 - b1, c2 = 1.0f - c0 - c1;
+    const float du = a0 * u0 + a1 * u1 + a2 * u2, eu = b0 * u0 + b1 * u1 + b2 * u2, gu = c0 * u0 + c1 * u1 + c2 * u2;
+    const float dv = a0 * v0 + a1 * v1 + a2 * v2, ev = b0 * v0 + b1 * v1 + b2 * v2, gv = c0 * v0 + c1 * v1 + c2 * v2;
     const float eps = -1e-4f;
+    const float A[3] = {a0, a1, a2}, B[3] = {b0, b1, b2}, C[3] = {c0, c1, c2};
     for (int y = by0; y <= by1; ++y) {
-      uint8_t *row = out.data + size_t(y) * out.stride;
-      for (int x = bx0; x <= bx1; ++x) {
-        const float l0 = a0 * x + b0 * y + c0;
-        const float l1 = a1 * x + b1 * y + c1;
-        const float l2 = 1.0f - l0 - l1;
-        if (l0 < eps || l1 < eps || l2 < eps) continue;
-        float su = l0 * u0 + l1 * u1 + l2 * u2;
-        float sv = l0 * v0 + l1 * v1 + l2 * v2;
-        su = std::min(std::max(su, 0.0f), float(tw - 1) - 1e-3f);
-        sv = std::min(std::max(sv, 0.0f), float(th - 1) - 1e-3f);
-        const int iu = int(su), iv = int(sv);
-        const float fu = su - iu, fv = sv - iv;
-        const float *p00 = tex + 4 * (size_t(iv) * tw + iu);
-        const float *p10 = p00 + 4;
-        const float *p01 = p00 + 4 * size_t(tw);
-        const float *p11 = p01 + 4;
-        const float w00 = (1 - fu) * (1 - fv), w10 = fu * (1 - fv), w01 = (1 - fu) * fv, w11 = fu * fv;
-        const float al = (w00 * p00[3] + w10 * p10[3] + w01 * p01[3] + w11 * p11[3]) * opacity;
+      // The span of x where every l_i(x, y) >= eps.
+      float lo = std::max(0.0f, std::ceil(fx0)), hi = std::min(float(out.width - 1), std::floor(fx1));
+      for (int i = 0; i < 3 && lo <= hi; ++i) {
+        const float k = B[i] * y + C[i] - eps;  // l_i - eps = A_i x + k >= 0
+        if (A[i] > 1e-12f) lo = std::max(lo, std::ceil(-k / A[i]));
+        else if (A[i] < -1e-12f) hi = std::min(hi, std::floor(-k / A[i]));
+        else if (k < 0) hi = lo - 1;
+      }
+      if (lo > hi) continue;
+      const int xs = int(lo), xe = int(hi);
+      uint8_t *px = out.data + size_t(y) * out.stride + size_t(xs) * size_t(ch);
+      float su = du * float(xs) + eu * float(y) + gu, sv = dv * float(xs) + ev * float(y) + gv;
+      for (int x = xs; x <= xe; ++x, px += ch, su += du, sv += dv) {
+        float c[4];
+        bilinear_rgba(tex, tw, std::min(std::max(su, 0.0f), umax), std::min(std::max(sv, 0.0f), vmax), c);
+        const float al = c[3] * opacity;
         if (al <= 0.0f) continue;
-        uint8_t *px = row + size_t(x) * out.channels;
-        float col[3];
-        for (int k = 0; k < 3; ++k) col[k] = w00 * p00[k] + w10 * p10[k] + w01 * p01[k] + w11 * p11[k];
-        const float r = col[0], g = col[1], b = col[2];
-        auto put = [al](uint8_t &d, float v) {
-          const float o = al >= 1.0f ? v : d + al * (v - d);
-          d = uint8_t(std::min(255.0f, std::max(0.0f, o + 0.5f)));
-        };
-        put(px[ri], r);
-        put(px[1], g);
-        put(px[bi], b);
-        if (out.channels == 4) px[3] = 255;
+        if (al >= 1.0f) {
+          px[ri] = to_u8(c[0]); px[1] = to_u8(c[1]); px[bi] = to_u8(c[2]);
+        } else {
+          px[ri] = to_u8(px[ri] + al * (c[0] - px[ri]));
+          px[1] = to_u8(px[1] + al * (c[1] - px[1]));
+          px[bi] = to_u8(px[bi] + al * (c[2] - px[bi]));
+        }
+        if (ch == 4) px[3] = 255;
       }
     }
   }
