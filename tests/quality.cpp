@@ -29,6 +29,7 @@
 #include "../tools/synth_args.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/error.h"
+#include "speechface/stats/cluster.h"
 
 using namespace speechface;
 
@@ -64,19 +65,27 @@ struct Result {
   int lag = 0, frames = 0, silent = 0;
 };
 
+bool g_validation = false;
+double g_noise_db = 0, g_gain_db = 0;  // evaluation audio: added white noise (dBFS RMS; 0 = none) and gain
+
 Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, const std::string &voice, int psnr_frames,
                 const std::string &strip = "") {
   const LandmarkScheme &sch = model->scheme();
   corpus::CorpusOptions co;
   co.voice = voice;
-  co.sentences = corpus::heldout_sentences();
+  co.sentences = g_validation ? corpus::validation_sentences() : corpus::heldout_sentences();
   co.width = model->frame_width;
   co.height = model->frame_height;
   co.eye_px = 88.0 * std::min(co.width, co.height) / 320.0;
   co.fps_n = model->fps_n;
   co.fps_d = model->fps_d;
   co.seed = 11;  // different pauses, blinks and head motion from training
-  const corpus::Corpus c = corpus::make_corpus(co);
+  corpus::Corpus c = corpus::make_corpus(co);
+  if (g_noise_db != 0 || g_gain_db != 0) {
+    Rng rng(17);
+    const double g = std::pow(10.0, g_gain_db / 20), a = g_noise_db != 0 ? std::pow(10.0, g_noise_db / 20) : 0;
+    for (float &x : c.audio) x = float(g * x + a * std::sqrt(3.0) * (2 * rng.uniform() - 1));
+  }
   Synthesizer syn(model, so, c.sample_rate);
   const int W = syn.width(), H = syn.height();
   std::vector<uint8_t> rgb(size_t(W) * H * 3), truth;
@@ -208,17 +217,20 @@ int main(int argc, char **argv) {
   static const std::string usage =
       std::string("usage: speechface-quality --model M.sfm [--voice V]... [--psnr-frames N] [--check] [options]\n") +
       kSynthUsage;
-  std::set<std::string> opts = {"--model", "--voice", "--psnr-frames", "--strip"};
+  std::set<std::string> opts = {"--model", "--voice", "--psnr-frames", "--strip", "--noise-db", "--gain-db"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
-  std::set<std::string> flags = {"--check"};
+  std::set<std::string> flags = {"--check", "--validation"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
   cli::Args args(argc, argv, opts, flags, usage.c_str());
   try {
     auto model = load_model(args.require("--model"));
     const SynthOptions so = synth_options(args);
+    g_validation = args.flag("--validation");
+    g_noise_db = args.get_double("--noise-db", 0, -120, -10);
+    g_gain_db = args.get_double("--gain-db", 0, -40, 20);
     std::vector<std::string> vs = args.get_all("--voice");
     if (vs.empty())
-      for (const auto &v : corpus::voices()) vs.push_back(v.name);
+      for (const auto &v : g_validation ? corpus::validation_voices() : corpus::voices()) vs.push_back(v.name);
     const int pf = args.get_int("--psnr-frames", 60, 0, 100000);
     std::printf("synthesis: %s\n", so.to_string().c_str());
     std::printf("%-10s %6s %6s %8s %9s %7s %6s %4s %7s %s\n", "voice", "frames", "r_open", "r_energy", "mouth_err",

@@ -28,9 +28,11 @@ static const char *kUsage =
     "  --landmarks L      68 iBUG landmarks per frame: CSV (frame,time_s,x0,y0,...) or a directory of .pts files\n"
     "  -o MODEL.sfm       the model to write\n"
     "  --clusters K       mixture components per node (default 60; fewer when frames are few)\n"
-    "  --norm N           speech feature normalisation: cmvn (default) or none (the paper)\n"
-    "  --context K        MFCC frames stacked each side (default 2; 0 = the paper)\n"
+    "  --norm N           speech feature normalisation: none (default, the paper) or cmvn\n"
+    "  --context K        MFCC frames stacked each side (default 0, the paper)\n"
     "  --smoothing N      default synthesis smoothing window in frames (default 3)\n"
+    "  --gate-db D        frames more than D dB below the running speech peak count as silence (default 35; 0 = off)\n"
+    "  --no-level-norm    keep absolute speech levels (the paper) instead of measuring them against the running peak\n"
     "  --photometric P    texture normalisation: meanvar (default) or none\n"
     "  --seed N           k-means seed (default 1)\n"
     "  --quiet            no progress bar or summary\n";
@@ -48,8 +50,8 @@ void fps_fraction(double fps, int &n, int &d) {
 int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
-                  "--photometric", "--seed"},
-                 {"--quiet"}, kUsage);
+                  "--photometric", "--seed", "--gate-db"},
+                 {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
   const std::vector<std::string> audios = args.get_all("--audio");
@@ -62,10 +64,12 @@ int main(int argc, char **argv) {
   opt.clusters = args.get_int("--clusters", 60, 1, 1000);
   opt.smoothing = args.get_int("--smoothing", 3, 1, 25);
   opt.seed = uint64_t(args.get_int("--seed", 1, 0, 1 << 30));
-  opt.features.context = args.get_int("--context", 2, 0, 10);
+  opt.features.context = args.get_int("--context", 0, 0, 10);
+  opt.features.gate_db = args.get_double("--gate-db", 35.0, 0.0, 120.0);
+  opt.features.level_norm = !args.flag("--no-level-norm");
   const bool quiet = args.flag("--quiet");
   try {
-    opt.features.norm = feature_norm_from_string(args.get("--norm", "cmvn"));
+    opt.features.norm = feature_norm_from_string(args.get("--norm", "none"));
     const std::string ph = args.get("--photometric", "meanvar");
     if (ph == "meanvar") opt.photometric = Photometric::MeanVariance;
     else if (ph == "none") opt.photometric = Photometric::None;

@@ -55,6 +55,28 @@ const std::vector<std::string> &heldout_sentences() {
   return s;
 }
 
+const std::vector<std::string> &validation_sentences() {
+  static const std::vector<std::string> s = {
+      "Bring me the big brown jug from the shelf.",
+      "Oh, you should move the wheel a little to the left.",
+      "Fresh thick milk is sold at the farm gate.",
+      "Which way is the shortest path to the bridge?",
+      "My aunt keeps seven sheep and a noisy goat.",
+      "Pour the warm water slowly over the leaves.",
+  };
+  return s;
+}
+
+const std::vector<Voice> &validation_voices() {
+  static const std::vector<Voice> v = {
+      {"en-us", "US English, male (training voice)"},
+      {"en-us+f5", "US English, female"},
+      {"en+m6", "British English, male variant"},
+      {"en+f1", "British English, female"},
+  };
+  return v;
+}
+
 const std::vector<Voice> &voices() {
   static const std::vector<Voice> v = {
       {"en-us", "US English, male (training voice)"},

@@ -94,6 +94,10 @@ struct Voice {
 // voices()[0] is the training voice; the others are never heard in training
 // by the default model.
 const std::vector<Voice> &voices();
+// A separate validation set (sentences and voices used neither in training nor
+// in the held-out tests), for choosing settings without looking at the tests.
+const std::vector<std::string> &validation_sentences();
+const std::vector<Voice> &validation_voices();
 
 // Writes the corpus as DIR/video.avi (MJPG), DIR/audio.wav (16-bit PCM),
 // DIR/landmarks.csv and DIR/phones.csv. Throws Error on I/O failure.
@@ -118,7 +122,7 @@ std::vector<TrainingSequence> training_sequences(const std::vector<Corpus> &corp
 // A recipe: key = value lines, '#' comments. Keys: voices (comma separated),
 // sentences (train | heldout | a file), size (WxH), fps, seed, clusters,
 // norm (cmvn | none), context, smoothing, photometric (meanvar | none),
-// texture_keep. Unknown keys are an error.
+// gate_db, level_norm (0 | 1), texture_keep, max_texture_modes. Unknown keys are an error.
 struct Recipe {
   std::vector<std::string> voices = {"en-us"};
   std::string sentences = "train";

@@ -88,6 +88,10 @@ Recipe read_recipe(const std::string &path) {
       if (v == "meanvar") r.train.photometric = Photometric::MeanVariance;
       else if (v == "none") r.train.photometric = Photometric::None;
       else throw Error(path + ":" + std::to_string(no) + ": photometric must be meanvar or none");
+    } else if (k == "gate_db") {
+      r.train.features.gate_db = num(v, 0, 120);
+    } else if (k == "level_norm") {
+      r.train.features.level_norm = num(v, 0, 1) != 0;
     } else if (k == "texture_keep") {
       r.train.texture_keep = num(v, 0.5, 1.0);
     } else if (k == "max_texture_modes") {

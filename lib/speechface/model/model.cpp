@@ -17,7 +17,9 @@ FeatureNorm feature_norm_from_string(const std::string &s) {
 std::string FeatureOptions::to_string() const {
   std::ostringstream o;
   o << mfcc.to_string() << " norm=" << speechface::to_string(norm) << " cmvn_time_constant_s=" << cmvn_time_constant_s
-    << " context=" << context;
+    << " context=" << context << " level_norm=" << level_norm << " gate_db=" << gate_db
+    << " level_decay_db_s=" << level_decay_db_s << " noise_margin_db=" << noise_margin_db
+    << " noise_window_s=" << noise_window_s;
   return o.str();
 }
 
@@ -29,6 +31,11 @@ void Model::prepare() {
   if (fps_n <= 0 || fps_d <= 0 || fps() > 1000 || fps() < 1) bad("frame rate");
   speech.features.mfcc.validate();
   if (speech.features.context < 0 || speech.features.context > 10) bad("feature context");
+  if (!(speech.features.gate_db >= 0 && speech.features.gate_db <= 120)) bad("gate_db");
+  if (!(speech.features.level_decay_db_s > 0 && speech.features.level_decay_db_s <= 100)) bad("level_decay_db_s");
+  if (!(speech.features.noise_margin_db >= 0 && speech.features.noise_margin_db <= 40)) bad("noise_margin_db");
+  if (!(speech.features.noise_window_s >= 0.1 && speech.features.noise_window_s <= 30)) bad("noise_window_s");
+  if (!std::isfinite(speech.speech_level)) bad("speech level");
   if (!(speech.features.cmvn_time_constant_s > 0.05 && speech.features.cmvn_time_constant_s < 1e4)) bad("CMVN time constant");
   const int fd = speech.frame_dim(), ad = speech.input_dim();
   if (speech.feat_mean.size() != fd || speech.feat_sd.size() != fd) bad("feature statistics size");

@@ -42,9 +42,21 @@ FeatureNorm feature_norm_from_string(const std::string &s);  // "none" | "cmvn";
 
 struct FeatureOptions {
   MfccOptions mfcc;
-  FeatureNorm norm = FeatureNorm::Cmvn;
-  double cmvn_time_constant_s = 2.0;  // running statistics' time constant
-  int context = 2;                    // frames stacked on each side: a = [f(n-k) .. f(n+k)]; 0 = the paper
+  FeatureNorm norm = FeatureNorm::None;  // the paper; Cmvn is the option (docs/quality.md compares them)
+  double cmvn_time_constant_s = 2.0;     // running statistics' time constant
+  int context = 0;                       // frames stacked on each side: a = [f(n-k) .. f(n+k)]; 0 = the paper
+  // Level and silence (departures from the paper, which had one microphone and
+  // silent pauses): the log energy c0 is measured against a running speech
+  // peak (which decays by level_decay_db_s), shifted so that peak sits at the
+  // training's level, and frames more than gate_db below the peak become the
+  // features of digital silence. gate_db = 0 and level_norm = false: the paper.
+  bool level_norm = true;
+  double gate_db = 35.0;
+  double level_decay_db_s = 6.0;
+  // ... and frames within noise_margin_db of the noise floor (the quietest
+  // frame of the last noise_window_s) too, when that floor is above digital silence.
+  double noise_margin_db = 6.0;
+  double noise_window_s = 2.0;
   std::string to_string() const;
 };
 
@@ -92,6 +104,7 @@ struct NodeModel {
 struct SpeechModel {
   FeatureOptions features;
   VecF feat_mean, feat_sd;  // per-coefficient statistics of the training MFCCs (CMVN's starting point)
+  float speech_level = 0;   // training speech peak level: 95th percentile of c0 (log mean-square energy)
   PcaF pca;                 // a = ā + P_a s, eq. (4); lambda = diag(Σ) for eq. (8)
   int frame_dim() const { return features.mfcc.n_ceps; }
   int input_dim() const { return frame_dim() * (2 * features.context + 1); }

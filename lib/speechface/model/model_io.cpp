@@ -165,6 +165,8 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     w.f64(f.mfcc.fmax_hz); w.i32(f.mfcc.n_ceps); w.f64(f.mfcc.lifter); w.u32(f.mfcc.use_energy ? 1 : 0);
     w.f64(f.mfcc.energy_floor);
     w.u32(uint32_t(f.norm)); w.f64(f.cmvn_time_constant_s); w.i32(f.context);
+    w.u32(f.level_norm ? 1 : 0); w.f64(f.gate_db); w.f64(f.level_decay_db_s); w.f32(m.speech.speech_level);
+    w.f64(f.noise_margin_db); w.f64(f.noise_window_s);
     w.vec(m.speech.feat_mean); w.vec(m.speech.feat_sd);
     w.pca(m.speech.pca);
     secs.emplace_back("SPCH", std::move(w));
@@ -268,6 +270,8 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
       if (norm > 1) s.fail("unknown feature normalisation " + std::to_string(norm));
       f.norm = FeatureNorm(norm);
       f.cmvn_time_constant_s = s.f64(); f.context = s.i32();
+      f.level_norm = s.u32() != 0; f.gate_db = s.f64(); f.level_decay_db_s = s.f64(); m->speech.speech_level = s.f32();
+      f.noise_margin_db = s.f64(); f.noise_window_s = s.f64();
       m->speech.feat_mean = s.vec("feature mean"); m->speech.feat_sd = s.vec("feature s.d.");
       m->speech.pca = s.pca("speech PCA");
       have_spch = true;

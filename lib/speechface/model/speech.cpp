@@ -7,9 +7,18 @@
 
 namespace speechface {
 
-SpeechPipeline::SpeechPipeline(const FeatureOptions &f, const VecF &feat_mean, const VecF &feat_sd, double fps,
-                               const PcaF *pca)
+SpeechPipeline::SpeechPipeline(const FeatureOptions &f, const VecF &feat_mean, const VecF &feat_sd,
+                               float speech_level, double fps, const PcaF *pca)
     : opt_(f), fd_(f.mfcc.n_ceps), k_(f.context), pca_(pca) {
+  // Log energies are natural logs of power: 10 dB = ln(10) nats.
+  const float nat_per_db = float(std::log(10.0) / 10.0);
+  level0_ = level_ = speech_level;
+  decay_ = float(f.level_decay_db_s / fps) * nat_per_db;
+  gate_ = float(f.gate_db) * nat_per_db;
+  silence_c0_ = float(std::log(f.mfcc.energy_floor));
+  noise_margin_ = float(f.noise_margin_db) * nat_per_db;
+  recent_c0_.assign(size_t(std::max(1.0, std::round(f.noise_window_s * fps))), 0.0f);
+  g_.resize(size_t(fd_));
   if (feat_mean.size() != fd_ || feat_sd.size() != fd_) throw Error("speech pipeline: feature statistics size");
   mean0_ = feat_mean;
   var0_ = feat_sd.array().square();
@@ -26,6 +35,27 @@ void SpeechPipeline::push(const float *f) {
   if (ready() > 0 && !finished_) throw Error("speech pipeline: pull the ready frames before pushing more");
   const size_t slots = size_t(2 * k_ + 2);
   float *dst = &ring_[size_t(pushed_ % long(slots)) * fd_];
+  if (opt_.level_norm || opt_.gate_db > 0) {
+    // Running speech peak of c0: follows rises at once, decays slowly.
+    level_ = std::max(f[0], level_ - decay_);
+    // Noise floor: the quietest frame of the last noise_window_s (minimum statistics).
+    recent_c0_[size_t(n_c0_ % long(recent_c0_.size()))] = f[0];
+    ++n_c0_;
+    float floor_c0 = f[0];
+    const long have = std::min<long>(n_c0_, long(recent_c0_.size()));
+    for (long i = 0; i < have; ++i) floor_c0 = std::min(floor_c0, recent_c0_[size_t(i)]);
+    std::copy(f, f + fd_, g_.begin());
+    const bool quiet = f[0] < level_ - gate_ || (have >= 3 && f[0] < floor_c0 + noise_margin_ &&
+                                                 floor_c0 > silence_c0_ + 1.0f);
+    if (opt_.gate_db > 0 && quiet) {
+      // Below the gate: the features of digital silence (c0 at the floor, a flat spectrum).
+      std::fill(g_.begin(), g_.end(), 0.0f);
+      g_[0] = silence_c0_;
+    } else if (opt_.level_norm) {
+      g_[0] = f[0] - level_ + level0_;
+    }
+    f = g_.data();
+  }
   if (opt_.norm == FeatureNorm::Cmvn) {
     // Running cepstral mean and variance normalisation, causal: statistics
     // include the current frame, start from the training statistics.
@@ -68,6 +98,8 @@ void SpeechPipeline::pull(float *a, float *s) {
 }
 
 void SpeechPipeline::reset() {
+  level_ = level0_;
+  n_c0_ = 0;
   mean_ = mean0_;
   var_ = var0_;
   pushed_ = pulled_ = 0;

@@ -2,7 +2,8 @@
 //
 // SpeechPipeline is the one place where MFCC frames become the vectors the
 // model sees, so training and synthesis cannot drift apart:
-//   MFCC f_n -> normalisation (none | running CMVN) -> context stacking
+//   MFCC f_n -> level normalisation and silence gate -> normalisation (none |
+//   running CMVN) -> context stacking
 //   a_n = [f_{n-k}; ...; f_{n+k}] (edges replicate the first/last frame)
 //   -> s_n = P_a^T (a_n - ā)   (eq. (5))
 // It is streaming: push one normalised frame, pull the frames whose context is
@@ -19,8 +20,8 @@ class SpeechPipeline {
 public:
   // features/stats: the model's feature options and training statistics;
   // pca: may be null while training (then only stacked vectors a are produced).
-  SpeechPipeline(const FeatureOptions &features, const VecF &feat_mean, const VecF &feat_sd, double fps,
-                 const PcaF *pca);
+  SpeechPipeline(const FeatureOptions &features, const VecF &feat_mean, const VecF &feat_sd, float speech_level,
+                 double fps, const PcaF *pca);
 
   int frame_dim() const { return fd_; }
   int input_dim() const { return fd_ * (2 * k_ + 1); }
@@ -41,6 +42,10 @@ private:
   VecF mean0_, var0_;
   VecF mean_, var_;
   float alpha_;
+  float level0_, level_, decay_, gate_, silence_c0_, noise_margin_;
+  std::vector<float> recent_c0_;  // the last floor_window frames' c0 (a ring): the noise floor is their minimum
+  long n_c0_ = 0;
+  std::vector<float> g_;  // the gated, level-normalised frame
   const PcaF *pca_;
   std::vector<float> ring_;  // (2k+1) frames, circular by absolute index
   long pushed_ = 0, pulled_ = 0;

@@ -24,6 +24,14 @@ struct Synthesizer::NodeState {
   // Per cluster: c = o_i + K_i (s - s̄_i), then clamp to [lo_i, hi_i].
   std::vector<MatF> K;
   std::vector<VecF> o, sbar, lo, hi;
+  // Conditional mapping: d = D_i (s - s̄_i), clamped to +-dsd_i, then c = o_i + Rc_i d.
+  std::vector<MatF> D, Rc;
+  std::vector<VecF> dsd;
+  VecF d;
+  // Soft selection: log p(i | s) = logw_i - (s - s̄_i)^T Sinv_i (s - s̄_i) / 2 + const.
+  std::vector<MatF> Sinv;
+  std::vector<float> logw, logp;
+  VecF tmp;
   int nc = 0;
   // Ring of raw (unsmoothed) estimates by frame index.
   std::vector<float> ring;
@@ -55,7 +63,8 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   set_smoothing(opt_.smoothing);
   const double fps = double(fps_n_) / fps_d_;
   ff_ = std::make_unique<FrameFeatures>(m.speech.features.mfcc, rate_, fps_n_, fps_d_);
-  sp_ = std::make_unique<SpeechPipeline>(m.speech.features, m.speech.feat_mean, m.speech.feat_sd, fps, &m.speech.pca);
+  sp_ = std::make_unique<SpeechPipeline>(m.speech.features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
+                                         fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));
   a_.resize(size_t(m.speech.input_dim()));
   const int ns = m.speech.n_s();
@@ -67,22 +76,50 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     NodeState &st = nodes_[ni];
     st.nc = node.n_c();
     const float wc = float(node.wc);
+    double total = 0;
+    for (const Cluster &cl : node.clusters) total += cl.size;
     for (const Cluster &cl : node.clusters) {
       const int mm = int(cl.R.cols());
       const MatF Rc = cl.R.topRows(st.nc), Rs = cl.R.bottomRows(ns);
       MatF K(st.nc, ns);
+      MatF Dm;
+      {
+        // The cluster's own speech distribution, N(s̄_i, R_s Λ R_s^T + σ² I), and
+        // its prior (its share of the training frames), for soft selection.
+        const Eigen::MatrixXd L = cl.lambda.cast<double>().asDiagonal();
+        const Eigen::MatrixXd Rsd = Rs.cast<double>();
+        Eigen::MatrixXd Css = mm > 0 ? Eigen::MatrixXd(Rsd * L * Rsd.transpose()) : Eigen::MatrixXd::Zero(ns, ns);
+        const double sigma2 = std::max(0.05 * Css.trace() / ns, 1e-3 * m.speech.pca.lambda.cast<double>().mean());
+        Css.diagonal().array() += sigma2;
+        const Eigen::LDLT<Eigen::MatrixXd> ldlt(Css);
+        st.Sinv.push_back(ldlt.solve(Eigen::MatrixXd::Identity(ns, ns)).cast<float>());
+        st.logw.push_back(float(std::log(double(cl.size) / total) - 0.5 * ldlt.vectorD().array().log().sum()));
+      }
       if (mm == 0) {
         K.setZero();
       } else if (opt_.mapping == Mapping::Paper) {
         K = Rc * Rs.transpose() / wc;  // eqs. (11) then (9): W_c c = c̄ + R_c R_s^T (s - s̄)
       } else {
-        // E[W_c c | s] for the cluster's Gaussian M ~ N(M̄, R Λ R^T + σ² I).
+        // E[d | s] for the cluster's Gaussian M = M̄ + R d, d ~ N(0, Λ), observed
+        // through s with noise σ² I: d = Λ R_s^T (R_s Λ R_s^T + σ² I)^-1 (s - s̄).
         const Eigen::MatrixXd L = cl.lambda.cast<double>().asDiagonal();
-        const Eigen::MatrixXd Rsd = Rs.cast<double>(), Rcd = Rc.cast<double>();
+        const Eigen::MatrixXd Rsd = Rs.cast<double>();
         Eigen::MatrixXd Css = Rsd * L * Rsd.transpose();
         const double sigma2 = 0.05 * Css.trace() / ns + 1e-6;
         Css.diagonal().array() += sigma2;
-        K = (Rcd * L * Rsd.transpose() * Css.ldlt().solve(Eigen::MatrixXd::Identity(ns, ns)) / wc).cast<float>();
+        Dm = (L * Rsd.transpose() * Css.ldlt().solve(Eigen::MatrixXd::Identity(ns, ns))).cast<float>();
+      }
+      if (opt_.mapping != Mapping::Paper && mm > 0) {
+        // d is clamped to +-clamp_sd s.d. of the cluster's own variation before
+        // eq. (9), so speech unlike anything in the cluster cannot extrapolate.
+        st.D.push_back(Dm);
+        st.dsd.push_back(cl.lambda.cwiseMax(0.0f).cwiseSqrt() * float(opt_.clamp_sd > 0 ? opt_.clamp_sd : 1e6));
+        st.Rc.push_back(Rc / wc);
+        K.setZero();
+      } else {
+        st.D.emplace_back();
+        st.dsd.emplace_back();
+        st.Rc.emplace_back();
       }
       st.K.push_back(K);
       st.o.push_back(cl.mean.head(st.nc) / wc);
@@ -91,11 +128,18 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
       st.lo.push_back(st.o.back() - half);
       st.hi.push_back(st.o.back() + half);
     }
-    st.c.resize(st.nc); st.cs.resize(st.nc); st.ds.resize(ns); st.diff.resize(ns);
+    st.c.resize(st.nc); st.cs.resize(st.nc);
+    {
+      Eigen::Index mmax = 0;
+      for (const Cluster &cl : node.clusters) mmax = std::max(mmax, cl.R.cols());
+      st.d.resize(mmax);
+    } st.ds.resize(ns); st.diff.resize(ns);
     st.x.resize(node.shape.mean.size());
     st.g.resize(node.texture.mean.size());
     st.canvas.resize(node.frame);
     st.dist.resize(node.clusters.size());
+    st.logp.resize(node.clusters.size());
+    st.tmp.resize(ns);
     st.pts.resize(2 * node.points.size());
     st.cap = 64;
     st.ring.assign(size_t(st.cap) * st.nc, 0.0f);
@@ -193,7 +237,13 @@ void Synthesizer::estimate(size_t ni, const float *s, float *c, int *cluster) {
   Eigen::Map<VecF> cv(c, st.nc);
   auto one = [&](size_t i, VecF &out) {
     st.diff = sv - st.sbar[i];
-    out.noalias() = st.K[i] * st.diff;  // eqs. (11), (9)
+    if (st.D[i].size() > 0) {
+      st.d.noalias() = st.D[i] * st.diff;
+      st.d = st.d.cwiseMax(-st.dsd[i]).cwiseMin(st.dsd[i]);
+      out.noalias() = st.Rc[i] * st.d;  // eq. (9) with the conditional d
+    } else {
+      out.noalias() = st.K[i] * st.diff;  // eqs. (11), (9)
+    }
     out += st.o[i];
     if (opt_.clamp_sd > 0) out = out.cwiseMax(st.lo[i]).cwiseMin(st.hi[i]);  // +-3 s.d. of the cluster
   };
@@ -204,9 +254,17 @@ void Synthesizer::estimate(size_t ni, const float *s, float *c, int *cluster) {
   }
   cv.setZero();
   double wsum = 0;
-  const double T2 = 2.0 * opt_.soft_temperature;
+  // Posterior of each cluster under its own speech Gaussian and prior.
+  float best_lp = -1e30f;
   for (size_t i = 0; i < st.K.size(); ++i) {
-    const double w = std::exp(-(double(st.dist[i]) - bd) / T2);
+    st.diff = sv - st.sbar[i];
+    st.tmp.noalias() = st.Sinv[i] * st.diff;
+    st.logp[i] = st.logw[i] - 0.5f * st.diff.dot(st.tmp);
+    best_lp = std::max(best_lp, st.logp[i]);
+  }
+  const double T = opt_.soft_temperature;
+  for (size_t i = 0; i < st.K.size(); ++i) {
+    const double w = std::exp((double(st.logp[i]) - best_lp) / T);
     if (w < 1e-4) continue;
     one(i, st.cs);
     cv += float(w) * st.cs;

@@ -27,13 +27,13 @@
 namespace speechface {
 
 enum class Mapping { Paper, LeastSquares };     // d = R_s^T (s - s̄) (eq. 11) | regularised least squares
-enum class Selection { Hard, Soft };            // nearest cluster (eq. 8) | posterior-weighted blend
+enum class Selection { Hard, Soft };            // nearest cluster (eq. 8) | blend by p(cluster | s)
 
 struct SynthOptions {
   int smoothing = 0;              // local averaging window in frames (odd); 0 = the model's default; 1 = off
   Mapping mapping = Mapping::Paper;
   Selection selection = Selection::Hard;
-  double soft_temperature = 1.0;  // Selection::Soft: weights exp(-D / (2 T)) over clusters
+  double soft_temperature = 1.0;  // Selection::Soft: weights p(i | s)^(1/T) under each cluster's speech Gaussian
   double clamp_sd = 3.0;          // clamp c to +- this many s.d. of its cluster (section 4.4); 0 = off
   bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
   bool intensity_match = true;    // mean/variance matching of the mouth patch (section 5)

@@ -137,6 +137,15 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     for (const auto &f : seqraw) { fmean += f.cast<double>(); fsq += f.cast<double>().array().square().matrix(); ++fcount; }
   fmean /= double(fcount);
   Eigen::VectorXd fsd = (fsq / double(fcount) - fmean.array().square().matrix()).cwiseMax(1e-8).cwiseSqrt();
+  // The training speech level: the 95th percentile of c0 over all frames.
+  float level = 0;
+  {
+    std::vector<float> c0;
+    for (const auto &seqraw : raw)
+      for (const auto &f : seqraw) c0.push_back(f(0));
+    std::sort(c0.begin(), c0.end());
+    level = c0[size_t(0.95 * double(c0.size() - 1))];
+  }
 
   Model m;
   m.scheme_name = sch.name;
@@ -148,6 +157,7 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
   m.speech.features = opt.features;
   m.speech.feat_mean = fmean.cast<float>();
   m.speech.feat_sd = fsd.cast<float>();
+  m.speech.speech_level = level;
 
   // Stacked, normalised speech vectors a for every used frame.
   const int ad = m.speech.input_dim();
@@ -155,7 +165,7 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
   {
     std::vector<std::vector<Eigen::VectorXf>> stacked(seqs.size());
     for (size_t si = 0; si < seqs.size(); ++si) {
-      SpeechPipeline sp(opt.features, m.speech.feat_mean, m.speech.feat_sd, fps, nullptr);
+      SpeechPipeline sp(opt.features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level, fps, nullptr);
       Eigen::VectorXf a(ad);
       for (const auto &f : raw[si]) {
         sp.push(f.data());
@@ -266,7 +276,17 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     Eigen::MatrixXd X(Eigen::Index(used.size()), Eigen::Index(2 * node.points.size()));
     for (size_t j = 0; j < used.size(); ++j) X.row(Eigen::Index(j)) = subset(gpa.aligned[j], node.points).transpose();
     const Pca shape = fit_pca(X, opt.shape_keep);
-    const Pca tex = fit_pca(T[ni], opt.texture_keep, opt.max_texture_modes);
+    // Texture PCA over at most max_pca_frames evenly spaced frames (the Gram
+    // trick costs frames^2 x pixels); every frame is then projected onto it.
+    Pca tex;
+    const Eigen::Index nfr = T[ni].rows();
+    if (opt.max_pca_frames > 0 && nfr > opt.max_pca_frames) {
+      Eigen::MatrixXf sub(opt.max_pca_frames, T[ni].cols());
+      for (int r = 0; r < opt.max_pca_frames; ++r) sub.row(r) = T[ni].row(Eigen::Index(double(r) * nfr / opt.max_pca_frames));
+      tex = fit_pca(sub, opt.texture_keep, opt.max_texture_modes);
+    } else {
+      tex = fit_pca(T[ni], opt.texture_keep, opt.max_texture_modes);
+    }
     progress("texture model", double(ni + 1) / nn);
     const Eigen::MatrixXd Bs = (X.rowwise() - shape.mean.transpose()) * shape.P;
     const Eigen::MatrixXd Bg = ((T[ni].rowwise() - tex.mean.cast<float>().transpose()) * tex.P.cast<float>()).cast<double>();

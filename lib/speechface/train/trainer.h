@@ -43,6 +43,7 @@ struct TrainOptions {
   double speech_keep = 0.95;
   double cluster_keep = 0.98;
   int max_texture_modes = 80;
+  int max_pca_frames = 1200;         // texture PCA basis from at most this many frames (0 = all)
   int max_speech_modes = 24;
   Photometric photometric = Photometric::MeanVariance;
   int smoothing = 3;                 // default synthesis window stored in the model
