@@ -33,3 +33,13 @@ if espeak_dep.found() and gst_dep.found()
             meson.current_build_dir() / 'default-again.sfm', default_model.full_path()],
     depends : [make_model, default_model], suite : 'quality', timeout : 300)
 endif
+
+if espeak_dep.found()
+  # Robustness: the same floors (but PSNR) with a noise floor and with quiet speech.
+  test('quality-noisy', speechface_quality,
+    args : ['--model', default_model.full_path(), '--noise-db', '-50', '--psnr-frames', '0', '--check'],
+    depends : [default_model], suite : 'quality', timeout : 600)
+  test('quality-quiet', speechface_quality,
+    args : ['--model', default_model.full_path(), '--gain-db', '-20', '--psnr-frames', '0', '--check'],
+    depends : [default_model], suite : 'quality', timeout : 600)
+endif
