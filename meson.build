@@ -8,7 +8,7 @@ cxx = meson.get_compiler('cpp')
 add_project_arguments('-DEIGEN_NO_DEBUG', '-DEIGEN_DONT_PARALLELIZE', language : 'cpp')
 
 glib_dep   = dependency('glib-2.0', version : '>= 2.66')
-eigen_dep  = dependency('eigen3', version : '>= 3.3')
+eigen_dep  = dependency('eigen3', version : '>= 3.3', include_type : 'system')
 opencv_dep = dependency('opencv4', version : '>= 4.5')
 fftw_dep   = dependency('fftw3f')
 thread_dep = dependency('threads')

@@ -15,6 +15,7 @@ unit_tests = {
   'stats' : 'test_stats.cpp',
   'geometry' : 'test_geometry.cpp',
   'mfcc' : 'test_mfcc.cpp',
+  'landmark_io' : 'test_landmark_io.cpp',
 }
 foreach name, src : unit_tests
   test(name, executable('test-' + name, src, dependencies : [speechface_dep],
