@@ -21,6 +21,7 @@ pkgdatadir = get_option('prefix') / get_option('datadir') / 'speechface'
 subdir('lib')
 if gst_dep.found()
   subdir('tools')
+  subdir('gst')
 endif
 subdir('models')
 subdir('tests')

@@ -44,3 +44,16 @@ if espeak_dep.found()
     args : ['--model', default_model.full_path(), '--gain-db', '-20', '--psnr-frames', '0', '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
 endif
+
+if gst_dep.found()
+  gstcheck_dep = dependency('gstreamer-check-1.0', version : '>= 1.20')
+  test_element = executable('test-element', 'test_element.cpp', '../gst/gstspeechfacemeta.cpp',
+    dependencies : [gst_dep, gstcheck_dep, gstvideo_dep, gstaudio_dep])
+  element_env = environment()
+  element_env.set('GST_PLUGIN_PATH', meson.project_build_root() / 'gst')
+  element_env.set('GST_PLUGIN_SYSTEM_PATH_1_0', '')
+  element_env.set('GST_REGISTRY_1_0', meson.current_build_dir() / 'test-registry.bin')
+  element_env.set('SPEECHFACE_MODEL', default_model.full_path())
+  test('element', test_element, env : element_env, depends : [gstspeechface, default_model],
+    suite : 'element', timeout : 300)
+endif

@@ -1,0 +1,689 @@
+/**
+ * SECTION:element-speechface
+ * @title: speechface
+ *
+ * Turns speech into video of the trained speaker's face (Cosker et al.,
+ * hierarchical speech-appearance model). Audio in, raw video out; the
+ * element owns its frame timing: frame n has PTS = first input timestamp +
+ * n / framerate (scaled, never accumulated) and consumes exactly the audio up
+ * to its time plus the element's latency. Docs: docs/element.md.
+ *
+ * ## Example launch line
+ * |[
+ * gst-launch-1.0 filesrc location=speech.wav ! wavparse ! audioconvert ! audioresample ! \
+ *     speechface ! videoconvert ! autovideosink
+ * ]|
+ */
+#include "gstspeechface.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <gst/audio/audio.h>
+#include <gst/video/video.h>
+#include <gst/video/gstvideopool.h>
+
+#include "gstspeechfacemeta.h"
+#include "speechface/error.h"
+#include "speechface/synth/synthesizer.h"
+
+#ifndef SPEECHFACE_DATADIR
+#define SPEECHFACE_DATADIR "/usr/local/share/speechface"
+#endif
+
+GST_DEBUG_CATEGORY_STATIC(gst_speechface_debug);
+#define GST_CAT_DEFAULT gst_speechface_debug
+
+using namespace speechface;
+
+enum {
+  PROP_0,
+  PROP_MODEL,
+  PROP_SMOOTHING,
+  PROP_MAPPING,
+  PROP_SELECTION,
+  PROP_CLAMP_SD,
+  PROP_FEATHER,
+  PROP_INTENSITY_MATCH,
+  PROP_LATENCY,
+};
+
+#define DEFAULT_MODEL nullptr
+#define DEFAULT_SMOOTHING 0
+#define DEFAULT_MAPPING 1
+#define DEFAULT_SELECTION 1
+#define DEFAULT_CLAMP_SD 3.0
+#define DEFAULT_FEATHER TRUE
+#define DEFAULT_INTENSITY_MATCH TRUE
+
+#define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA, I420 }"
+
+static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
+    "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
+    GST_STATIC_CAPS("audio/x-raw, format = (string) { F32LE, S16LE }, rate = (int) [ 8000, 384000 ], "
+                    "channels = (int) [ 1, 2 ], layout = (string) interleaved"));
+
+static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
+    "src", GST_PAD_SRC, GST_PAD_ALWAYS,
+    GST_STATIC_CAPS("video/x-raw, format = (string) " VIDEO_FORMATS ", width = (int) [ 16, 8192 ], "
+                    "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ], "
+                    "pixel-aspect-ratio = (fraction) 1/1"));
+
+/* Models are shared between instances: one load per file. */
+namespace {
+std::mutex g_cache_mutex;
+std::map<std::string, std::weak_ptr<const Model>> g_cache;
+
+std::shared_ptr<const Model> shared_model(const std::string &path) {
+  std::lock_guard<std::mutex> lock(g_cache_mutex);
+  auto it = g_cache.find(path);
+  if (it != g_cache.end())
+    if (auto m = it->second.lock()) return m;
+  auto m = load_model(path);
+  g_cache[path] = m;
+  return m;
+}
+
+std::string default_model_path() {
+  if (const char *e = g_getenv("SPEECHFACE_MODEL")) return e;
+#ifdef SPEECHFACE_BUILD_MODEL
+  if (g_file_test(SPEECHFACE_BUILD_MODEL, G_FILE_TEST_IS_REGULAR)) return SPEECHFACE_BUILD_MODEL;
+#endif
+  return std::string(SPEECHFACE_DATADIR) + "/default.sfm";
+}
+
+// Per-stream state, created in start (NULL -> READY) and deleted in stop.
+struct State {
+  std::shared_ptr<const Model> model;
+  std::string model_path;
+  std::unique_ptr<Synthesizer> syn;
+  GstAudioInfo ainfo;
+  GstVideoInfo vinfo;
+  bool have_audio = false, have_video = false;
+  GstSegment segment;
+  GstClockTime base_ts = GST_CLOCK_TIME_NONE;  // PTS of frame 0
+  guint64 samples_in = 0;                      // input samples since base_ts
+  std::vector<float> mono;
+  std::vector<uint8_t> rgb;                    // I420 output: rendered RGB first
+  GstBufferPool *pool = nullptr;
+  FrameInfo info;
+  GstClockTime earliest = GST_CLOCK_TIME_NONE; // QoS
+  guint64 dropped = 0, pushed = 0;
+  ~State() {
+    if (pool) {
+      gst_buffer_pool_set_active(pool, FALSE);
+      gst_object_unref(pool);
+    }
+  }
+};
+}  // namespace
+
+struct _GstSpeechface {
+  GstElement parent;
+  /* < private > */
+  GstPad *sinkpad, *srcpad;
+  gchar *model;
+  gint smoothing;
+  gint mapping;
+  gint selection;
+  gdouble clamp_sd;
+  gboolean feather;
+  gboolean intensity_match;
+  gint smoothing_applied;
+  State *state;
+};
+
+G_DEFINE_TYPE_WITH_CODE(GstSpeechface, gst_speechface, GST_TYPE_ELEMENT,
+                        GST_DEBUG_CATEGORY_INIT(gst_speechface_debug, "speechface", 0, "speech-driven face"));
+GST_ELEMENT_REGISTER_DEFINE(speechface, "speechface", GST_RANK_NONE, GST_TYPE_SPEECHFACE);
+
+static GType mapping_get_type(void) {
+  static GType t = 0;
+  static const GEnumValue values[] = {
+      {0, "The paper's d = R_s^T (s - s_i), eq. (11)", "paper"},
+      {1, "Conditional expectation of d under the cluster's Gaussian", "conditional"},
+      {0, nullptr, nullptr}};
+  if (!t) t = g_enum_register_static("GstSpeechfaceMapping", values);
+  return t;
+}
+
+static GType selection_get_type(void) {
+  static GType t = 0;
+  static const GEnumValue values[] = {{0, "Nearest cluster by Mahalanobis distance, eq. (8)", "hard"},
+                                      {1, "Blend of clusters weighted by p(cluster | speech)", "soft"},
+                                      {0, nullptr, nullptr}};
+  if (!t) t = g_enum_register_static("GstSpeechfaceSelection", values);
+  return t;
+}
+
+static GstFlowReturn gst_speechface_chain(GstPad *pad, GstObject *parent, GstBuffer *buf);
+static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEvent *event);
+static gboolean gst_speechface_src_event(GstPad *pad, GstObject *parent, GstEvent *event);
+static gboolean gst_speechface_src_query(GstPad *pad, GstObject *parent, GstQuery *query);
+
+static void reset_stream(GstSpeechface *self) {
+  State *st = self->state;
+  if (!st) return;
+  if (st->syn) st->syn->reset();
+  st->base_ts = GST_CLOCK_TIME_NONE;
+  st->samples_in = 0;
+  GST_OBJECT_LOCK(self);
+  st->earliest = GST_CLOCK_TIME_NONE;
+  GST_OBJECT_UNLOCK(self);
+}
+
+static gboolean start(GstSpeechface *self) {
+  GST_OBJECT_LOCK(self);
+  std::string path = self->model ? self->model : "";
+  GST_OBJECT_UNLOCK(self);
+  if (path.empty()) path = default_model_path();
+  auto *st = new State;
+  try {
+    st->model = shared_model(path);
+  } catch (const std::exception &e) {
+    delete st;
+    GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load speechface model \"%s\".", path.c_str()),
+                      ("%s", e.what()));
+    return FALSE;
+  }
+  st->model_path = path;
+  gst_segment_init(&st->segment, GST_FORMAT_TIME);
+  self->state = st;
+  GST_INFO_OBJECT(self, "loaded model %s (%dx%d at %g fps)", path.c_str(), st->model->frame_width,
+                  st->model->frame_height, st->model->fps());
+  return TRUE;
+}
+
+static void stop(GstSpeechface *self) {
+  delete self->state;
+  self->state = nullptr;
+}
+
+static GstStateChangeReturn gst_speechface_change_state(GstElement *element, GstStateChange transition) {
+  GstSpeechface *self = GST_SPEECHFACE(element);
+  if (transition == GST_STATE_CHANGE_NULL_TO_READY && !start(self)) return GST_STATE_CHANGE_FAILURE;
+  if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) reset_stream(self);
+  GstStateChangeReturn ret = GST_ELEMENT_CLASS(gst_speechface_parent_class)->change_state(element, transition);
+  if (ret == GST_STATE_CHANGE_FAILURE) return ret;
+  if (transition == GST_STATE_CHANGE_PAUSED_TO_READY && self->state) {
+    self->state->syn.reset();
+    self->state->have_audio = self->state->have_video = false;
+    if (self->state->pool) {
+      gst_buffer_pool_set_active(self->state->pool, FALSE);
+      gst_object_unref(self->state->pool);
+      self->state->pool = nullptr;
+    }
+  }
+  if (transition == GST_STATE_CHANGE_READY_TO_NULL) stop(self);
+  return ret;
+}
+
+static void gst_speechface_set_property(GObject *object, guint id, const GValue *value, GParamSpec *pspec) {
+  GstSpeechface *self = GST_SPEECHFACE(object);
+  GST_OBJECT_LOCK(self);
+  switch (id) {
+    case PROP_MODEL: g_free(self->model); self->model = g_value_dup_string(value); break;
+    case PROP_SMOOTHING: self->smoothing = g_value_get_int(value); break;
+    case PROP_MAPPING: self->mapping = g_value_get_enum(value); break;
+    case PROP_SELECTION: self->selection = g_value_get_enum(value); break;
+    case PROP_CLAMP_SD: self->clamp_sd = g_value_get_double(value); break;
+    case PROP_FEATHER: self->feather = g_value_get_boolean(value); break;
+    case PROP_INTENSITY_MATCH: self->intensity_match = g_value_get_boolean(value); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void gst_speechface_get_property(GObject *object, guint id, GValue *value, GParamSpec *pspec) {
+  GstSpeechface *self = GST_SPEECHFACE(object);
+  GST_OBJECT_LOCK(self);
+  switch (id) {
+    case PROP_MODEL: g_value_set_string(value, self->model); break;
+    case PROP_SMOOTHING: g_value_set_int(value, self->smoothing); break;
+    case PROP_MAPPING: g_value_set_enum(value, self->mapping); break;
+    case PROP_SELECTION: g_value_set_enum(value, self->selection); break;
+    case PROP_CLAMP_SD: g_value_set_double(value, self->clamp_sd); break;
+    case PROP_FEATHER: g_value_set_boolean(value, self->feather); break;
+    case PROP_INTENSITY_MATCH: g_value_set_boolean(value, self->intensity_match); break;
+    case PROP_LATENCY: {
+      guint64 lat = 0;
+      if (self->state && self->state->syn)
+        lat = guint64(gst_util_uint64_scale(guint64(self->state->syn->latency_samples()), GST_SECOND,
+                                            guint64(GST_AUDIO_INFO_RATE(&self->state->ainfo))));
+      g_value_set_uint64(value, lat);
+      break;
+    }
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void gst_speechface_finalize(GObject *object) {
+  GstSpeechface *self = GST_SPEECHFACE(object);
+  delete self->state;
+  g_free(self->model);
+  G_OBJECT_CLASS(gst_speechface_parent_class)->finalize(object);
+}
+
+static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
+  GObjectClass *gobject_class = G_OBJECT_CLASS(klass);
+  GstElementClass *element_class = GST_ELEMENT_CLASS(klass);
+  gobject_class->set_property = gst_speechface_set_property;
+  gobject_class->get_property = gst_speechface_get_property;
+  gobject_class->finalize = gst_speechface_finalize;
+  const GParamFlags rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS);
+  g_object_class_install_property(
+      gobject_class, PROP_MODEL,
+      g_param_spec_string("model", "Model",
+                          "Path of the speaker model (*.sfm); unset = $SPEECHFACE_MODEL or the installed default model",
+                          DEFAULT_MODEL, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_SMOOTHING,
+      g_param_spec_int("smoothing", "Smoothing",
+                       "Local averaging window in frames (section 4.5; odd, 1 = off, 0 = the model's default). "
+                       "Changes while playing take effect on the next frame",
+                       0, 25, DEFAULT_SMOOTHING, GParamFlags(rw | GST_PARAM_MUTABLE_PLAYING)));
+  g_object_class_install_property(
+      gobject_class, PROP_MAPPING,
+      g_param_spec_enum("mapping", "Mapping", "How speech parameters become appearance parameters within a cluster",
+                        mapping_get_type(), DEFAULT_MAPPING, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_SELECTION,
+      g_param_spec_enum("selection", "Selection", "How the cluster is chosen for each frame", selection_get_type(),
+                        DEFAULT_SELECTION, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_CLAMP_SD,
+      g_param_spec_double("clamp-sd", "Clamp",
+                          "Clamp appearance parameters to +- this many s.d. of their cluster (0 = off)", 0.0, 100.0,
+                          DEFAULT_CLAMP_SD, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_FEATHER,
+      g_param_spec_boolean("feather", "Feather", "Blend the mouth patch with a feathered seam (off = the paper)",
+                           DEFAULT_FEATHER, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_INTENSITY_MATCH,
+      g_param_spec_boolean("intensity-match", "Intensity match",
+                           "Match the mouth patch's mean and variance to the face (section 5)",
+                           DEFAULT_INTENSITY_MATCH, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_LATENCY,
+      g_param_spec_uint64("latency", "Latency", "Algorithmic latency in nanoseconds (known once caps are set)", 0,
+                          G_MAXUINT64, 0, GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
+  gst_element_class_set_static_metadata(element_class, "Speech-driven face", "Filter/Converter/Audio/Video",
+                                        "Synthesises video of a trained speaker's face from speech",
+                                        "speechface developers");
+  gst_element_class_add_static_pad_template(element_class, &sink_template);
+  gst_element_class_add_static_pad_template(element_class, &src_template);
+  element_class->change_state = gst_speechface_change_state;
+  gst_type_mark_as_plugin_api(mapping_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(selection_get_type(), GstPluginAPIFlags(0));
+}
+
+static void gst_speechface_init(GstSpeechface *self) {
+  self->sinkpad = gst_pad_new_from_static_template(&sink_template, "sink");
+  gst_pad_set_chain_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_speechface_chain));
+  gst_pad_set_event_function(self->sinkpad, GST_DEBUG_FUNCPTR(gst_speechface_sink_event));
+  gst_element_add_pad(GST_ELEMENT(self), self->sinkpad);
+  self->srcpad = gst_pad_new_from_static_template(&src_template, "src");
+  gst_pad_set_event_function(self->srcpad, GST_DEBUG_FUNCPTR(gst_speechface_src_event));
+  gst_pad_set_query_function(self->srcpad, GST_DEBUG_FUNCPTR(gst_speechface_src_query));
+  gst_pad_use_fixed_caps(self->srcpad);
+  gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
+  self->model = nullptr;
+  self->smoothing = DEFAULT_SMOOTHING;
+  self->mapping = DEFAULT_MAPPING;
+  self->selection = DEFAULT_SELECTION;
+  self->clamp_sd = DEFAULT_CLAMP_SD;
+  self->feather = DEFAULT_FEATHER;
+  self->intensity_match = DEFAULT_INTENSITY_MATCH;
+  self->smoothing_applied = -1;
+  self->state = nullptr;
+}
+
+/* Negotiates the output from the audio caps: the model's size and frame rate
+ * unless downstream wants others. */
+static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
+  State *st = self->state;
+  if (!st) return FALSE;
+  GstAudioInfo ai;
+  if (!gst_audio_info_from_caps(&ai, caps)) return FALSE;
+  const Model &m = *st->model;
+  GstCaps *tmpl = gst_pad_get_pad_template_caps(self->srcpad);
+  GstCaps *peer = gst_pad_peer_query_caps(self->srcpad, tmpl);
+  gst_caps_unref(tmpl);
+  if (gst_caps_is_empty(peer)) {
+    gst_caps_unref(peer);
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Downstream accepts no raw video speechface can produce."), (nullptr));
+    return FALSE;
+  }
+  peer = gst_caps_make_writable(peer);
+  peer = gst_caps_truncate(peer);
+  GstStructure *s = gst_caps_get_structure(peer, 0);
+  gst_structure_fixate_field_nearest_int(s, "width", m.frame_width);
+  gst_structure_fixate_field_nearest_int(s, "height", m.frame_height);
+  gst_structure_fixate_field_nearest_fraction(s, "framerate", m.fps_n, m.fps_d);
+  gst_structure_fixate_field_string(s, "format", "RGB");
+  peer = gst_caps_fixate(peer);
+  GstVideoInfo vi;
+  if (!gst_video_info_from_caps(&vi, peer)) {
+    gst_caps_unref(peer);
+    return FALSE;
+  }
+  SynthOptions o;
+  GST_OBJECT_LOCK(self);
+  o.smoothing = self->smoothing;
+  o.mapping = self->mapping == 0 ? Mapping::Paper : Mapping::LeastSquares;
+  o.selection = self->selection == 0 ? Selection::Hard : Selection::Soft;
+  o.clamp_sd = self->clamp_sd;
+  o.feather = self->feather;
+  o.intensity_match = self->intensity_match;
+  self->smoothing_applied = self->smoothing;
+  GST_OBJECT_UNLOCK(self);
+  o.width = GST_VIDEO_INFO_WIDTH(&vi);
+  o.height = GST_VIDEO_INFO_HEIGHT(&vi);
+  const GstVideoFormat f = GST_VIDEO_INFO_FORMAT(&vi);
+  o.channels = (f == GST_VIDEO_FORMAT_RGB || f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_I420) ? 3 : 4;
+  o.bgr = f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_BGRx || f == GST_VIDEO_FORMAT_BGRA;
+  try {
+    st->syn = std::make_unique<Synthesizer>(st->model, o, GST_AUDIO_INFO_RATE(&ai), GST_VIDEO_INFO_FPS_N(&vi),
+                                            GST_VIDEO_INFO_FPS_D(&vi));
+  } catch (const std::exception &e) {
+    gst_caps_unref(peer);
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Cannot synthesise for these caps."), ("%s", e.what()));
+    return FALSE;
+  }
+  st->ainfo = ai;
+  st->vinfo = vi;
+  st->have_audio = st->have_video = true;
+  st->rgb.assign(f == GST_VIDEO_FORMAT_I420 ? size_t(o.width) * o.height * 3 : 0, 0);
+  if (st->pool) {
+    gst_buffer_pool_set_active(st->pool, FALSE);
+    gst_object_unref(st->pool);
+  }
+  st->pool = gst_video_buffer_pool_new();
+  GstStructure *cfg = gst_buffer_pool_get_config(st->pool);
+  gst_buffer_pool_config_set_params(cfg, peer, guint(GST_VIDEO_INFO_SIZE(&vi)), 2, 0);
+  gst_buffer_pool_set_config(st->pool, cfg);
+  gst_buffer_pool_set_active(st->pool, TRUE);
+  GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT ", latency %.1f ms", peer, 1e3 * st->syn->latency_seconds());
+  const gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(peer));
+  gst_caps_unref(peer);
+  gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+  return ok;
+}
+
+/* BT.601 limited-range RGB -> I420 into the frame's planes. */
+static void rgb_to_i420(const uint8_t *rgb, int w, int h, GstVideoFrame *vf) {
+  uint8_t *Y = static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(vf, 0));
+  uint8_t *U = static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(vf, 1));
+  uint8_t *V = static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(vf, 2));
+  const int sy = GST_VIDEO_FRAME_PLANE_STRIDE(vf, 0), su = GST_VIDEO_FRAME_PLANE_STRIDE(vf, 1),
+            sv = GST_VIDEO_FRAME_PLANE_STRIDE(vf, 2);
+  for (int y = 0; y < h; ++y) {
+    const uint8_t *p = rgb + size_t(y) * w * 3;
+    uint8_t *yr = Y + size_t(y) * sy;
+    for (int x = 0; x < w; ++x) yr[x] = uint8_t((66 * p[3 * x] + 129 * p[3 * x + 1] + 25 * p[3 * x + 2] + 128 + 4096) >> 8);
+  }
+  for (int y = 0; y < h / 2 + (h & 1); ++y) {
+    uint8_t *ur = U + size_t(y) * su, *vr = V + size_t(y) * sv;
+    for (int x = 0; x < w / 2 + (w & 1); ++x) {
+      int r = 0, g = 0, b = 0, n = 0;
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          const int xx = std::min(w - 1, 2 * x + dx), yy = std::min(h - 1, 2 * y + dy);
+          const uint8_t *p = rgb + (size_t(yy) * w + xx) * 3;
+          r += p[0]; g += p[1]; b += p[2]; ++n;
+        }
+      r /= n; g /= n; b /= n;
+      ur[x] = uint8_t((-38 * r - 74 * g + 112 * b + 128 + 32768) >> 8);
+      vr[x] = uint8_t((112 * r - 94 * g - 18 * b + 128 + 32768) >> 8);
+    }
+  }
+}
+
+/* Renders and pushes every ready frame. */
+static GstFlowReturn push_ready(GstSpeechface *self) {
+  State *st = self->state;
+  Synthesizer &syn = *st->syn;
+  GST_OBJECT_LOCK(self);
+  const gint want_smoothing = self->smoothing;
+  GST_OBJECT_UNLOCK(self);
+  if (want_smoothing != self->smoothing_applied) {
+    syn.set_smoothing(want_smoothing);
+    self->smoothing_applied = want_smoothing;
+  }
+  const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
+  while (syn.frames_ready() > 0) {
+    const guint64 n = guint64(syn.next_frame());
+    const GstClockTime pts = st->base_ts + gst_util_uint64_scale(n, GST_SECOND * guint64(fd), guint64(fn));
+    const GstClockTime next = st->base_ts + gst_util_uint64_scale(n + 1, GST_SECOND * guint64(fd), guint64(fn));
+    // QoS: a frame already late downstream is dropped (its parameters still advance).
+    GST_OBJECT_LOCK(self);
+    const GstClockTime earliest = st->earliest;
+    GST_OBJECT_UNLOCK(self);
+    const GstClockTime rt = gst_segment_to_running_time(&st->segment, GST_FORMAT_TIME, next);
+    if (GST_CLOCK_TIME_IS_VALID(earliest) && GST_CLOCK_TIME_IS_VALID(rt) && rt < earliest) {
+      syn.skip(&st->info);
+      ++st->dropped;
+      GST_DEBUG_OBJECT(self, "dropping late frame %" G_GUINT64_FORMAT, n);
+      continue;
+    }
+    GstBuffer *out = nullptr;
+    GstFlowReturn fr = gst_buffer_pool_acquire_buffer(st->pool, &out, nullptr);
+    if (fr != GST_FLOW_OK) return fr;
+    GstVideoFrame vf;
+    if (!gst_video_frame_map(&vf, &st->vinfo, out, GST_MAP_WRITE)) {
+      gst_buffer_unref(out);
+      GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an output buffer."), (nullptr));
+      return GST_FLOW_ERROR;
+    }
+    const SynthOptions &o = syn.options();
+    try {
+      if (GST_VIDEO_INFO_FORMAT(&st->vinfo) == GST_VIDEO_FORMAT_I420) {
+        ImageView v{st->rgb.data(), syn.width(), syn.height(), size_t(syn.width()) * 3, 3, false};
+        syn.render(v, &st->info);
+        rgb_to_i420(st->rgb.data(), syn.width(), syn.height(), &vf);
+      } else {
+        ImageView v{static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(&vf, 0)), syn.width(), syn.height(),
+                    size_t(GST_VIDEO_FRAME_PLANE_STRIDE(&vf, 0)), o.channels, o.bgr};
+        syn.render(v, &st->info);
+      }
+    } catch (const std::exception &e) {
+      gst_video_frame_unmap(&vf);
+      gst_buffer_unref(out);
+      GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Synthesis failed."), ("%s", e.what()));
+      return GST_FLOW_ERROR;
+    }
+    gst_video_frame_unmap(&vf);
+    GST_BUFFER_PTS(out) = pts;
+    GST_BUFFER_DTS(out) = GST_CLOCK_TIME_NONE;
+    GST_BUFFER_DURATION(out) = next - pts;
+    GST_BUFFER_OFFSET(out) = n;
+    GST_BUFFER_OFFSET_END(out) = n + 1;
+    if (n == 0) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_DISCONT);
+    if (GstSpeechfaceMeta *meta = gst_buffer_add_speechface_meta(out)) {
+      meta->frame = n;
+      meta->n_points = guint(std::min<size_t>(GST_SPEECHFACE_META_MAX_POINTS, st->info.landmarks.size() / 2));
+      std::copy_n(st->info.landmarks.begin(), 2 * meta->n_points, meta->landmarks);
+      meta->n_nodes = guint(std::min<size_t>(GST_SPEECHFACE_META_MAX_NODES, st->info.cluster.size()));
+      std::copy_n(st->info.cluster.begin(), meta->n_nodes, meta->cluster);
+      meta->openness = st->info.openness;
+    }
+    ++st->pushed;
+    fr = gst_pad_push(self->srcpad, out);
+    if (fr != GST_FLOW_OK) return fr;
+  }
+  return GST_FLOW_OK;
+}
+
+/* Pushes n samples of silence (a gap or a discontinuity). */
+static GstFlowReturn push_silence(GstSpeechface *self, guint64 n) {
+  State *st = self->state;
+  static const float zeros[1024] = {0};
+  while (n > 0) {
+    const size_t k = size_t(std::min<guint64>(n, 1024));
+    st->syn->push(zeros, k);
+    st->samples_in += k;
+    n -= k;
+    const GstFlowReturn r = push_ready(self);
+    if (r != GST_FLOW_OK) return r;
+  }
+  return GST_FLOW_OK;
+}
+
+static GstFlowReturn gst_speechface_chain(GstPad *, GstObject *parent, GstBuffer *buf) {
+  GstSpeechface *self = GST_SPEECHFACE(parent);
+  State *st = self->state;
+  if (!st || !st->syn) {
+    gst_buffer_unref(buf);
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No caps were set before the first buffer."), (nullptr));
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
+  const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
+  if (!GST_CLOCK_TIME_IS_VALID(st->base_ts))
+    st->base_ts = GST_BUFFER_PTS_IS_VALID(buf) ? GST_BUFFER_PTS(buf) : st->segment.start;
+  GstFlowReturn ret = GST_FLOW_OK;
+  // A discontinuity with a hole: fill the hole with silence (mouth closed).
+  if (GST_BUFFER_IS_DISCONT(buf) && GST_BUFFER_PTS_IS_VALID(buf) && st->samples_in > 0) {
+    const GstClockTime expected = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(rate));
+    if (GST_BUFFER_PTS(buf) > expected + GST_SECOND / 50) {
+      const guint64 hole = gst_util_uint64_scale(GST_BUFFER_PTS(buf) - expected, guint64(rate), GST_SECOND);
+      GST_DEBUG_OBJECT(self, "discontinuity: %" G_GUINT64_FORMAT " samples of silence", hole);
+      ret = push_silence(self, hole);
+      if (ret != GST_FLOW_OK) { gst_buffer_unref(buf); return ret; }
+    }
+  }
+  GstMapInfo mi;
+  if (!gst_buffer_map(buf, &mi, GST_MAP_READ)) {
+    gst_buffer_unref(buf);
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an input buffer."), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  const int ch = GST_AUDIO_INFO_CHANNELS(&st->ainfo);
+  const bool s16 = GST_AUDIO_INFO_FORMAT(&st->ainfo) == GST_AUDIO_FORMAT_S16LE;
+  const size_t frames = mi.size / size_t(GST_AUDIO_INFO_BPF(&st->ainfo));
+  if (st->mono.size() < frames) st->mono.resize(frames);  // grows to the largest buffer, then stays
+  if (s16) {
+    const int16_t *p = reinterpret_cast<const int16_t *>(mi.data);
+    for (size_t i = 0; i < frames; ++i) {
+      float v = 0;
+      for (int c = 0; c < ch; ++c) v += p[i * size_t(ch) + size_t(c)];
+      st->mono[i] = v / (32768.0f * float(ch));
+    }
+  } else {
+    const float *p = reinterpret_cast<const float *>(mi.data);
+    for (size_t i = 0; i < frames; ++i) {
+      float v = 0;
+      for (int c = 0; c < ch; ++c) v += p[i * size_t(ch) + size_t(c)];
+      st->mono[i] = v / float(ch);  // NaN/Inf/clipping are sanitised by the synthesiser
+    }
+  }
+  gst_buffer_unmap(buf, &mi);
+  gst_buffer_unref(buf);
+  // Push in frame-sized pieces so frames leave as soon as they are ready.
+  const size_t piece = size_t(std::max(1, rate / 50));
+  for (size_t i = 0; i < frames && ret == GST_FLOW_OK; i += piece) {
+    const size_t k = std::min(piece, frames - i);
+    st->syn->push(st->mono.data() + i, k);
+    st->samples_in += k;
+    ret = push_ready(self);
+  }
+  return ret;
+}
+
+static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEvent *event) {
+  GstSpeechface *self = GST_SPEECHFACE(parent);
+  State *st = self->state;
+  switch (GST_EVENT_TYPE(event)) {
+    case GST_EVENT_CAPS: {
+      GstCaps *caps;
+      gst_event_parse_caps(event, &caps);
+      const gboolean ok = set_audio_caps(self, caps);
+      gst_event_unref(event);
+      return ok;
+    }
+    case GST_EVENT_SEGMENT: {
+      if (!st) break;
+      const GstSegment *seg;
+      gst_event_parse_segment(event, &seg);
+      if (seg->format != GST_FORMAT_TIME) {
+        gst_event_unref(event);
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("Only TIME segments are supported."), (nullptr));
+        return FALSE;
+      }
+      // A new segment starts a new stream for the synthesiser; drain the old one first.
+      if (st->syn && st->syn->next_frame() + st->syn->frames_ready() > 0) {
+        st->syn->finish();
+        push_ready(self);
+      }
+      st->segment = *seg;
+      reset_stream(self);
+      break;
+    }
+    case GST_EVENT_GAP: {
+      if (!st || !st->syn) break;
+      GstClockTime ts, dur;
+      gst_event_parse_gap(event, &ts, &dur);
+      if (!GST_CLOCK_TIME_IS_VALID(st->base_ts)) st->base_ts = ts;
+      if (GST_CLOCK_TIME_IS_VALID(ts) && GST_CLOCK_TIME_IS_VALID(dur)) {
+        const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
+        const GstClockTime have = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(rate));
+        if (ts + dur > have) push_silence(self, gst_util_uint64_scale(ts + dur - have, guint64(rate), GST_SECOND));
+      }
+      gst_event_unref(event);
+      return TRUE;
+    }
+    case GST_EVENT_EOS:
+      if (st && st->syn) {
+        st->syn->finish();
+        push_ready(self);
+      }
+      break;
+    case GST_EVENT_FLUSH_STOP:
+      reset_stream(self);
+      break;
+    default:
+      break;
+  }
+  return gst_pad_event_default(pad, parent, event);
+}
+
+static gboolean gst_speechface_src_event(GstPad *pad, GstObject *parent, GstEvent *event) {
+  GstSpeechface *self = GST_SPEECHFACE(parent);
+  if (GST_EVENT_TYPE(event) == GST_EVENT_QOS && self->state) {
+    GstQOSType type;
+    gdouble proportion;
+    GstClockTimeDiff diff;
+    GstClockTime ts;
+    gst_event_parse_qos(event, &type, &proportion, &diff, &ts);
+    GST_OBJECT_LOCK(self);
+    if (diff > 0 && GST_CLOCK_TIME_IS_VALID(ts)) self->state->earliest = ts + 2 * GstClockTime(diff);
+    else self->state->earliest = GST_CLOCK_TIME_NONE;
+    GST_OBJECT_UNLOCK(self);
+  }
+  return gst_pad_event_default(pad, parent, event);
+}
+
+static gboolean gst_speechface_src_query(GstPad *pad, GstObject *parent, GstQuery *query) {
+  GstSpeechface *self = GST_SPEECHFACE(parent);
+  if (GST_QUERY_TYPE(query) == GST_QUERY_LATENCY) {
+    if (!gst_pad_peer_query(self->sinkpad, query)) return FALSE;
+    gboolean live;
+    GstClockTime min, max;
+    gst_query_parse_latency(query, &live, &min, &max);
+    GstClockTime ours = 0;
+    if (self->state && self->state->syn)
+      ours = gst_util_uint64_scale(guint64(self->state->syn->latency_samples()), GST_SECOND,
+                                   guint64(GST_AUDIO_INFO_RATE(&self->state->ainfo)));
+    min += ours;
+    if (GST_CLOCK_TIME_IS_VALID(max)) max += ours;
+    gst_query_set_latency(query, live, min, max);
+    return TRUE;
+  }
+  return gst_pad_query_default(pad, parent, query);
+}

@@ -1,0 +1,11 @@
+/* speechface: the plugin only registers its elements. */
+#include <gst/gst.h>
+
+#include "gstspeechface.h"
+
+static gboolean plugin_init(GstPlugin *plugin) { return GST_ELEMENT_REGISTER(speechface, plugin); }
+
+#define PACKAGE "speechface"
+GST_PLUGIN_DEFINE(GST_VERSION_MAJOR, GST_VERSION_MINOR, speechface,
+                  "Speech-driven facial animation (Cosker et al., hierarchical speech-appearance model)",
+                  plugin_init, "0.1.0", "LGPL", "speechface", "speechface source distribution")

@@ -1,0 +1,327 @@
+// The speechface element under GstHarness: caps, exact frame timing whatever
+// the buffer sizes, EOS, flush, gaps, latency, errors, NaN, meta, threads and
+// state changes.
+#include <gst/audio/audio.h>
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <cmath>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../gst/gstspeechfacemeta.h"
+#include "check.h"
+
+static std::string g_model;
+
+static GstHarness *make(const std::string &sink_caps, int rate = 16000, int channels = 1, const char *fmt = "F32LE") {
+  GstHarness *h = gst_harness_new_parse(("speechface model=" + g_model).c_str());
+  // Downstream's caps first: the element negotiates when the audio caps arrive.
+  gst_harness_set_sink_caps_str(h, sink_caps.c_str());
+  gst_harness_set_src_caps_str(h, ("audio/x-raw,format=" + std::string(fmt) + ",rate=" + std::to_string(rate) +
+                                   ",channels=" + std::to_string(channels) + ",layout=interleaved")
+                                      .c_str());
+  return h;
+}
+
+// A speech-like test signal: modulated tones.
+static float sample(long i, int rate) {
+  const double t = double(i) / rate;
+  return float(0.3 * std::sin(2 * M_PI * 180 * t) * (0.5 + 0.5 * std::sin(2 * M_PI * 3 * t)) +
+               0.1 * std::sin(2 * M_PI * 1200 * t));
+}
+
+static GstBuffer *audio_buffer(long start, long n, int rate, bool nan = false) {
+  GstBuffer *b = gst_buffer_new_allocate(nullptr, size_t(n) * sizeof(float), nullptr);
+  GstMapInfo mi;
+  gst_buffer_map(b, &mi, GST_MAP_WRITE);
+  float *f = reinterpret_cast<float *>(mi.data);
+  for (long i = 0; i < n; ++i) f[i] = nan && i % 7 == 0 ? NAN : sample(start + i, rate);
+  gst_buffer_unmap(b, &mi);
+  GST_BUFFER_PTS(b) = gst_util_uint64_scale(guint64(start), GST_SECOND, guint64(rate));
+  GST_BUFFER_DURATION(b) = gst_util_uint64_scale(guint64(start + n), GST_SECOND, guint64(rate)) - GST_BUFFER_PTS(b);
+  return b;
+}
+
+// Pushes `seconds` of audio in buffers of `size` samples (0 = random sizes), then EOS.
+static void push_audio(GstHarness *h, double seconds, int rate, long size) {
+  const long total = long(std::llround(seconds * rate));
+  guint32 seed = 12345;
+  for (long i = 0; i < total;) {
+    long n = size;
+    if (size == 0) { seed = seed * 1103515245u + 12345u; n = 1 + long((seed >> 8) % 5000); }
+    n = std::min(n, total - i);
+    CHECK(gst_harness_push(h, audio_buffer(i, n, rate)) == GST_FLOW_OK);
+    i += n;
+  }
+  CHECK(gst_harness_push_event(h, gst_event_new_eos()));
+}
+
+// Pulls every output buffer; checks PTS n = n / fps exactly and contiguous durations.
+static guint check_output(GstHarness *h, int fps_n, int fps_d, bool *timing_ok) {
+  guint n = 0;
+  *timing_ok = true;
+  while (GstBuffer *b = gst_harness_try_pull(h)) {
+    const GstClockTime want = gst_util_uint64_scale(n, GST_SECOND * guint64(fps_d), guint64(fps_n));
+    const GstClockTime next = gst_util_uint64_scale(n + 1, GST_SECOND * guint64(fps_d), guint64(fps_n));
+    if (GST_BUFFER_PTS(b) != want || GST_BUFFER_DURATION(b) != next - want) *timing_ok = false;
+    gst_buffer_unref(b);
+    ++n;
+  }
+  return n;
+}
+
+TEST(exact_frame_count_and_timestamps_for_any_buffer_size) {
+  for (int fps : {25, 30}) {
+    for (long size : {1L, 160L, 640L, 1024L, 4096L, 0L}) {
+      const double seconds = size == 1 ? 2.0 : 4.0;
+      GstHarness *h = make("video/x-raw,format=RGB,framerate=" + std::to_string(fps) + "/1");
+      push_audio(h, seconds, 16000, size);
+      bool timing;
+      const guint n = check_output(h, fps, 1, &timing);
+      if (n != guint(seconds * fps) || !timing)
+        std::printf("  fps %d, buffers of %ld: %u frames (want %d), timing %s\n", fps, size, n, int(seconds * fps),
+                    timing ? "ok" : "wrong");
+      CHECK(n == guint(seconds * fps));
+      CHECK(timing);
+      gst_harness_teardown(h);
+    }
+  }
+}
+
+TEST(caps_for_each_format_and_a_forced_size) {
+  for (const char *f : {"RGB", "BGR", "RGBx", "BGRx", "RGBA", "BGRA", "I420"}) {
+    GstHarness *h = make(std::string("video/x-raw,format=") + f);
+    push_audio(h, 0.2, 16000, 800);
+    GstBuffer *b = gst_harness_pull(h);
+    GstCaps *caps = gst_pad_get_current_caps(h->sinkpad);
+    GstVideoInfo vi;
+    CHECK(caps && gst_video_info_from_caps(&vi, caps));
+    CHECK(std::string(gst_video_format_to_string(GST_VIDEO_INFO_FORMAT(&vi))) == f);
+    CHECK(GST_VIDEO_INFO_WIDTH(&vi) == 320 && GST_VIDEO_INFO_HEIGHT(&vi) == 320);  // the model's size
+    CHECK(GST_VIDEO_INFO_FPS_N(&vi) == 25 && GST_VIDEO_INFO_FPS_D(&vi) == 1);
+    CHECK(gst_buffer_get_size(b) == GST_VIDEO_INFO_SIZE(&vi));
+    gst_caps_unref(caps);
+    gst_buffer_unref(b);
+    gst_harness_teardown(h);
+  }
+  GstHarness *h = make("video/x-raw,format=BGRx,width=640,height=480,framerate=30000/1001");
+  push_audio(h, 1.0, 16000, 512);
+  GstCaps *caps = gst_pad_get_current_caps(h->sinkpad);
+  GstVideoInfo vi;
+  gst_video_info_from_caps(&vi, caps);
+  CHECK(GST_VIDEO_INFO_WIDTH(&vi) == 640 && GST_VIDEO_INFO_HEIGHT(&vi) == 480);
+  bool timing;
+  CHECK(check_output(h, 30000, 1001, &timing) == 30);  // ceil(1.0 s * 29.97)
+  CHECK(timing);
+  gst_caps_unref(caps);
+  gst_harness_teardown(h);
+}
+
+TEST(stereo_s16_input_and_other_rates) {
+  GstHarness *h = make("video/x-raw,format=RGB", 44100, 2, "S16LE");
+  const long n = 44100;
+  GstBuffer *b = gst_buffer_new_allocate(nullptr, size_t(n) * 4, nullptr);
+  GstMapInfo mi;
+  gst_buffer_map(b, &mi, GST_MAP_WRITE);
+  int16_t *s = reinterpret_cast<int16_t *>(mi.data);
+  for (long i = 0; i < n; ++i) s[2 * i] = s[2 * i + 1] = int16_t(20000 * sample(i, 44100));
+  gst_buffer_unmap(b, &mi);
+  GST_BUFFER_PTS(b) = 0;
+  CHECK(gst_harness_push(h, b) == GST_FLOW_OK);
+  gst_harness_push_event(h, gst_event_new_eos());
+  bool timing;
+  CHECK(check_output(h, 25, 1, &timing) == 25);
+  CHECK(timing);
+  gst_harness_teardown(h);
+}
+
+TEST(meta_carries_landmarks_and_clusters) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  push_audio(h, 0.5, 16000, 1600);
+  GstBuffer *b = gst_harness_pull(h);
+  GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+  CHECK(m != nullptr);
+  if (m) {
+    CHECK(m->n_points == 68 && m->n_nodes == 2 && m->frame == 0);
+    CHECK(m->landmarks[2 * 36] > 0 && m->landmarks[2 * 36] < 320 && m->landmarks[2 * 45] > m->landmarks[2 * 36]);
+    CHECK(m->cluster[0] >= 0 && m->cluster[1] >= 0);
+  }
+  gst_buffer_unref(b);
+  gst_harness_teardown(h);
+}
+
+TEST(flush_and_new_segment_restart_the_stream) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  for (int i = 0; i < 10; ++i) gst_harness_push(h, audio_buffer(i * 1600, 1600, 16000));
+  while (GstBuffer *b = gst_harness_try_pull(h)) gst_buffer_unref(b);
+  gst_harness_push_event(h, gst_event_new_flush_start());
+  gst_harness_push_event(h, gst_event_new_flush_stop(TRUE));
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  seg.start = seg.time = 10 * GST_SECOND;
+  gst_harness_push_event(h, gst_event_new_segment(&seg));
+  // One second of audio starting at 10 s.
+  for (int i = 0; i < 10; ++i) {
+    GstBuffer *b = audio_buffer(i * 1600, 1600, 16000);
+    GST_BUFFER_PTS(b) += 10 * GST_SECOND;
+    gst_harness_push(h, b);
+  }
+  gst_harness_push_event(h, gst_event_new_eos());
+  guint n = 0;
+  bool ok = true;
+  while (GstBuffer *b = gst_harness_try_pull(h)) {
+    if (GST_BUFFER_PTS(b) != 10 * GST_SECOND + gst_util_uint64_scale(n, GST_SECOND, 25)) ok = false;
+    GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+    if (!m || m->frame != n) ok = false;
+    gst_buffer_unref(b);
+    ++n;
+  }
+  CHECK(n == 25);
+  CHECK(ok);
+  gst_harness_teardown(h);
+}
+
+TEST(gaps_and_discontinuities_give_a_closed_mouth) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  gst_harness_push(h, audio_buffer(0, 8000, 16000));  // 0.5 s of sound
+  gst_harness_push_event(h, gst_event_new_gap(GST_SECOND / 2, GST_SECOND));  // 1 s gap
+  GstBuffer *b = audio_buffer(24000, 8000, 16000);  // sound again at 1.5 s, after a hole
+  GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+  gst_harness_push(h, b);
+  GstBuffer *c = audio_buffer(48000, 8000, 16000);  // a discontinuity: 1 s hole at 2.0 s
+  GST_BUFFER_FLAG_SET(c, GST_BUFFER_FLAG_DISCONT);
+  gst_harness_push(h, c);
+  gst_harness_push_event(h, gst_event_new_eos());
+  guint n = 0, closed_in_gap = 0, gap_frames = 0;
+  bool timing = true;
+  while (GstBuffer *o = gst_harness_try_pull(h)) {
+    if (GST_BUFFER_PTS(o) != gst_util_uint64_scale(n, GST_SECOND, 25)) timing = false;
+    const double t = double(n) / 25;
+    GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(o);
+    const bool in_gap = (t > 0.75 && t < 1.3) || (t > 2.25 && t < 2.8);
+    if (in_gap) { ++gap_frames; if (m && m->openness < 0.03f) ++closed_in_gap; }
+    gst_buffer_unref(o);
+    ++n;
+  }
+  CHECK(n == 88);  // 3.5 s
+  CHECK(timing);
+  CHECK(gap_frames > 20 && closed_in_gap == gap_frames);
+  gst_harness_teardown(h);
+}
+
+TEST(latency_is_reported) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  gst_harness_push(h, audio_buffer(0, 1600, 16000));
+  guint64 lat = 0;
+  GstElement *e = gst_harness_find_element(h, "speechface");
+  g_object_get(e, "latency", &lat, nullptr);
+  gst_object_unref(e);
+  std::printf("  element latency %.1f ms\n", double(lat) / GST_MSECOND);
+  CHECK(lat > 20 * GST_MSECOND && lat < 200 * GST_MSECOND);
+  GstQuery *q = gst_query_new_latency();
+  CHECK(gst_pad_peer_query(h->sinkpad, q));
+  gboolean live;
+  GstClockTime min, max;
+  gst_query_parse_latency(q, &live, &min, &max);
+  CHECK(min >= lat);
+  gst_query_unref(q);
+  gst_harness_teardown(h);
+}
+
+TEST(nan_input_is_sanitised) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  for (int i = 0; i < 10; ++i) gst_harness_push(h, audio_buffer(i * 1600, 1600, 16000, true));
+  gst_harness_push_event(h, gst_event_new_eos());
+  guint n = 0;
+  bool finite = true;
+  while (GstBuffer *b = gst_harness_try_pull(h)) {
+    GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+    for (guint k = 0; m && k < 2 * m->n_points; ++k) finite = finite && std::isfinite(m->landmarks[k]);
+    gst_buffer_unref(b);
+    ++n;
+  }
+  CHECK(n == 25 && finite);
+  gst_harness_teardown(h);
+}
+
+static std::string error_for(const std::string &model) {
+  GstElement *e = gst_element_factory_make("speechface", nullptr);
+  g_object_set(e, "model", model.c_str(), nullptr);
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  const GstStateChangeReturn r = gst_element_set_state(e, GST_STATE_READY);
+  std::string msg;
+  if (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
+    GError *err = nullptr;
+    gchar *dbg = nullptr;
+    gst_message_parse_error(m, &err, &dbg);
+    msg = std::string(err->message) + " | " + (dbg ? dbg : "");
+    g_clear_error(&err);
+    g_free(dbg);
+    gst_message_unref(m);
+  }
+  gst_element_set_state(e, GST_STATE_NULL);
+  gst_element_set_bus(e, nullptr);
+  gst_object_unref(bus);
+  gst_object_unref(e);
+  return r == GST_STATE_CHANGE_FAILURE ? msg : "no failure";
+}
+
+TEST(bad_models_post_an_error_naming_the_file) {
+  std::string m = error_for("/nonexistent/model.sfm");
+  CHECK(m.find("/nonexistent/model.sfm") != std::string::npos && m.find("cannot open") != std::string::npos);
+  const std::string cut = "test-element-cut.sfm";
+  {
+    FILE *in = std::fopen(g_model.c_str(), "rb");
+    FILE *out = std::fopen(cut.c_str(), "wb");
+    std::vector<char> buf(100000);
+    const size_t n = std::fread(buf.data(), 1, buf.size(), in);
+    std::fwrite(buf.data(), 1, n, out);
+    std::fclose(in);
+    std::fclose(out);
+  }
+  m = error_for(cut);
+  CHECK(m.find(cut) != std::string::npos && m.find("truncated") != std::string::npos);
+  std::remove(cut.c_str());
+}
+
+TEST(two_instances_in_parallel_share_the_model) {
+  std::vector<guint> counts(2, 0);
+  std::vector<std::thread> th;
+  for (int t = 0; t < 2; ++t)
+    th.emplace_back([&, t] {
+      GstHarness *h = make("video/x-raw,format=RGBx");
+      for (int i = 0; i < 20; ++i) gst_harness_push(h, audio_buffer(i * 800, 800, 16000));
+      gst_harness_push_event(h, gst_event_new_eos());
+      while (GstBuffer *b = gst_harness_try_pull(h)) { gst_buffer_unref(b); ++counts[size_t(t)]; }
+      gst_harness_teardown(h);
+    });
+  for (auto &t : th) t.join();
+  CHECK(counts[0] == 25 && counts[1] == 25);
+}
+
+TEST(state_changes_null_playing_loop) {
+  GstElement *pipe = gst_parse_launch(("audiotestsrc num-buffers=5 ! speechface model=" + g_model + " ! fakesink").c_str(), nullptr);
+  bool ok = pipe != nullptr;
+  for (int i = 0; i < 20 && ok; ++i) {
+    ok = gst_element_set_state(pipe, GST_STATE_PLAYING) != GST_STATE_CHANGE_FAILURE;
+    gst_element_get_state(pipe, nullptr, nullptr, GST_CLOCK_TIME_NONE);
+    ok = ok && gst_element_set_state(pipe, GST_STATE_NULL) == GST_STATE_CHANGE_SUCCESS;
+  }
+  CHECK(ok);
+  if (pipe) gst_object_unref(pipe);
+}
+
+int main(int argc, char **argv) {
+  gst_init(&argc, &argv);
+  const char *m = g_getenv("SPEECHFACE_MODEL");
+  if (!m) { std::printf("SPEECHFACE_MODEL must name the model to test with\n"); return 1; }
+  g_model = m;
+  if (!gst_element_factory_find("speechface")) { std::printf("the speechface element is not on GST_PLUGIN_PATH\n"); return 1; }
+  const int r = check::run_all();
+  gst_deinit();
+  return r;
+}
