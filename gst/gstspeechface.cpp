@@ -50,6 +50,9 @@ enum {
   PROP_CLAMP_SD,
   PROP_FEATHER,
   PROP_INTENSITY_MATCH,
+  PROP_GATE_DB,
+  PROP_NOISE_MARGIN_DB,
+  PROP_NORMALISATION,
   PROP_LATENCY,
 };
 
@@ -60,6 +63,8 @@ enum {
 #define DEFAULT_CLAMP_SD 3.0
 #define DEFAULT_FEATHER TRUE
 #define DEFAULT_INTENSITY_MATCH TRUE
+#define DEFAULT_GATE_DB -1.0
+#define DEFAULT_NOISE_MARGIN_DB -1.0
 
 #define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA, I420 }"
 
@@ -134,6 +139,7 @@ struct _GstSpeechface {
   gdouble clamp_sd;
   gboolean feather;
   gboolean intensity_match;
+  gdouble gate_db, noise_margin_db;
   gint smoothing_applied;
   State *state;
 };
@@ -234,6 +240,8 @@ static void gst_speechface_set_property(GObject *object, guint id, const GValue 
     case PROP_CLAMP_SD: self->clamp_sd = g_value_get_double(value); break;
     case PROP_FEATHER: self->feather = g_value_get_boolean(value); break;
     case PROP_INTENSITY_MATCH: self->intensity_match = g_value_get_boolean(value); break;
+    case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
+    case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -250,6 +258,12 @@ static void gst_speechface_get_property(GObject *object, guint id, GValue *value
     case PROP_CLAMP_SD: g_value_set_double(value, self->clamp_sd); break;
     case PROP_FEATHER: g_value_set_boolean(value, self->feather); break;
     case PROP_INTENSITY_MATCH: g_value_set_boolean(value, self->intensity_match); break;
+    case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
+    case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
+    case PROP_NORMALISATION:
+      g_value_set_string(value, self->state && self->state->model
+                                    ? to_string(self->state->model->speech.features.norm) : nullptr);
+      break;
     case PROP_LATENCY: {
       guint64 lat = 0;
       if (self->state && self->state->syn)
@@ -311,6 +325,24 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
                            "Match the mouth patch's mean and variance to the face (section 5)",
                            DEFAULT_INTENSITY_MATCH, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   g_object_class_install_property(
+      gobject_class, PROP_GATE_DB,
+      g_param_spec_double("gate-db", "Silence gate",
+                          "Frames this many dB below the running speech peak count as silence (mouth closed); "
+                          "-1 = the model's setting, 0 = no gate (the paper). Lower it if noise opens the mouth",
+                          -1.0, 120.0, DEFAULT_GATE_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_NOISE_MARGIN_DB,
+      g_param_spec_double("noise-margin-db", "Noise margin",
+                          "Frames within this many dB of the noise floor count as silence; -1 = the model's setting. "
+                          "Raise it for noisy input",
+                          -1.0, 60.0, DEFAULT_NOISE_MARGIN_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_NORMALISATION,
+      g_param_spec_string("normalisation", "Feature normalisation",
+                          "Speech feature normalisation the model was trained with (\"none\" = the paper, "
+                          "\"cmvn\"); fixed by the model, chosen at training (known from READY)",
+                          nullptr, GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
+  g_object_class_install_property(
       gobject_class, PROP_LATENCY,
       g_param_spec_uint64("latency", "Latency", "Algorithmic latency in nanoseconds (known once caps are set)", 0,
                           G_MAXUINT64, 0, GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
@@ -341,6 +373,8 @@ static void gst_speechface_init(GstSpeechface *self) {
   self->clamp_sd = DEFAULT_CLAMP_SD;
   self->feather = DEFAULT_FEATHER;
   self->intensity_match = DEFAULT_INTENSITY_MATCH;
+  self->gate_db = DEFAULT_GATE_DB;
+  self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
   self->smoothing_applied = -1;
   self->state = nullptr;
 }
@@ -382,6 +416,8 @@ static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
   o.clamp_sd = self->clamp_sd;
   o.feather = self->feather;
   o.intensity_match = self->intensity_match;
+  o.gate_db = self->gate_db;
+  o.noise_margin_db = self->noise_margin_db;
   self->smoothing_applied = self->smoothing;
   GST_OBJECT_UNLOCK(self);
   o.width = GST_VIDEO_INFO_WIDTH(&vi);

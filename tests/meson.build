@@ -51,7 +51,6 @@ if gst_dep.found()
     dependencies : [gst_dep, gstcheck_dep, gstvideo_dep, gstaudio_dep])
   element_env = environment()
   element_env.set('GST_PLUGIN_PATH', meson.project_build_root() / 'gst')
-  element_env.set('GST_PLUGIN_SYSTEM_PATH_1_0', '')
   element_env.set('GST_REGISTRY_1_0', meson.current_build_dir() / 'test-registry.bin')
   element_env.set('SPEECHFACE_MODEL', default_model.full_path())
   test('element', test_element, env : element_env, depends : [gstspeechface, default_model],

@@ -303,6 +303,64 @@ TEST(two_instances_in_parallel_share_the_model) {
   CHECK(counts[0] == 25 && counts[1] == 25);
 }
 
+TEST(properties_round_trip_and_report_the_model) {
+  GstElement *e = gst_element_factory_make("speechface", nullptr);
+  CHECK(e != nullptr);
+  if (!e) return;
+  g_object_set(e, "model", g_model.c_str(), "gate-db", 20.0, "noise-margin-db", 9.0, "smoothing", 3, nullptr);
+  gdouble gate = 0, margin = 0;
+  gint smoothing = 0;
+  gchar *norm = nullptr;
+  g_object_get(e, "gate-db", &gate, "noise-margin-db", &margin, "smoothing", &smoothing, "normalisation", &norm,
+               nullptr);
+  CHECK(gate == 20.0 && margin == 9.0 && smoothing == 3);
+  CHECK(norm == nullptr);  // unknown before the model is loaded
+  CHECK(gst_element_set_state(e, GST_STATE_READY) == GST_STATE_CHANGE_SUCCESS);
+  g_object_get(e, "normalisation", &norm, nullptr);
+  CHECK(norm && std::string(norm) == "none");  // the default model is trained without CMVN
+  g_free(norm);
+  gst_element_set_state(e, GST_STATE_NULL);
+  gst_object_unref(e);
+}
+
+TEST(the_gate_property_reaches_the_synthesiser) {
+  // Steady noise at -30 dBFS: closed mouth with the model's gate, moving with the gate off.
+  auto closed_fraction = [](double gate) {
+    GstHarness *h = make("video/x-raw,format=RGB");
+    GstElement *e = gst_harness_find_element(h, "speechface");
+    gst_element_set_state(e, GST_STATE_NULL);
+    g_object_set(e, "gate-db", gate, nullptr);
+    gst_element_set_state(e, GST_STATE_PLAYING);
+    gst_object_unref(e);
+    gst_harness_set_src_caps_str(h, "audio/x-raw,format=F32LE,rate=16000,channels=1,layout=interleaved");
+    guint32 seed = 99;
+    for (int i = 0; i < 40; ++i) {
+      GstBuffer *b = gst_buffer_new_allocate(nullptr, 1600 * sizeof(float), nullptr);
+      GstMapInfo mi;
+      gst_buffer_map(b, &mi, GST_MAP_WRITE);
+      float *f = reinterpret_cast<float *>(mi.data);
+      for (int k = 0; k < 1600; ++k) { seed = seed * 1103515245u + 12345u; f[k] = 0.055f * (float((seed >> 8) & 0xffff) / 32768.0f - 1.0f); }
+      gst_buffer_unmap(b, &mi);
+      GST_BUFFER_PTS(b) = GstClockTime(i) * GST_SECOND / 10;
+      GST_BUFFER_DURATION(b) = GST_SECOND / 10;
+      gst_harness_push(h, b);
+    }
+    gst_harness_push_event(h, gst_event_new_eos());
+    int n = 0, closed = 0;
+    while (GstBuffer *b = gst_harness_try_pull(h)) {
+      if (GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b)) closed += m->openness < 0.03f;
+      gst_buffer_unref(b);
+      ++n;
+    }
+    gst_harness_teardown(h);
+    return n ? double(closed) / n : -1.0;
+  };
+  const double gated = closed_fraction(-1.0), off = closed_fraction(0.0);
+  std::printf("  closed fraction in noise: model's gate %.2f, gate-db=0 %.2f\n", gated, off);
+  CHECK(gated >= 0.9);
+  CHECK(off >= 0 && off < gated);
+}
+
 TEST(state_changes_null_playing_loop) {
   GstElement *pipe = gst_parse_launch(("audiotestsrc num-buffers=5 ! speechface model=" + g_model + " ! fakesink").c_str(), nullptr);
   bool ok = pipe != nullptr;
@@ -320,7 +378,16 @@ int main(int argc, char **argv) {
   const char *m = g_getenv("SPEECHFACE_MODEL");
   if (!m) { std::printf("SPEECHFACE_MODEL must name the model to test with\n"); return 1; }
   g_model = m;
-  if (!gst_element_factory_find("speechface")) { std::printf("the speechface element is not on GST_PLUGIN_PATH\n"); return 1; }
+  GstElementFactory *f = gst_element_factory_find("speechface");
+  if (!f) { std::printf("the speechface element is not on GST_PLUGIN_PATH\n"); return 1; }
+  // The element under test must be the build tree's, not an installed one.
+  GstPlugin *plugin = gst_plugin_feature_get_plugin(GST_PLUGIN_FEATURE(f));
+  const char *dir = g_getenv("GST_PLUGIN_PATH");
+  const bool ours = plugin && dir && g_str_has_prefix(gst_plugin_get_filename(plugin), dir);
+  std::printf("element from %s\n", plugin ? gst_plugin_get_filename(plugin) : "?");
+  if (plugin) gst_object_unref(plugin);
+  gst_object_unref(f);
+  if (!ours) { std::printf("the speechface element is not the one in GST_PLUGIN_PATH\n"); return 1; }
   const int r = check::run_all();
   gst_deinit();
   return r;

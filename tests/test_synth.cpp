@@ -147,6 +147,38 @@ TEST(silence_gives_a_closed_mouth) {
   CHECK(closed == 50);
 }
 
+static int closed_frames(const Run &r) {
+  const LandmarkScheme &sch = ibug68();
+  int closed = 0;
+  for (auto &l : r.landmarks) {
+    double gap = 0;
+    for (auto &p : sch.inner_lip_pairs) gap += std::abs(l[2 * p.second + 1] - l[2 * p.first + 1]);
+    const double eye = std::hypot(l[2 * 36] - l[2 * 45], l[2 * 36 + 1] - l[2 * 45 + 1]);
+    if (gap / 3 / eye < 0.03) ++closed;
+  }
+  return closed;
+}
+
+TEST(the_silence_gate_can_be_overridden) {
+  // Steady noise at -30 dBFS: the model's gate (noise floor test) keeps the
+  // mouth closed; with the gate off (gate_db = 0, the paper) the noise drives it.
+  std::vector<float> noise(16000 * 4);
+  Rng rng(7);
+  for (float &v : noise) v = float(0.0316 * 1.732 * (2 * rng.uniform() - 1));
+  Synthesizer gated(tiny_model(), SynthOptions{}, 16000);
+  SynthOptions off;
+  off.gate_db = 0;
+  Synthesizer open(tiny_model(), off, 16000);
+  const int c_gated = closed_frames(run(gated, noise, 1600, false));
+  const int c_open = closed_frames(run(open, noise, 1600, false));
+  std::printf("    closed frames in 100 of noise: model's gate %d, gate off %d\n", c_gated, c_open);
+  CHECK(c_gated >= 90);
+  CHECK(c_open < c_gated);
+  SynthOptions bad;
+  bad.gate_db = 500;
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "gate_db");
+}
+
 TEST(output_layouts_agree) {
   const auto &c = speech();
   std::vector<float> x(c.audio.begin(), c.audio.begin() + 30000);

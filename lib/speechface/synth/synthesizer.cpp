@@ -17,6 +17,8 @@ std::string SynthOptions::to_string() const {
     << " selection=" << (selection == Selection::Hard ? "hard" : "soft") << " soft_temperature=" << soft_temperature
     << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
     << " mouth_node=" << mouth_node;
+  if (gate_db >= 0) o << " gate_db=" << gate_db;
+  if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
   return o.str();
 }
 
@@ -63,7 +65,12 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   set_smoothing(opt_.smoothing);
   const double fps = double(fps_n_) / fps_d_;
   ff_ = std::make_unique<FrameFeatures>(m.speech.features.mfcc, rate_, fps_n_, fps_d_);
-  sp_ = std::make_unique<SpeechPipeline>(m.speech.features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
+  if (!(opt_.gate_db <= 120) || !(opt_.noise_margin_db <= 60))
+    throw Error("gate_db must be <= 120 and noise_margin_db <= 60");
+  FeatureOptions features = m.speech.features;
+  if (opt_.gate_db >= 0) features.gate_db = opt_.gate_db;
+  if (opt_.noise_margin_db >= 0) features.noise_margin_db = opt_.noise_margin_db;
+  sp_ = std::make_unique<SpeechPipeline>(features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));
   a_.resize(size_t(m.speech.input_dim()));

@@ -38,6 +38,12 @@ struct SynthOptions {
   bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
   bool intensity_match = true;    // mean/variance matching of the mouth patch (section 5)
   bool mouth_node = true;         // false: render the root node only
+  // Silence gate overrides (docs/how-it-works.md); negative = the model's own
+  // setting. Lower gate_db / raise noise_margin_db when background noise opens
+  // the mouth; the reverse when quiet speech is lost. gate_db = 0 turns the
+  // gate off altogether (the paper).
+  double gate_db = -1.0;
+  double noise_margin_db = -1.0;
   int width = 0, height = 0;      // output size; 0 = the model's frame size
   int channels = 3;               // 3 = RGB/BGR, 4 = RGBx/BGRx/RGBA/BGRA
   bool bgr = false;
