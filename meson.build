@@ -25,3 +25,11 @@ if gst_dep.found()
 endif
 subdir('models')
 subdir('tests')
+
+# `meson devenv -C build`: the build tree's element, tools and default model.
+devenv = environment()
+if gst_dep.found()
+  devenv.prepend('GST_PLUGIN_PATH', meson.project_build_root() / 'gst')
+  devenv.prepend('PATH', meson.project_build_root() / 'tools')
+endif
+meson.add_devenv(devenv)

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <functional>
 #include <string>
@@ -21,8 +22,18 @@ inline std::vector<std::pair<std::string, std::function<void()>>> &tests() {
 struct Register {
   Register(const char *name, std::function<void()> f) { tests().emplace_back(name, std::move(f)); }
 };
+// CHECK_ONLY=name,name runs only the tests named (e.g. under valgrind).
+inline bool selected(const std::string &name) {
+  const char *only = std::getenv("CHECK_ONLY");
+  if (!only || !*only) return true;
+  const std::string list = std::string(",") + only + ",";
+  return list.find("," + name + ",") != std::string::npos;
+}
 inline int run_all() {
+  int ran = 0;
   for (auto &t : tests()) {
+    if (!selected(t.first)) continue;
+    ++ran;
     const int before = failed();
     try {
       t.second();
@@ -31,6 +42,10 @@ inline int run_all() {
       ++failed();
     }
     std::printf("%s %s\n", failed() == before ? "ok  " : "FAIL", t.first.c_str());
+  }
+  if (ran == 0) {
+    std::printf("CHECK_ONLY selects no test\n");
+    return 1;
   }
   std::printf("%d passed, %d failed\n", passed(), failed());
   return failed() ? 1 : 0;

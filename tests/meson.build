@@ -55,4 +55,29 @@ if gst_dep.found()
   element_env.set('SPEECHFACE_MODEL', default_model.full_path())
   test('element', test_element, env : element_env, depends : [gstspeechface, default_model],
     suite : 'element', timeout : 300)
+  if espeak_dep.found()
+    test_pipelines = executable('test-pipelines', 'test_pipelines.cpp', '../gst/gstspeechfacemeta.cpp',
+      dependencies : [corpus_dep, gst_dep, gstvideo_dep])
+    test('pipelines', test_pipelines, env : element_env, depends : [gstspeechface, default_model],
+      suite : 'element', timeout : 300, is_parallel : false)
+  endif
+  # Leaks and memory errors in the element: the tests that create and destroy
+  # state (state changes, errors, flushes, threads) under valgrind memcheck.
+  valgrind = find_program('valgrind', required : false)
+  if valgrind.found()
+    memcheck_env = element_env
+    memcheck_env.set('G_SLICE', 'always-malloc')
+    memcheck_env.set('CHECK_ONLY', ','.join(['state_changes_null_playing_loop',
+      'bad_models_post_an_error_naming_the_file', 'flush_and_new_segment_restart_the_stream',
+      'two_instances_in_parallel_share_the_model', 'properties_round_trip_and_report_the_model',
+      'meta_carries_landmarks_and_clusters']))
+    test('element-memcheck', valgrind,
+      args : ['--leak-check=full', '--errors-for-leak-kinds=definite', '--error-exitcode=1', '--num-callers=30',
+              test_element],
+      env : memcheck_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 900)
+  endif
+  test('readme-pipelines', find_program('bash'),
+    args : [files('readme_pipelines.sh'), files('../README.md'), default_model.full_path()],
+    env : element_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 300,
+    is_parallel : false)
 endif

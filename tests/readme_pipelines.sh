@@ -1,0 +1,41 @@
+#!/bin/bash
+# Runs the README's gst-launch-1.0 pipelines (the blocks after
+# <!-- pipeline: NAME -->) as a user would, in a scratch directory with the
+# files they name: speech.wav (a LibriVox reading), dub.mp4 (a clip with an
+# audio track: the offline pipeline's output) and speaker.sfm (the default
+# model). The live pipeline runs for 4 s and is stopped with Ctrl-C (SIGINT,
+# -e turns it into EOS); with no display, autovideosink becomes fakesink.
+# Usage: readme_pipelines.sh README.md MODEL
+set -euo pipefail
+readme=$(realpath "$1"); model=$(realpath "$2")
+dir=$(mktemp -d); trap 'rm -rf "$dir"' EXIT; cd "$dir"
+cp /usr/share/pocketsphinx/test/data/librivox/sense_and_sensibility_01_austen_64kb-0880.wav speech.wav
+cp "$model" speaker.sfm
+block() {  # the pipeline after <!-- pipeline: $1 -->, continuation lines joined
+  awk -v n="$1" '$0 ~ "<!-- pipeline: " n " -->" {f=1; next} f && /^```sh/ {g=1; next} g && /^```/ {exit} g {print}' "$readme" |
+    sed -e 's/\\$//' | tr '\n' ' '
+}
+pass=0; fail=0
+check() { if "$@"; then pass=$((pass+1)); else fail=$((fail+1)); echo "FAIL: $*"; fi; }
+for name in offline live resync; do
+  cmd=$(block "$name")
+  if [ -z "$cmd" ]; then echo "README has no pipeline '$name'"; fail=$((fail+1)); continue; fi
+  [ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ] || cmd=${cmd//autovideosink/fakesink}
+  echo "+ $cmd"
+  if [ "$name" = live ]; then
+    start=$(date +%s.%N)
+    set +e; timeout --preserve-status -s INT -k 10 4 bash -c "$cmd" > "$name.log" 2>&1; rc=$?; set -e
+    end=$(date +%s.%N)
+    check [ "$rc" = 0 ]
+    # it ran for the 4 s until stopped (a live source does not end by itself)
+    check awk -v a="$start" -v b="$end" 'BEGIN { exit !(b - a >= 3.5) }'
+  else
+    set +e; bash -c "$cmd" > "$name.log" 2>&1; rc=$?; set -e
+    check [ "$rc" = 0 ]
+  fi
+  if grep -q "ERROR" "$name.log"; then cat "$name.log"; fail=$((fail+1)); fi
+  [ "$name" = offline ] && { check [ -s face.mp4 ]; cp face.mp4 dub.mp4; }
+  [ "$name" = resync ] && check [ -s resynced.mp4 ]
+done
+echo "$pass passed, $fail failed"
+[ "$fail" = 0 ]

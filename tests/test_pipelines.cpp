@@ -1,0 +1,361 @@
+// The speechface element in whole pipelines, the three ways people use it:
+//  - offline transcoding: WAV -> speechface -> H.264 MP4 with the audio muxed in;
+//  - broadcast chain: a live source -> speechface -> a sink with sync=true, in
+//    real time, no drops, no growing queue; and, with a downstream too slow
+//    for real time, QoS drops frames rather than the chain falling behind;
+//  - lip re-synching: new speech drives the trained speaker; the muxed video
+//    and audio start together and the mouth follows the speech at lag 0.
+// Speech is the virtual speaker's held-out sentences in a voice the model
+// never heard, so the true mouth openness of every frame is known.
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "../gst/gstspeechfacemeta.h"
+#include "check.h"
+#include "speechface/corpus/corpus.h"
+
+using namespace speechface;
+
+namespace {
+
+std::string g_dir;  // scratch directory
+
+struct Speech {
+  std::string wav;
+  double seconds = 0;
+  std::vector<double> truth;  // true mouth openness per 25 fps frame
+};
+
+double openness(const Eigen::VectorXd &s, const LandmarkScheme &sch) {
+  double g = 0;
+  for (auto &p : sch.inner_lip_pairs) g += std::abs(s(2 * p.second + 1) - s(2 * p.first + 1));
+  const double ex = s(2 * sch.eye_outer_left) - s(2 * sch.eye_outer_right);
+  const double ey = s(2 * sch.eye_outer_left + 1) - s(2 * sch.eye_outer_right + 1);
+  return g / sch.inner_lip_pairs.size() / std::sqrt(ex * ex + ey * ey);
+}
+
+const Speech &speech() {
+  static const Speech sp = [] {
+    corpus::CorpusOptions o;
+    o.voice = "en-us+f3";  // never heard in training
+    o.sentences = {corpus::heldout_sentences()[0], corpus::heldout_sentences()[1]};
+    const corpus::Corpus c = corpus::make_corpus(o);
+    Speech s;
+    s.wav = g_dir + "/speech.wav";
+    corpus::write_wav(s.wav, c.audio, c.sample_rate);
+    s.seconds = c.duration();
+    for (auto &shape : c.shapes) s.truth.push_back(openness(shape, ibug68()));
+    return s;
+  }();
+  return sp;
+}
+
+double pearson(const std::vector<double> &a, const std::vector<double> &b, int lag) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  int n = 0;
+  for (int i = 0; i < int(a.size()); ++i) {
+    const int j = i + lag;
+    if (j < 0 || j >= int(b.size())) continue;
+    sa += a[size_t(i)]; sb += b[size_t(j)]; saa += a[size_t(i)] * a[size_t(i)]; sbb += b[size_t(j)] * b[size_t(j)];
+    sab += a[size_t(i)] * b[size_t(j)];
+    ++n;
+  }
+  if (n < 3) return 0;
+  const double cov = sab / n - sa / n * sb / n, va = saa / n - sa / n * sa / n, vb = sbb / n - sb / n * sb / n;
+  return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
+}
+
+struct RunResult {
+  std::string error;  // empty: reached EOS
+  double wall_s = 0;
+  int qos_messages = 0;
+};
+
+// Runs a pipeline to EOS (or error, or timeout).
+RunResult run(GstElement *pipe, double timeout_s) {
+  RunResult r;
+  GstBus *bus = gst_element_get_bus(pipe);
+  const auto t0 = std::chrono::steady_clock::now();
+  if (gst_element_set_state(pipe, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) r.error = "cannot go to PLAYING";
+  while (r.error.empty()) {
+    GstMessage *m = gst_bus_timed_pop_filtered(
+        bus, GstClockTime(timeout_s * GST_SECOND),
+        GstMessageType(GST_MESSAGE_EOS | GST_MESSAGE_ERROR | GST_MESSAGE_QOS));
+    if (!m) { r.error = "timeout"; break; }
+    if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_QOS) { ++r.qos_messages; gst_message_unref(m); continue; }
+    if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
+      GError *e = nullptr;
+      gst_message_parse_error(m, &e, nullptr);
+      r.error = e ? e->message : "error";
+      g_clear_error(&e);
+    }
+    gst_message_unref(m);
+    break;
+  }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(bus);
+  if (!r.error.empty()) std::printf("  pipeline: %s\n", r.error.c_str());
+  return r;
+}
+
+GstElement *parse(const std::string &desc) {
+  GError *e = nullptr;
+  GstElement *p = gst_parse_launch(desc.c_str(), &e);
+  if (e) {
+    std::printf("  cannot build '%s': %s\n", desc.c_str(), e->message);
+    g_clear_error(&e);
+    if (p) gst_object_unref(p);
+    return nullptr;
+  }
+  return p;
+}
+
+// What the element produced: PTS and meta openness of every frame.
+struct Frames {
+  std::mutex mu;
+  std::vector<GstClockTime> pts;
+  std::vector<double> open;
+  std::vector<guint> queue_level;  // the queue's fill at each frame
+  GstElement *queue = nullptr;
+};
+
+GstPadProbeReturn on_frame(GstPad *, GstPadProbeInfo *info, gpointer data) {
+  auto *f = static_cast<Frames *>(data);
+  GstBuffer *b = GST_PAD_PROBE_INFO_BUFFER(info);
+  std::lock_guard<std::mutex> lock(f->mu);
+  f->pts.push_back(GST_BUFFER_PTS(b));
+  const GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+  f->open.push_back(m ? m->openness : -1.0);
+  if (f->queue) {
+    guint level = 0;
+    g_object_get(f->queue, "current-level-buffers", &level, nullptr);
+    f->queue_level.push_back(level);
+  }
+  return GST_PAD_PROBE_OK;
+}
+
+void probe(GstElement *pipe, const char *name, Frames *f) {
+  GstElement *e = gst_bin_get_by_name(GST_BIN(pipe), name);
+  GstPad *pad = gst_element_get_static_pad(e, "src");
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, on_frame, f, nullptr);
+  gst_object_unref(pad);
+  gst_object_unref(e);
+}
+
+// What a demuxed MP4 holds: caps, first PTS and buffer count per stream.
+struct Track {
+  std::string caps;
+  GstClockTime first = GST_CLOCK_TIME_NONE, last_end = 0;
+  int buffers = 0;
+};
+
+GstPadProbeReturn on_track(GstPad *pad, GstPadProbeInfo *info, gpointer data) {
+  auto *t = static_cast<Track *>(data);
+  GstBuffer *b = GST_PAD_PROBE_INFO_BUFFER(info);
+  if (t->caps.empty())
+    if (GstCaps *c = gst_pad_get_current_caps(pad)) {
+      t->caps = gst_structure_get_name(gst_caps_get_structure(c, 0));
+      gst_caps_unref(c);
+    }
+  if (!GST_CLOCK_TIME_IS_VALID(t->first)) t->first = GST_BUFFER_PTS(b);
+  if (GST_BUFFER_PTS_IS_VALID(b) && GST_BUFFER_DURATION_IS_VALID(b))
+    t->last_end = std::max(t->last_end, GST_BUFFER_PTS(b) + GST_BUFFER_DURATION(b));
+  ++t->buffers;
+  return GST_PAD_PROBE_OK;
+}
+
+bool demux(const std::string &mp4, Track *video, Track *audio) {
+  GstElement *p = parse("filesrc location=" + mp4 +
+                        " ! qtdemux name=d d.video_0 ! queue ! fakesink name=v d.audio_0 ! queue ! fakesink name=a");
+  if (!p) return false;
+  for (auto [name, t] : {std::pair<const char *, Track *>{"v", video}, {"a", audio}}) {
+    GstElement *e = gst_bin_get_by_name(GST_BIN(p), name);
+    GstPad *pad = gst_element_get_static_pad(e, "sink");
+    gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, on_track, t, nullptr);
+    gst_object_unref(pad);
+    gst_object_unref(e);
+  }
+  const RunResult r = run(p, 60);
+  gst_object_unref(p);
+  return r.error.empty();
+}
+
+// The README's pipelines, with a name for probing. Offline: a WAV file.
+std::string transcode_pipeline(const std::string &wav, const std::string &mp4) {
+  return "filesrc location=" + wav + " ! wavparse ! audioconvert ! audioresample ! tee name=t ! queue ! "
+         "speechface name=sf ! videoconvert ! x264enc ! queue ! mp4mux name=mux ! filesink location=" + mp4 +
+         " t. ! queue ! audioconvert ! avenc_aac ! queue ! mux.";
+}
+
+// Lip re-synching: the new speech in any container or codec (here the
+// transcoded MP4's own AAC track), decoded and re-timed from zero.
+std::string resync_pipeline(const std::string &in, const std::string &mp4) {
+  return "uridecodebin uri=file://" + in + " expose-all-streams=false caps=audio/x-raw ! audioconvert ! "
+         "audioresample ! tee name=t ! queue ! speechface name=sf ! videoconvert ! x264enc tune=zerolatency ! "
+         "queue ! mp4mux name=mux ! filesink location=" + mp4 + " t. ! queue ! audioconvert ! avenc_aac ! queue ! mux.";
+}
+
+}  // namespace
+
+TEST(offline_transcoding_gives_an_h264_mp4_with_the_audio) {
+  const Speech &sp = speech();
+  const std::string mp4 = g_dir + "/transcode.mp4";
+  GstElement *p = parse(transcode_pipeline(sp.wav, mp4));
+  CHECK(p != nullptr);
+  if (!p) return;
+  Frames f;
+  probe(p, "sf", &f);
+  const RunResult r = run(p, 120);
+  gst_object_unref(p);
+  CHECK(r.error.empty());
+  const int want = int(std::ceil(sp.seconds * 25 - 1e-9));
+  std::printf("  %.2f s of speech: %zu frames (want %d) in %.2f s\n", sp.seconds, f.pts.size(), want, r.wall_s);
+  CHECK(int(f.pts.size()) == want);
+  Track v, a;
+  CHECK(demux(mp4, &v, &a));
+  std::printf("  mp4: video %s, %d frames; audio %s, %d buffers, ends %.3f s\n", v.caps.c_str(), v.buffers,
+              a.caps.c_str(), a.buffers, double(a.last_end) / GST_SECOND);
+  CHECK(v.caps == "video/x-h264");
+  CHECK(a.caps == "audio/mpeg");
+  CHECK(v.buffers == want);
+  CHECK(std::abs(double(a.last_end) / GST_SECOND - sp.seconds) < 0.1);
+}
+
+TEST(lip_resync_video_and_audio_in_sync) {
+  const Speech &sp = speech();
+  const std::string mp4 = g_dir + "/resync.mp4";
+  GstElement *p = parse(resync_pipeline(sp.wav, mp4));
+  CHECK(p != nullptr);
+  if (!p) return;
+  Frames f;
+  probe(p, "sf", &f);
+  CHECK(run(p, 120).error.empty());
+  gst_object_unref(p);
+  // The mouth follows the speech: the openness in the meta, indexed by the
+  // frames' own timestamps, correlates best with the truth at lag 0.
+  std::vector<double> syn(sp.truth.size(), 0.0);
+  bool meta = !f.open.empty();
+  for (size_t i = 0; i < f.pts.size(); ++i) {
+    const size_t n = size_t(std::llround(double(f.pts[i]) * 25 / GST_SECOND));
+    if (n < syn.size()) syn[n] = f.open[i];
+    meta = meta && f.open[i] >= 0;
+  }
+  CHECK(meta);
+  int best_lag = 99;
+  double best = -2;
+  for (int lag = -6; lag <= 6; ++lag) {
+    const double v = pearson(sp.truth, syn, lag);
+    if (v > best) { best = v; best_lag = lag; }
+  }
+  const double r0 = pearson(sp.truth, syn, 0);
+  std::printf("  openness vs truth through the pipeline: r = %.3f at lag 0, best lag %d\n", r0, best_lag);
+  CHECK(std::abs(best_lag) <= 1);
+  CHECK(r0 >= 0.6);  // the floor for a voice never heard in training
+  // ... and the muxed streams start together and last as long as each other.
+  Track v, a;
+  CHECK(demux(mp4, &v, &a));
+  const double v0 = double(v.first) / GST_SECOND, a0 = double(a.first) / GST_SECOND;
+  const double v1 = double(v.buffers) / 25, a1 = double(a.last_end) / GST_SECOND;
+  std::printf("  mp4: video starts %.3f s, lasts %.3f s; audio starts %.3f s, ends %.3f s\n", v0, v1, a0, a1);
+  CHECK(std::abs(v0 - a0) <= 0.04);
+  CHECK(std::abs(v1 - a1) <= 0.08);
+}
+
+static std::string live_pipeline(int buffers, const char *slow) {
+  // 1600 samples at 16 kHz = 100 ms per buffer.
+  return "audiotestsrc is-live=true wave=sine freq=220 volume=0.3 samplesperbuffer=1600 num-buffers=" +
+         std::to_string(buffers) + " ! audio/x-raw,rate=16000,channels=1 ! audioconvert ! speechface name=sf ! " +
+         "queue name=q ! " + slow + "fakesink name=sink sync=true qos=true max-lateness=20000000";
+}
+
+TEST(live_chain_runs_in_real_time_with_no_drops) {
+  GstElement *p = parse(live_pipeline(40, ""));
+  CHECK(p != nullptr);
+  if (!p) return;
+  Frames f;
+  f.queue = gst_bin_get_by_name(GST_BIN(p), "q");
+  probe(p, "sf", &f);
+  const RunResult r = run(p, 30);
+  // The queue holds the frames made ahead of their time (the pipeline's
+  // latency, some 4 frames); it must not grow while playing.
+  const size_t half = f.queue_level.size() / 2;
+  guint peak1 = 0, peak2 = 0;
+  for (size_t i = 0; i < f.queue_level.size(); ++i) (i < half ? peak1 : peak2) = std::max(i < half ? peak1 : peak2, f.queue_level[i]);
+  std::printf("  4 s live: %zu frames in %.2f s wall, %d QoS messages, queue peak %u buffers (first half), %u (second)\n",
+              f.pts.size(), r.wall_s, r.qos_messages, peak1, peak2);
+  CHECK(r.error.empty());
+  CHECK(f.pts.size() == 100);     // every frame made it
+  CHECK(r.qos_messages == 0);     // no sink dropped anything as late
+  CHECK(r.wall_s >= 3.9);         // paced by the clock (sync=true), not faster
+  CHECK(r.wall_s <= 5.0);         // and not behind: 4 s of audio + latency
+  CHECK(peak2 <= peak1);          // no growing queue
+  CHECK(peak1 <= 8);              // and no more than 320 ms of frames in it
+  gst_object_unref(f.queue);
+  gst_object_unref(p);
+}
+
+TEST(live_latency_is_reported_to_the_pipeline) {
+  GstElement *p = parse(live_pipeline(20, ""));
+  CHECK(p != nullptr);
+  if (!p) return;
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  gst_element_get_state(p, nullptr, nullptr, 10 * GST_SECOND);
+  GstQuery *q = gst_query_new_latency();
+  const bool ok = gst_element_query(p, q);
+  gboolean live = FALSE;
+  GstClockTime min = 0, max = 0;
+  if (ok) gst_query_parse_latency(q, &live, &min, &max);
+  guint64 ours = 0;
+  GstElement *sf = gst_bin_get_by_name(GST_BIN(p), "sf");
+  g_object_get(sf, "latency", &ours, nullptr);
+  gst_object_unref(sf);
+  std::printf("  pipeline latency: live %d, min %.1f ms (speechface %.1f ms)\n", live, double(min) / GST_MSECOND,
+              double(ours) / GST_MSECOND);
+  CHECK(ok && live);
+  CHECK(ours > 0 && min >= ours);
+  gst_query_unref(q);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+}
+
+TEST(qos_drops_frames_when_downstream_is_too_slow) {
+  // Downstream spends 60 ms on each 40 ms frame: without QoS the chain would
+  // need 6 s for 4 s of audio and fall ever further behind.
+  GstElement *p = parse(live_pipeline(40, "identity sleep-time=60000 ! "));
+  CHECK(p != nullptr);
+  if (!p) return;
+  Frames f;
+  probe(p, "sf", &f);
+  const RunResult r = run(p, 30);
+  std::printf("  slow downstream: %zu of 100 frames pushed in %.2f s wall, %d QoS messages\n", f.pts.size(),
+              r.wall_s, r.qos_messages);
+  CHECK(r.error.empty());
+  CHECK(f.pts.size() < 100);   // some frames were dropped ...
+  CHECK(f.pts.size() >= 40);   // ... not all of them
+  CHECK(r.wall_s <= 5.5);      // and the chain kept up (it would need >= 6 s otherwise)
+  gst_object_unref(p);
+}
+
+int main(int argc, char **argv) {
+  gst_init(&argc, &argv);
+  if (!gst_element_factory_find("speechface")) {
+    std::printf("the speechface element is not on GST_PLUGIN_PATH\n");
+    return 1;
+  }
+  char tmpl[] = "/tmp/speechface-pipelines-XXXXXX";
+  if (!mkdtemp(tmpl)) return 1;
+  g_dir = tmpl;
+  const int r = check::run_all();
+  for (const char *f : {"speech.wav", "transcode.mp4", "resync.mp4"}) std::remove((g_dir + "/" + f).c_str());
+  rmdir(g_dir.c_str());
+  gst_deinit();
+  return r;
+}
