@@ -76,6 +76,10 @@ if gst_dep.found()
               test_element],
       env : memcheck_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 900)
   endif
+  speechface_bench_element = executable('speechface-bench-element', 'bench_element.cpp',
+    dependencies : [corpus_dep, gst_dep])
+  benchmark('element', speechface_bench_element, args : ['--model', default_model.full_path()],
+    env : element_env, depends : [gstspeechface, default_model], timeout : 1200)
   test('readme-pipelines', find_program('bash'),
     args : [files('readme_pipelines.sh'), files('../README.md'), default_model.full_path()],
     env : element_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 300,

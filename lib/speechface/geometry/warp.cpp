@@ -294,6 +294,17 @@ void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const fl
         bilinear_rgba(tex, tw, std::min(std::max(su, 0.0f), umax), std::min(std::max(sv, 0.0f), vmax), c);
         const float al = c[3] * opacity;
         if (al <= 0.0f) continue;
+#if defined(__SSE2__)
+        // Blend and convert the three channels at once; packus saturates to 0..255.
+        __m128 v = _mm_loadu_ps(c);
+        if (al < 1.0f) {
+          const __m128 d = _mm_setr_ps(float(px[ri]), float(px[1]), float(px[bi]), 0.0f);
+          v = _mm_add_ps(d, _mm_mul_ps(_mm_set1_ps(al), _mm_sub_ps(v, d)));
+        }
+        const __m128i i32 = _mm_cvtps_epi32(v);
+        const uint32_t rgb = uint32_t(_mm_cvtsi128_si32(_mm_packus_epi16(_mm_packs_epi32(i32, i32), i32)));
+        px[ri] = uint8_t(rgb); px[1] = uint8_t(rgb >> 8); px[bi] = uint8_t(rgb >> 16);
+#else
         if (al >= 1.0f) {
           px[ri] = to_u8(c[0]); px[1] = to_u8(c[1]); px[bi] = to_u8(c[2]);
         } else {
@@ -301,6 +312,7 @@ void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const fl
           px[1] = to_u8(px[1] + al * (c[1] - px[1]));
           px[bi] = to_u8(px[bi] + al * (c[2] - px[bi]));
         }
+#endif
         if (ch == 4) px[3] = 255;
       }
     }
