@@ -5,7 +5,8 @@
 // Synthesis frames per second at the model's size, 512x512 and 1280x720, on
 // one core and on all cores (one synthesiser per thread), the real-time
 // factor, the algorithmic latency, model load time, and (with --train) the
-// time to build the default model from the virtual speaker. Medians of
+// time to build the default model from the virtual speaker. --size WxH: that
+// output size only. Medians of
 // --repeats runs; compare figures from one run, the machine is shared.
 #include <algorithm>
 #include <chrono>
@@ -49,8 +50,8 @@ static double synth_fps(std::shared_ptr<const Model> m, const std::vector<float>
 }
 
 int main(int argc, char **argv) {
-  cli::Args args(argc, argv, {"--model", "--repeats"}, {"--train"},
-                 "usage: speechface-bench --model M.sfm [--repeats N] [--train]\n");
+  cli::Args args(argc, argv, {"--model", "--repeats", "--size"}, {"--train"},
+                 "usage: speechface-bench --model M.sfm [--repeats N] [--size WxH] [--train]\n");
   try {
     const std::string path = args.require("--model");
     const int reps = args.get_int("--repeats", 5, 1, 100);
@@ -74,7 +75,14 @@ int main(int argc, char **argv) {
     }
     std::printf("audio: %.1f s of speech; %d cores\n", c.duration(), cores);
     std::printf("%-12s %14s %14s %16s %16s\n", "output", "fps (1 core)", "x real time", "fps (all cores)", "x real time");
-    const std::vector<std::pair<int, int>> sizes = {{0, 0}, {512, 512}, {1280, 720}};
+    std::vector<std::pair<int, int>> sizes = {{0, 0}, {512, 512}, {1280, 720}};
+    if (args.has("--size")) {
+      int w = 0, h = 0;
+      if (std::sscanf(args.get("--size", "").c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 8192 ||
+          h > 8192)
+        args.fail("--size must be WxH, 16..8192");
+      sizes = {{w, h}};
+    }
     for (auto sz : sizes) {
       std::vector<double> one, all;
       for (int r = 0; r < reps; ++r) {

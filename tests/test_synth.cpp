@@ -179,6 +179,46 @@ TEST(the_silence_gate_can_be_overridden) {
   CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "gate_db");
 }
 
+TEST(other_aspect_ratios_keep_the_face_undistorted) {
+  // Twice as wide (plus 2 px) as the model frame: the same face at scale 1,
+  // centred, black borders; twice the size: every landmark at twice the distance.
+  const auto m = tiny_model();
+  const int W = m->frame_width, H = m->frame_height;
+  auto landmarks = [&](int w, int h, std::vector<uint8_t> *first_frame) {
+    SynthOptions o;
+    o.width = w;
+    o.height = h;
+    Synthesizer s(m, o, 16000);
+    s.push(speech().audio.data(), 16000);
+    s.finish();
+    std::vector<uint8_t> img(size_t(w) * h * 3);
+    FrameInfo info;
+    s.render(ImageView{img.data(), w, h, size_t(w) * 3, 3, false}, &info);
+    if (first_frame) *first_frame = img;
+    return info.landmarks;
+  };
+  std::vector<uint8_t> wide;
+  const std::vector<float> base = landmarks(W, H, nullptr), wider = landmarks(2 * W + 2, H, &wide),
+                           big = landmarks(2 * W, 2 * H, nullptr);
+  double d_wide = 0, d_big = 0;
+  for (size_t k = 0; k < base.size(); k += 2) {
+    d_wide = std::max({d_wide, std::abs(double(wider[k]) - (base[k] + W / 2 + 1)), std::abs(double(wider[k + 1]) - base[k + 1])});
+    d_big = std::max({d_big, std::abs(double(big[k]) - 2 * base[k]), std::abs(double(big[k + 1]) - 2 * base[k + 1])});
+  }
+  CHECK(d_wide < 1e-3);
+  CHECK(d_big < 1e-3);
+  // The pillarbox borders are black; the middle is the plate.
+  long border = 0, middle = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W / 2; ++x)
+      for (int c = 0; c < 3; ++c) {
+        border += wide[(size_t(y) * (2 * W + 2) + size_t(x)) * 3 + size_t(c)];
+        middle += wide[(size_t(y) * (2 * W + 2) + size_t(x + W / 2 + 1 + W / 4)) * 3 + size_t(c)];
+      }
+  CHECK(border == 0);
+  CHECK(middle > 0);
+}
+
 TEST(output_layouts_agree) {
   const auto &c = speech();
   std::vector<float> x(c.audio.begin(), c.audio.begin() + 30000);

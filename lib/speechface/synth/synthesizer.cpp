@@ -177,11 +177,19 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
       if (ri >= 0) nodes_[ni].match.emplace_back(int(j), ri);
     }
   }
-  // Plate at the output size and layout.
+  // Plate at the output size and layout: the model frame scaled uniformly to
+  // fit and centred; black borders where the aspect ratios differ.
+  scale_ = std::min(float(w_) / m.frame_width, float(h_) / m.frame_height);
+  const int fw = std::max(1, std::min(w_, int(std::lround(m.frame_width * double(scale_))))),
+            fh = std::max(1, std::min(h_, int(std::lround(m.frame_height * double(scale_)))));
+  const int ox = (w_ - fw) / 2, oy = (h_ - fh) / 2;
+  ox_ = float(ox);
+  oy_ = float(oy);
   cv::Mat src(m.plate.height, m.plate.width, CV_8UC3, const_cast<uint8_t *>(m.plate.rgb.data()));
-  cv::Mat sized;
-  if (w_ == m.frame_width && h_ == m.frame_height) sized = src.clone();
-  else cv::resize(src, sized, cv::Size(w_, h_), 0, 0, w_ < m.frame_width ? cv::INTER_AREA : cv::INTER_LINEAR);
+  cv::Mat sized(h_, w_, CV_8UC3, cv::Scalar(0, 0, 0));
+  if (fw == m.frame_width && fh == m.frame_height) src.copyTo(sized(cv::Rect(ox, oy, fw, fh)));
+  else cv::resize(src, sized(cv::Rect(ox, oy, fw, fh)), cv::Size(fw, fh), 0, 0,
+                  fw < m.frame_width ? cv::INTER_AREA : cv::INTER_LINEAR);
   cv::Mat conv;
   if (opt_.channels == 3) {
     if (opt_.bgr) cv::cvtColor(sized, conv, cv::COLOR_RGB2BGR);
@@ -190,8 +198,6 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     cv::cvtColor(sized, conv, opt_.bgr ? cv::COLOR_RGB2BGRA : cv::COLOR_RGB2RGBA);
   }
   plate_.assign(conv.data, conv.data + conv.total() * conv.elemSize());
-  sx_ = float(w_) / m.frame_width;
-  sy_ = float(h_) / m.frame_height;
   shape_.resize(size_t(2 * sch.n_points));
   img_shape_.resize(size_t(2 * sch.n_points));
 }
@@ -348,8 +354,8 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
   const Similarity &p = m.pose;
   for (size_t k = 0; k < shape_.size() / 2; ++k) {
     const float x = shape_[2 * k], y = shape_[2 * k + 1];
-    img_shape_[2 * k] = float((p.a * x - p.b * y + p.tx) * sx_);
-    img_shape_[2 * k + 1] = float((p.b * x + p.a * y + p.ty) * sy_);
+    img_shape_[2 * k] = float((p.a * x - p.b * y + p.tx) * scale_) + ox_;
+    img_shape_[2 * k + 1] = float((p.b * x + p.a * y + p.ty) * scale_) + oy_;
   }
   if (info) {
     info->index = n;

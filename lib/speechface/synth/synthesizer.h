@@ -44,7 +44,9 @@ struct SynthOptions {
   // gate off altogether (the paper).
   double gate_db = -1.0;
   double noise_margin_db = -1.0;
-  int width = 0, height = 0;      // output size; 0 = the model's frame size
+  int width = 0, height = 0;      // output size; 0 = the model's frame size. Another aspect
+                                  // ratio keeps the face's: the frame is scaled to fit and
+                                  // centred, with black borders (as videoscale add-borders)
   int channels = 3;               // 3 = RGB/BGR, 4 = RGBx/BGRx/RGBA/BGRA
   bool bgr = false;
   std::string to_string() const;
@@ -113,7 +115,7 @@ private:
   std::vector<uint8_t> plate_;  // plate at output size and layout
   std::vector<float> shape_;    // composite aligned shape (2N)
   std::vector<float> img_shape_;
-  float sx_ = 1, sy_ = 1;
+  float scale_ = 1, ox_ = 0, oy_ = 0;  // model frame -> output: uniform scale, centred
 };
 
 }  // namespace speechface
