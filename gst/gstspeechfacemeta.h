@@ -2,10 +2,10 @@
  * clusters, for appsink users who drive their own rigs.
  *
  * Every video buffer the speechface element pushes carries one
- * GstSpeechfaceMeta. Applications compile gstspeechfacemeta.cpp (installed
- * beside this header's source; a few dozen lines) into themselves and read it
+ * GstSpeechfaceMeta. Applications compile gstspeechfacemeta.cpp (a few dozen
+ * lines, installed in $datadir/speechface/src/) into themselves and read it
  * with gst_buffer_get_speechface_meta(buf); registration is by name, so the
- * plugin's and the application's copies agree.
+ * plugin's and the application's copies agree. Reference: docs/element.md.
  */
 #pragma once
 

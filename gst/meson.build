@@ -9,3 +9,4 @@ gstspeechface = shared_library('gstspeechface',
   install : true,
   install_dir : plugins_install_dir)
 install_headers('gstspeechfacemeta.h', subdir : 'gstreamer-1.0/gst/speechface')
+install_data('gstspeechfacemeta.cpp', install_dir : get_option('datadir') / 'speechface' / 'src')
