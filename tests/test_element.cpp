@@ -91,6 +91,36 @@ TEST(exact_frame_count_and_timestamps_for_any_buffer_size) {
   }
 }
 
+TEST(an_hour_at_ntsc_rate_does_not_drift) {
+  // 30000/1001 fps is where accumulated rounding shows: 3600 s must give
+  // ceil(3600 * 30000 / 1001) = 107893 frames, each PTS exactly n * 1001/30000 s.
+  GstHarness *h = make("video/x-raw,format=RGB,width=16,height=16,framerate=30000/1001");
+  const long total = 3600L * 16000;
+  guint n = 0;
+  bool timing = true;
+  auto drain = [&] {
+    while (GstBuffer *b = gst_harness_try_pull(h)) {
+      const GstClockTime want = gst_util_uint64_scale(n, GST_SECOND * 1001, 30000);
+      const GstClockTime next = gst_util_uint64_scale(n + 1, GST_SECOND * 1001, 30000);
+      if (GST_BUFFER_PTS(b) != want || GST_BUFFER_DURATION(b) != next - want) timing = false;
+      gst_buffer_unref(b);
+      ++n;
+    }
+  };
+  bool pushed = true;
+  for (long i = 0; i < total; i += 4000) {
+    pushed = pushed && gst_harness_push(h, audio_buffer(i, 4000, 16000)) == GST_FLOW_OK;
+    drain();
+  }
+  CHECK(pushed);
+  CHECK(gst_harness_push_event(h, gst_event_new_eos()));
+  drain();
+  std::printf("  3600 s at 30000/1001 fps: %u frames (want 107893), timing %s\n", n, timing ? "exact" : "wrong");
+  CHECK(n == 107893);
+  CHECK(timing);
+  gst_harness_teardown(h);
+}
+
 TEST(caps_for_each_format_and_a_forced_size) {
   for (const char *f : {"RGB", "BGR", "RGBx", "BGRx", "RGBA", "BGRA", "I420"}) {
     GstHarness *h = make(std::string("video/x-raw,format=") + f);

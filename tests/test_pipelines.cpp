@@ -269,6 +269,36 @@ TEST(lip_resync_video_and_audio_in_sync) {
   CHECK(std::abs(v1 - a1) <= 0.08);
 }
 
+TEST(a_seek_restarts_the_frames_at_the_new_position) {
+  const Speech &sp = speech();
+  GstElement *p = parse("filesrc location=" + sp.wav + " ! wavparse ! audioconvert ! speechface name=sf ! "
+                        "fakesink sync=false");
+  CHECK(p != nullptr);
+  if (!p) return;
+  Frames f;
+  probe(p, "sf", &f);
+  gst_element_set_state(p, GST_STATE_PAUSED);
+  gst_element_get_state(p, nullptr, nullptr, 10 * GST_SECOND);
+  const GstClockTime to = 2 * GST_SECOND;
+  CHECK(gst_element_seek_simple(p, GST_FORMAT_TIME, GstSeekFlags(GST_SEEK_FLAG_FLUSH | GST_SEEK_FLAG_ACCURATE), to));
+  gst_element_get_state(p, nullptr, nullptr, 10 * GST_SECOND);
+  const RunResult r = run(p, 60);
+  gst_object_unref(p);
+  CHECK(r.error.empty());
+  // The frames after the seek: from the last frame stamped at the seek time on.
+  size_t start = f.pts.size();
+  for (size_t i = 0; i < f.pts.size(); ++i)
+    if (f.pts[i] == to) start = i;
+  const int want = int(std::ceil((sp.seconds - 2.0) * 25 - 1e-6));
+  bool contiguous = start < f.pts.size();
+  for (size_t i = start; i < f.pts.size(); ++i)
+    contiguous = contiguous && f.pts[i] == to + gst_util_uint64_scale(i - start, GST_SECOND, 25);
+  std::printf("  seek to 2 s: %zu frames before, %zu after (want %d), contiguous from 2 s: %s\n", start,
+              f.pts.size() - start, want, contiguous ? "yes" : "no");
+  CHECK(contiguous);
+  CHECK(std::abs(int(f.pts.size() - start) - want) <= 1);
+}
+
 static std::string live_pipeline(int buffers, const char *slow) {
   // 1600 samples at 16 kHz = 100 ms per buffer.
   return "audiotestsrc is-live=true wave=sine freq=220 volume=0.3 samplesperbuffer=1600 num-buffers=" +
