@@ -15,6 +15,9 @@ thread_dep = dependency('threads')
 espeak_dep = dependency('espeak-ng', required : get_option('corpus'))
 gst_dep    = dependency('gstreamer-1.0', version : '>= 1.20', required : get_option('tools'))
 gstapp_dep = dependency('gstreamer-app-1.0', version : '>= 1.20', required : get_option('tools'))
+# dlib: the field's standard face detector and 68-point shape predictor, for
+# automatic landmarks (Debian: libdlib-dev, and libdlib-data for the model).
+dlib_dep   = dependency('dlib-1', version : '>= 19.20', required : get_option('landmarks'))
 
 pkgdatadir = get_option('prefix') / get_option('datadir') / 'speechface'
 

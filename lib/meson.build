@@ -27,3 +27,6 @@ speechface_dep = declare_dependency(link_with : speechface_lib,
 if espeak_dep.found()
   subdir('speechface/corpus')
 endif
+if dlib_dep.found()
+  subdir('speechface/detect')
+endif

@@ -85,3 +85,8 @@ if gst_dep.found()
     env : element_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 300,
     is_parallel : false)
 endif
+
+if espeak_dep.found() and dlib_dep.found()
+  test('landmarks', executable('test-landmarks', 'test_landmarks.cpp', dependencies : [corpus_dep, detect_dep]),
+    suite : 'unit', timeout : 300)
+endif

@@ -22,7 +22,9 @@ M=$B/models/default.sfm
 
 expect "render without arguments shows usage" 2 "usage: speechface-render" -- $R
 expect "render with an unknown option" 2 "unknown argument '--bogus'" -- $R --bogus --audio x.wav -o x.mp4
-expect "train without landmarks shows usage" 2 "usage: speechface-train" -- $TR --video x.avi -o m.sfm
+expect "train without -o shows usage" 2 "usage: speechface-train" -- $TR --video x.avi
+expect "train from a missing video" 1 "x.avi: cannot open video" -- $TR --video x.avi -o m.sfm
+expect "landmarks both given and saved" 2 "--save-landmarks writes" -- $TR --video x.avi --landmarks l.csv --save-landmarks s.csv -o m.sfm
 expect "corpus without -o shows usage" 2 "missing -o" -- $C
 expect "missing audio file" 1 "no such file" -- $R --model $M --audio "$T/none.wav" -o "$T/x.mp4"
 expect "missing model file" 1 "cannot open model file" -- $R --model "$T/none.sfm" --audio "$T/none.wav" -o "$T/x.mp4"
@@ -66,6 +68,18 @@ expect "short footage is flagged" 0 "unstable below about 400 frames" -- $TR --v
   --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/m2.sfm" --clusters 8
 expect "render with the new model" 0 "frames" -- $R --model "$T/m.sfm" --audio "$T/silence.wav" --frames "$T/png"
 [ -f "$T/png/000000.png" ] && ok "PNG frames written" || bad "PNG frames written"
+# Automatic landmarks (dlib), written for inspection; a video with no face fails clearly.
+if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
+  expect "train with automatic landmarks" 0 "frames landmarked" -- $TR --video "$T/short/video.avi" \
+    --audio "$T/short/audio.wav" --save-landmarks "$T/auto.csv" -o "$T/m4.sfm" --clusters 8
+  head -1 "$T/auto.csv" | grep -q "^frame,time_s,x0,y0,.*,x67,y67$" && ok "saved landmarks have the CSV header" \
+    || bad "saved landmarks have the CSV header"
+  [ "$(($(wc -l < "$T/auto.csv") - 1))" = "$(($(wc -l < "$T/short/landmarks.csv") - 1))" ] && ok "one saved row per frame" \
+    || bad "one saved row per frame"
+  gst-launch-1.0 -q videotestsrc pattern=smpte num-buffers=40 ! video/x-raw,width=320,height=240,framerate=25/1 \
+    ! jpegenc ! avimux ! filesink location="$T/noface.avi" >/dev/null 2>&1
+  expect "video with no face" 1 "No face was found" -- $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" -o "$T/m5.sfm"
+fi
 expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
   --landmarks "$T/garbage.wav" -o "$T/m3.sfm"
 

@@ -2,7 +2,11 @@ tools_common = static_library('speechface-tools', 'media.cpp', dependencies : [s
 tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechface_dep, gst_dep, gstapp_dep],
   compile_args : ['-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
                   '-DSPEECHFACE_BUILD_MODEL="' + meson.project_build_root() / 'models' / 'default.sfm' + '"'])
-speechface_train = executable('speechface-train', 'speechface-train.cpp', dependencies : [tools_dep], install : true)
+train_deps = [tools_dep]
+if dlib_dep.found()
+  train_deps += detect_dep
+endif
+speechface_train = executable('speechface-train', 'speechface-train.cpp', dependencies : train_deps, install : true)
 speechface_render = executable('speechface-render', 'speechface-render.cpp', dependencies : [tools_dep], install : true)
 if espeak_dep.found()
   speechface_corpus = executable('speechface-corpus', 'speechface-corpus.cpp',

@@ -1,5 +1,6 @@
 // speechface-train: learns a speaker's hierarchical speech-appearance model
-// from a video of them talking and the landmarks of each frame.
+// from a video of them talking: the landmarks of each frame come from a file
+// or are found automatically (dlib).
 #include <cmath>
 #include <cstdio>
 
@@ -14,18 +15,23 @@
 #include "speechface/error.h"
 #include "speechface/geometry/landmark_io.h"
 #include "speechface/train/trainer.h"
+#ifdef SPEECHFACE_HAVE_LANDMARKS
+#include "speechface/detect/face_tracker.h"
+#endif
 
 static const char *kUsage =
-    "usage: speechface-train --video V [--audio A] --landmarks L.csv -o MODEL.sfm [options]\n"
+    "usage: speechface-train --video V [--audio A] [--landmarks L.csv] -o MODEL.sfm [options]\n"
     "\n"
     "Learns the speaker's model from a video of them talking (any format OpenCV or\n"
     "GStreamer decodes). The speech comes from the video's own audio track unless\n"
-    "--audio is given. Repeat --video/--audio/--landmarks to pool several sequences\n"
-    "of the same face (same frame size).\n"
+    "--audio is given. The 68 iBUG landmarks of every frame are found automatically\n"
+    "(dlib) unless --landmarks gives them. Repeat --video (with --audio/--landmarks)\n"
+    "to pool several sequences of the same face (same frame size).\n"
     "\n"
     "  --video V          training footage\n"
     "  --audio A          speech for V (WAV or anything GStreamer decodes)\n"
     "  --landmarks L      68 iBUG landmarks per frame: CSV (frame,time_s,x0,y0,...) or a directory of .pts files\n"
+    "  --save-landmarks L write the automatically found landmarks as CSV (with several videos: L, L.2, ...)\n"
     "  -o MODEL.sfm       the model to write\n"
     "  --clusters K       mixture components per node (default 60; fewer when frames are few)\n"
     "  --norm N           speech feature normalisation: none (default, the paper) or cmvn\n"
@@ -50,14 +56,20 @@ void fps_fraction(double fps, int &n, int &d) {
 int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
-                  "--photometric", "--seed", "--gate-db"},
+                  "--photometric", "--seed", "--gate-db", "--save-landmarks"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
   const std::vector<std::string> audios = args.get_all("--audio");
   const std::vector<std::string> marks = args.get_all("--landmarks");
   if (videos.empty()) args.fail("missing --video");
-  if (marks.size() != videos.size()) args.fail("give one --landmarks per --video (automatic landmarks are not built yet)");
+#ifdef SPEECHFACE_HAVE_LANDMARKS
+  if (!marks.empty() && marks.size() != videos.size()) args.fail("give one --landmarks per --video, or none");
+  if (!marks.empty() && args.has("--save-landmarks")) args.fail("--save-landmarks writes found landmarks; --landmarks gives them");
+#else
+  if (marks.size() != videos.size())
+    args.fail("give one --landmarks per --video (this build has no automatic landmarks: it was built without dlib)");
+#endif
   if (!audios.empty() && audios.size() != videos.size()) args.fail("give one --audio per --video, or none");
   const std::string out = args.require("-o");
   TrainOptions opt;
@@ -93,10 +105,36 @@ int main(int argc, char **argv) {
       if (i == 0) { opt.fps_n = fn; opt.fps_d = fd; }
       else if (fn != opt.fps_n || fd != opt.fps_d) throw Error(videos[i] + ": frame rate differs from the first video");
       LandmarkTrack track;
-      {
+      if (!marks.empty()) {
         const std::string &lm = marks[i];
         const bool dir = g_file_test(lm.c_str(), G_FILE_TEST_IS_DIR);
         track = dir ? read_pts_dir(lm, fps) : read_landmarks_csv(lm);
+      } else {
+#ifdef SPEECHFACE_HAVE_LANDMARKS
+        Progress lbar(quiet);
+        const VideoLandmarks vl = landmark_video(videos[i], TrackerOptions{}, [&](double f) { lbar("landmarks", f); });
+        lbar("landmarks", 1.0);
+        track = vl.track;
+        const TrackerStats &st = vl.stats;
+        if (!quiet) std::printf("%s: %s\n", videos[i].c_str(), st.to_string().c_str());
+        if (args.has("--save-landmarks")) {
+          const std::string path = args.get("--save-landmarks") + (i ? "." + std::to_string(i + 1) : "");
+          write_landmarks_csv(path, track);
+          if (!quiet) std::printf("wrote %s\n", path.c_str());
+        }
+        if (st.frames == 0) throw Error(videos[i] + ": the video has no frames");
+        if (st.ok < std::max(kMinTrainingFrames, st.frames / 2)) {
+          std::string why = st.to_string() + ". ";
+          if (st.too_small > st.no_face && st.too_small > st.collapsed)
+            why += "The face is too small: film closer, at least 20 pixels between the outer eye corners.";
+          else if (st.ok == 0 && st.no_face == st.frames)
+            why += "No face was found: the speaker should face the camera, well lit, the whole face in view.";
+          else
+            why += "Too few frames have a usable face: the speaker should face the camera, well lit, "
+                   "the whole face in view and not covered.";
+          throw Error(videos[i] + ": " + why + " (Or give the landmarks with --landmarks.)");
+        }
+#endif
       }
       s.shapes = track.shapes;
       s.audio = media::decode_audio(audios.empty() ? videos[i] : audios[i]);

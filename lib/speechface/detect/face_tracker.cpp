@@ -1,0 +1,326 @@
+#include "speechface/detect/face_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+#include <dlib/image_processing.h>
+#include <dlib/image_processing/frontal_face_detector.h>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "speechface/error.h"
+
+namespace speechface {
+
+const char *to_string(FitStatus s) {
+  switch (s) {
+    case FitStatus::Ok: return "ok";
+    case FitStatus::NoFace: return "no face";
+    case FitStatus::TooSmall: return "face too small";
+    case FitStatus::Collapsed: return "implausible shape";
+    case FitStatus::Jump: return "jump";
+  }
+  return "?";
+}
+
+std::string TrackerStats::to_string() const {
+  std::ostringstream o;
+  o << ok << " of " << frames << " frames landmarked";
+  if (frames > ok) {
+    o << " (left out: ";
+    bool first = true;
+    auto item = [&](int n, const char *what) {
+      if (!n) return;
+      o << (first ? "" : ", ") << n << " " << what;
+      first = false;
+    };
+    item(no_face, "no face found");
+    item(too_small, "face too small");
+    item(collapsed, "implausible shape");
+    item(jump, "sudden jump");
+    o << ")";
+  }
+  o << "; whole-frame face detection on " << detections << " frames";
+  return o.str();
+}
+
+namespace {
+
+constexpr int kPoints = 68;
+constexpr int kEyeL = 36, kEyeR = 45, kJawL = 0, kJawR = 16, kChin = 8, kBridge = 27;
+
+std::string predictor_path(const TrackerOptions &o) {
+  if (!o.predictor.empty()) return o.predictor;
+  if (const char *e = std::getenv("SPEECHFACE_SHAPE_PREDICTOR")) return e;
+  return "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
+}
+
+double dist(const Eigen::VectorXd &s, int a, int b) {
+  return std::hypot(s(2 * a) - s(2 * b), s(2 * a + 1) - s(2 * b + 1));
+}
+
+// Is this a face's shape? Proportions of the iBUG layout for a roughly
+// frontal face: outer eye corners span 55-75 % of the jaw width, the nose
+// bridge to chin is 1-2 eye distances; loose bounds so that turned heads and
+// open mouths pass and collapsed or exploded fits do not.
+FitStatus plausible(const Eigen::VectorXd &s, double min_eye) {
+  const double eye = dist(s, kEyeL, kEyeR);
+  if (!(eye >= min_eye)) return std::isfinite(eye) && eye > 1.0 ? FitStatus::TooSmall : FitStatus::Collapsed;
+  const double jaw = dist(s, kJawL, kJawR), height = dist(s, kBridge, kChin);
+  const double rw = eye / jaw, rh = height / eye;
+  if (!(rw > 0.3 && rw < 1.0 && rh > 0.7 && rh < 3.0)) return FitStatus::Collapsed;
+  // Left is left: the subject's right eye corner (36) is left of the left one (45) in the picture.
+  if (s(2 * kEyeL) >= s(2 * kEyeR)) return FitStatus::Collapsed;
+  return FitStatus::Ok;
+}
+
+}  // namespace
+
+struct FaceTracker::Impl {
+  TrackerOptions opt;
+  dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
+  dlib::shape_predictor predictor;
+  dlib::array2d<unsigned char> full, small;
+  cv::Mat grey, small_mat;
+  Eigen::VectorXd prev;  // the last fitted shape (accepted or the reference after a jump)
+  int since_prev = 1 << 20, since_detect = 1 << 20;
+  static void to_dlib(const cv::Mat &m, dlib::array2d<unsigned char> &a) {
+    a.set_size(m.rows, m.cols);
+    for (int y = 0; y < m.rows; ++y) std::copy_n(m.ptr<uint8_t>(y), m.cols, &a[y][0]);
+  }
+
+  static void bbox(const Eigen::VectorXd &s, double &x0, double &y0, double &x1, double &y1) {
+    x0 = y0 = 1e30;
+    x1 = y1 = -1e30;
+    for (int i = 0; i < kPoints; ++i) {
+      x0 = std::min(x0, s(2 * i)); x1 = std::max(x1, s(2 * i));
+      y0 = std::min(y0, s(2 * i + 1)); y1 = std::max(y1, s(2 * i + 1));
+    }
+  }
+
+  Eigen::VectorXd fit(const dlib::rectangle &r) {
+    const dlib::full_object_detection d = predictor(full, r);
+    Eigen::VectorXd s(2 * kPoints);
+    for (int i = 0; i < kPoints; ++i) {
+      s(2 * i) = double(d.part(unsigned(i)).x());
+      s(2 * i + 1) = double(d.part(unsigned(i)).y());
+    }
+    return s;
+  }
+
+  // Runs the detector on the region around the previous face only, scaled so
+  // the face is about 1.5 detector windows wide: a few milliseconds, and it
+  // confirms there still is a face where the tracker looks.
+  bool detect_near(const Eigen::VectorXd &p, dlib::rectangle &out) {
+    double x0, y0, x1, y1;
+    bbox(p, x0, y0, x1, y1);
+    const double w = x1 - x0, h = y1 - y0, m = 0.6 * std::max(w, h);
+    const cv::Rect roi = cv::Rect(int(x0 - m), int(y0 - m), int(w + 2 * m), int(h + 2 * m)) &
+                         cv::Rect(0, 0, grey.cols, grey.rows);
+    if (roi.width < 16 || roi.height < 16) return false;
+    const double sc = std::min(1.0, 120.0 / std::max(w, h));
+    cv::resize(grey(roi), small_mat, cv::Size(), sc, sc, sc < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    to_dlib(small_mat, small);
+    const std::vector<dlib::rectangle> faces = detector(small);
+    if (faces.empty()) return false;
+    size_t best = 0;
+    for (size_t i = 1; i < faces.size(); ++i)
+      if (faces[i].area() > faces[best].area()) best = i;
+    const dlib::rectangle &f = faces[best];
+    out = dlib::rectangle(long(roi.x + f.left() / sc), long(roi.y + f.top() / sc), long(roi.x + f.right() / sc),
+                          long(roi.y + f.bottom() / sc));
+    return true;
+  }
+
+  // Runs the detector on the whole frame (downscaled); false when it finds no face.
+  bool detect(dlib::rectangle &out, TrackerStats &st) {
+    ++st.detections;
+    since_detect = 0;
+    const int side = std::max(grey.cols, grey.rows);
+    for (int max_side : {opt.detect_max_side, 2 * opt.detect_max_side}) {
+      const double sc = std::min(1.0, double(max_side) / side);
+      if (sc < 1.0) {
+        cv::resize(grey, small_mat, cv::Size(), sc, sc, cv::INTER_AREA);
+        to_dlib(small_mat, small);
+      } else {
+        to_dlib(grey, small);
+      }
+      const std::vector<dlib::rectangle> faces = detector(small);
+      if (!faces.empty()) {
+        // The face nearest the previous one, else the largest.
+        size_t best = 0;
+        double best_score = -1e30;
+        for (size_t i = 0; i < faces.size(); ++i) {
+          const double cx = 0.5 * (faces[i].left() + faces[i].right()) / sc;
+          const double cy = 0.5 * (faces[i].top() + faces[i].bottom()) / sc;
+          double score = double(faces[i].area());
+          if (prev.size() && since_prev < 30) {
+            double x0, y0, x1, y1;
+            bbox(prev, x0, y0, x1, y1);
+            score = -std::hypot(cx - 0.5 * (x0 + x1), cy - 0.5 * (y0 + y1));
+          }
+          if (score > best_score) { best_score = score; best = i; }
+        }
+        const dlib::rectangle &f = faces[best];
+        out = dlib::rectangle(long(f.left() / sc), long(f.top() / sc), long(f.right() / sc), long(f.bottom() / sc));
+        return true;
+      }
+      if (sc >= 1.0) break;
+    }
+    return false;
+  }
+};
+
+FaceTracker::FaceTracker(const TrackerOptions &opt) : impl_(std::make_unique<Impl>()) {
+  impl_->opt = opt;
+  const std::string path = predictor_path(opt);
+  try {
+    dlib::deserialize(path) >> impl_->predictor;
+  } catch (const std::exception &e) {
+    throw Error(path + ": cannot load the 68-point landmark model (" + std::string(e.what()).substr(0, 200) +
+                "); install Debian's libdlib-data or set SPEECHFACE_SHAPE_PREDICTOR");
+  }
+  if (impl_->predictor.num_parts() != kPoints)
+    throw Error(path + ": the shape predictor has " + std::to_string(impl_->predictor.num_parts()) +
+                " points, not the 68 of the iBUG layout");
+}
+
+FaceTracker::~FaceTracker() = default;
+
+void FaceTracker::reset() {
+  impl_->prev.resize(0);
+  impl_->since_prev = impl_->since_detect = 1 << 20;
+}
+
+FitResult FaceTracker::track(const uint8_t *rgb, int width, int height, size_t stride) {
+  Impl &m = *impl_;
+  FitResult r;
+  ++stats_.frames;
+  ++m.since_prev;
+  ++m.since_detect;
+  const cv::Mat img(height, width, CV_8UC3, const_cast<uint8_t *>(rgb), stride);
+  cv::cvtColor(img, m.grey, cv::COLOR_RGB2GRAY);
+  Impl::to_dlib(m.grey, m.full);
+  auto check = [&](const Eigen::VectorXd &s) {
+    FitStatus st = plausible(s, m.opt.min_eye_px);
+    if (st == FitStatus::Ok && m.prev.size() && m.since_prev <= 2) {
+      const double eye = dist(s, kEyeL, kEyeR);
+      const double motion = (s - m.prev).reshaped(2, kPoints).colwise().norm().mean();
+      if (motion > m.opt.max_jump * eye) st = FitStatus::Jump;
+    }
+    return st;
+  };
+  // Track: find the face again near the previous one when that is recent
+  // and a full detection is not due.
+  dlib::rectangle box;
+  if (m.prev.size() && m.since_prev <= 1 && m.since_detect < m.opt.redetect_interval && m.detect_near(m.prev, box)) {
+    const Eigen::VectorXd s = m.fit(box);
+    r.status = check(s);
+    if (r.status == FitStatus::Ok) {
+      m.prev = s;
+      m.since_prev = 0;
+      r.shape = s;
+      ++stats_.ok;
+      return r;
+    }
+  }
+  r.detected = true;
+  if (!m.detect(box, stats_)) {
+    r.status = FitStatus::NoFace;
+    ++stats_.no_face;
+    return r;
+  }
+  const Eigen::VectorXd s = m.fit(box);
+  r.status = check(s);
+  if (r.status == FitStatus::Ok || r.status == FitStatus::Jump) {
+    // After a jump the new fit becomes the reference: a real cut loses one frame.
+    m.prev = s;
+    m.since_prev = 0;
+  }
+  switch (r.status) {
+    case FitStatus::Ok: ++stats_.ok; r.shape = s; break;
+    case FitStatus::TooSmall: ++stats_.too_small; break;
+    case FitStatus::Collapsed: ++stats_.collapsed; break;
+    case FitStatus::Jump: ++stats_.jump; break;
+    case FitStatus::NoFace: ++stats_.no_face; break;
+  }
+  return r;
+}
+
+namespace {
+
+// Centred Savitzky-Golay smoothing weights, quadratic fit over 2m+1 points:
+// c_k = (3(3m^2 + 3m - 1) - 15 k^2) / ((4m^2 - 1)(2m + 3)).
+std::vector<double> sg_weights(int window) {
+  const int m = window / 2;
+  std::vector<double> c(size_t(2 * m + 1));
+  const double den = double(4 * m * m - 1) * (2 * m + 3);
+  for (int k = -m; k <= m; ++k) c[size_t(k + m)] = (3.0 * (3 * m * m + 3 * m - 1) - 15.0 * k * k) / den;
+  return c;
+}
+
+}  // namespace
+
+void smooth_track(LandmarkTrack &track, int mouth_window, int rigid_window) {
+  if (mouth_window < 1 || rigid_window < 1 || mouth_window % 2 == 0 || rigid_window % 2 == 0)
+    throw Error("smoothing windows must be odd and positive");
+  const int n = int(track.shapes.size());
+  const std::vector<double> cm = sg_weights(mouth_window), cr = sg_weights(rigid_window);
+  const std::vector<Eigen::VectorXd> in = track.shapes;
+  for (int a = 0; a < n;) {
+    if (in[size_t(a)].size() == 0) { ++a; continue; }
+    int b = a;
+    while (b < n && in[size_t(b)].size() == in[size_t(a)].size()) ++b;  // run [a, b)
+    const int np = int(in[size_t(a)].size() / 2);
+    for (int p = 0; p < np; ++p) {
+      const bool mouth = np == kPoints && p >= 48;
+      const std::vector<double> &c = mouth ? cm : cr;
+      const int half = int(c.size() / 2);
+      if (b - a < int(c.size()) || half == 0) continue;
+      for (int i = a; i < b; ++i) {
+        // Near the run's ends the window shrinks symmetrically (to what fits).
+        const int h = std::min({half, i - a, b - 1 - i});
+        if (h == 0) continue;
+        const std::vector<double> w = h == half ? c : sg_weights(2 * h + 1);
+        double x = 0, y = 0;
+        for (int k = -h; k <= h; ++k) {
+          x += w[size_t(k + h)] * in[size_t(i + k)](2 * p);
+          y += w[size_t(k + h)] * in[size_t(i + k)](2 * p + 1);
+        }
+        track.shapes[size_t(i)](2 * p) = x;
+        track.shapes[size_t(i)](2 * p + 1) = y;
+      }
+    }
+    a = b;
+  }
+}
+
+VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt,
+                              const std::function<void(double)> &progress) {
+  cv::VideoCapture cap(path);
+  if (!cap.isOpened()) throw Error(path + ": cannot open video");
+  VideoLandmarks v;
+  v.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
+  v.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
+  v.fps = cap.get(cv::CAP_PROP_FPS);
+  const double count = cap.get(cv::CAP_PROP_FRAME_COUNT);
+  if (!(v.fps > 0 && v.fps < 1000)) throw Error(path + ": unknown frame rate");
+  FaceTracker tracker(opt);
+  v.track.n_points = kPoints;
+  cv::Mat bgr, rgb;
+  for (int i = 0; cap.read(bgr); ++i) {
+    if (bgr.type() != CV_8UC3) throw Error(path + ": frame " + std::to_string(i) + " is not 8-bit colour");
+    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+    const FitResult r = tracker.track(rgb.data, rgb.cols, rgb.rows, rgb.step);
+    v.track.times.push_back(i / v.fps);
+    v.track.shapes.push_back(r.status == FitStatus::Ok ? r.shape : Eigen::VectorXd());
+    if (progress && count > 0 && i % 10 == 0) progress(std::min(1.0, i / count));
+  }
+  smooth_track(v.track);
+  v.stats = tracker.stats();
+  return v;
+}
+
+}  // namespace speechface

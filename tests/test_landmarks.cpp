@@ -1,0 +1,170 @@
+// Automatic landmarks (dlib) on the virtual speaker, whose true landmarks are
+// known: detection rate, accuracy, rejection of implausible fits, smoothing
+// without lag, and clear errors.
+#include <cmath>
+#include <cstdio>
+
+#include "check.h"
+#include "speechface/corpus/corpus.h"
+#include "speechface/detect/face_tracker.h"
+#include "speechface/error.h"
+
+using namespace speechface;
+
+namespace {
+
+const corpus::Corpus &clip() {
+  static const corpus::Corpus c = [] {
+    corpus::CorpusOptions o;
+    o.sentences = {corpus::heldout_sentences()[0], corpus::heldout_sentences()[1]};
+    return corpus::make_corpus(o);
+  }();
+  return c;
+}
+
+double eye(const Eigen::VectorXd &s) { return std::hypot(s(72) - s(90), s(73) - s(91)); }
+
+// Mean distance of points [a, b) over the eye-corner distance.
+double error(const Eigen::VectorXd &s, const Eigen::VectorXd &t, int a, int b) {
+  double e = 0;
+  for (int i = a; i < b; ++i) e += std::hypot(s(2 * i) - t(2 * i), s(2 * i + 1) - t(2 * i + 1));
+  return e / (b - a) / eye(t);
+}
+
+double openness(const Eigen::VectorXd &s) {
+  double g = 0;
+  for (auto &p : ibug68().inner_lip_pairs) g += std::abs(s(2 * p.second + 1) - s(2 * p.first + 1));
+  return g / double(ibug68().inner_lip_pairs.size()) / eye(s);
+}
+
+double pearson(const std::vector<double> &a, const std::vector<double> &b) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  const double n = double(a.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    sa += a[i]; sb += b[i]; saa += a[i] * a[i]; sbb += b[i] * b[i]; sab += a[i] * b[i];
+  }
+  const double cov = sab / n - sa / n * sb / n, va = saa / n - sa / n * sa / n, vb = sbb / n - sb / n * sb / n;
+  return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
+}
+
+}  // namespace
+
+TEST(finds_the_virtual_face_in_every_frame_accurately) {
+  const corpus::Corpus &c = clip();
+  const int W = c.options.width, H = c.options.height;
+  corpus::FaceRenderer r(W, H, c.options.eye_px, c.options.seed);
+  FaceTracker tracker;
+  std::vector<uint8_t> rgb;
+  LandmarkTrack track;
+  track.n_points = 68;
+  int found = 0;
+  for (int n = 0; n < c.frames(); ++n) {
+    r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
+    const FitResult f = tracker.track(rgb.data(), W, H, size_t(W) * 3);
+    found += f.status == FitStatus::Ok;
+    track.shapes.push_back(f.status == FitStatus::Ok ? f.shape : Eigen::VectorXd());
+    track.times.push_back(n / 25.0);
+  }
+  const LandmarkTrack raw = track;
+  smooth_track(track);
+  double e_all = 0, e_mouth = 0, e_raw_mouth = 0;
+  std::vector<double> o_true, o_det, o_raw;
+  int m = 0;
+  for (int n = 0; n < c.frames(); ++n) {
+    if (track.shapes[size_t(n)].size() == 0) continue;
+    e_all += error(track.shapes[size_t(n)], c.shapes[size_t(n)], 0, 68);
+    e_mouth += error(track.shapes[size_t(n)], c.shapes[size_t(n)], 48, 68);
+    e_raw_mouth += error(raw.shapes[size_t(n)], c.shapes[size_t(n)], 48, 68);
+    o_true.push_back(openness(c.shapes[size_t(n)]));
+    o_det.push_back(openness(track.shapes[size_t(n)]));
+    o_raw.push_back(openness(raw.shapes[size_t(n)]));
+    ++m;
+  }
+  std::printf("  %s\n", tracker.stats().to_string().c_str());
+  std::printf("  mean error / eye distance: all points %.3f, mouth %.3f (unsmoothed %.3f)\n", e_all / m,
+              e_mouth / m, e_raw_mouth / m);
+  std::printf("  mouth openness vs truth: r = %.3f smoothed, %.3f unsmoothed\n", pearson(o_true, o_det),
+              pearson(o_true, o_raw));
+  CHECK(found >= int(0.98 * c.frames()));
+  CHECK(tracker.stats().detections < c.frames() / 4);  // tracking, not detecting every frame
+  CHECK(e_mouth / m < 0.08);
+  CHECK(pearson(o_true, o_det) > 0.8);
+}
+
+TEST(rejects_frames_with_no_face_or_a_tiny_one) {
+  FaceTracker tracker;
+  std::vector<uint8_t> grey(320 * 240 * 3, 128);
+  const FitResult r = tracker.track(grey.data(), 320, 240, 320 * 3);
+  CHECK(r.status == FitStatus::NoFace && r.shape.size() == 0);
+  // A face the detector finds but smaller than the caller's minimum.
+  corpus::FaceState st;
+  const Eigen::VectorXd shape = corpus::face_landmarks(st, 320, 320, 88.0);
+  corpus::FaceRenderer renderer(320, 320, 88.0, 7);
+  std::vector<uint8_t> rgb;
+  renderer.render(st, shape, rgb);
+  TrackerOptions to;
+  to.min_eye_px = 150;
+  FaceTracker t2(to);
+  const FitResult s = t2.track(rgb.data(), 320, 320, 320 * 3);
+  std::printf("  88 px face with a 150 px minimum: %s\n", to_string(s.status));
+  CHECK(s.status == FitStatus::TooSmall);
+  CHECK(t2.stats().ok == 0 && t2.stats().too_small == 1);
+}
+
+TEST(a_sudden_jump_is_rejected_once_then_followed) {
+  // The head moves 60 px (0.7 eye distances) between two frames, as at a cut:
+  // that frame is left out, the next one at the new place is accepted.
+  corpus::FaceRenderer renderer(320, 320, 88.0, 7);
+  FaceTracker t;
+  std::vector<uint8_t> rgb;
+  std::vector<FitStatus> got;
+  for (int n = 0; n < 4; ++n) {
+    corpus::FaceState st;
+    st.tx = n < 2 ? -30.0 : 30.0;
+    renderer.render(st, corpus::face_landmarks(st, 320, 320, 88.0), rgb);
+    got.push_back(t.track(rgb.data(), 320, 320, 320 * 3).status);
+  }
+  std::printf("  statuses: %s, %s, %s, %s\n", to_string(got[0]), to_string(got[1]), to_string(got[2]),
+              to_string(got[3]));
+  CHECK(got[0] == FitStatus::Ok && got[1] == FitStatus::Ok);
+  CHECK(got[2] == FitStatus::Jump);
+  CHECK(got[3] == FitStatus::Ok);
+}
+
+TEST(smoothing_has_no_lag_and_keeps_mouth_peaks) {
+  // A mouth opening and closing in 6 frames (a fast syllable), plus jitter.
+  LandmarkTrack t;
+  t.n_points = 68;
+  const Eigen::VectorXd base = corpus::face_landmarks(corpus::FaceState{}, 320, 320, 88.0);
+  for (int n = 0; n < 40; ++n) {
+    Eigen::VectorXd s = base;
+    const double open = n >= 17 && n <= 23 ? 20.0 * std::sin(M_PI * (n - 17) / 6.0) : 0.0;
+    for (int p = 56; p <= 59; ++p) s(2 * p + 1) += open;  // lower outer lip
+    for (int p = 65; p <= 67; ++p) s(2 * p + 1) += open;  // lower inner lip
+    s(2 * 57) += (n % 2 ? 0.6 : -0.6);                   // jitter
+    t.shapes.push_back(s);
+    t.times.push_back(n / 25.0);
+  }
+  const LandmarkTrack raw = t;
+  smooth_track(t);
+  // Peak at frame 20 in both; the peak height kept to within 10 %.
+  int peak = 0;
+  for (int n = 1; n < 40; ++n)
+    if (t.shapes[size_t(n)](2 * 66 + 1) > t.shapes[size_t(peak)](2 * 66 + 1)) peak = n;
+  const double kept = (t.shapes[20](2 * 66 + 1) - base(2 * 66 + 1)) / (raw.shapes[20](2 * 66 + 1) - base(2 * 66 + 1));
+  const double jitter = std::abs(t.shapes[5](2 * 57) - t.shapes[6](2 * 57));
+  std::printf("  peak at frame %d (true 20), height kept %.2f, jitter 1.2 -> %.2f px\n", peak, kept, jitter);
+  CHECK(peak == 20);
+  CHECK(kept > 0.9);
+  CHECK(jitter < 0.6);
+  CHECK_THROWS_WITH(smooth_track(t, 4, 9), "odd");
+}
+
+TEST(a_missing_model_file_is_a_clear_error) {
+  TrackerOptions o;
+  o.predictor = "/nonexistent/shape_predictor.dat";
+  CHECK_THROWS_WITH(FaceTracker{o}, "/nonexistent/shape_predictor.dat");
+  CHECK_THROWS_WITH(landmark_video("/nonexistent.mp4"), "cannot open video");
+}
+
+TEST_MAIN
