@@ -78,6 +78,13 @@ if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
     || bad "one saved row per frame"
   gst-launch-1.0 -q videotestsrc pattern=smpte num-buffers=40 ! video/x-raw,width=320,height=240,framerate=25/1 \
     ! jpegenc ! avimux ! filesink location="$T/noface.avi" >/dev/null 2>&1
+  # Variable frame rate (a phone dropping frames): timing kept on the nominal 25 fps timeline.
+  gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! identity drop-probability=0.25 \
+    ! videoconvert ! x264enc ! mp4mux ! filesink location="$T/vfr.mp4" >/dev/null 2>&1
+  expect "variable frame rate footage" 0 "frame times with no frame (variable frame rate)" -- $TR --video "$T/vfr.mp4" \
+    --audio "$T/short/audio.wav" -o "$T/m6.sfm" --clusters 8
+  expect "variable frame rate: the model keeps 25 fps" 0 "at 25/1 fps" -- $R --model "$T/m6.sfm" --audio "$T/short/audio.wav" \
+    --landmarks "$T/m6.csv"
   expect "video with no face" 1 "No face was found" -- $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" -o "$T/m5.sfm"
 fi
 expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \

@@ -63,6 +63,7 @@ std::string TrainSummary::to_string() const {
   o.precision(1);
   o << "frames: " << frames_used << " used of " << frames_total;
   if (frames_no_face) o << ", " << frames_no_face << " without a usable face";
+  if (frames_missing) o << ", " << frames_missing << " frame times with no frame (variable frame rate)";
   if (frames_unreadable) o << ", " << frames_unreadable << " unreadable or without audio";
   o << "\n";
   o << "speech: " << speech_modes << " modes keep " << 100.0 * speech_kept << "% of the MFCC variance\n";

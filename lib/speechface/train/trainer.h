@@ -63,6 +63,7 @@ struct NodeSummary {
 
 struct TrainSummary {
   int frames_total = 0, frames_used = 0, frames_no_face = 0, frames_unreadable = 0;
+  int frames_missing = 0;  // set by the caller: timeline slots with no source frame (variable frame rate)
   int speech_modes = 0;
   double speech_kept = 0;
   std::vector<NodeSummary> nodes;
