@@ -102,4 +102,40 @@ TEST(unreadable_paths_are_named) {
   std::remove(empty.c_str());
 }
 
+TEST(training_report_holds_what_the_plots_need) {
+  // The report's reconstructions come from the appearance parameters alone:
+  // close to the original frame (on the virtual speaker, whose texture fits
+  // to ~1 grey level), and different from it (so they are not a copy).
+  corpus::CorpusOptions o;
+  o.sentences.assign(corpus::training_sentences().begin(), corpus::training_sentences().begin() + 2);
+  o.width = o.height = 160;
+  o.eye_px = 44;
+  const corpus::Corpus c = corpus::make_corpus(o);
+  TrainOptions t;
+  t.clusters = 6;
+  t.max_texture_modes = 20;
+  TrainSummary sum;
+  TrainReport rep;
+  train_model(corpus::training_sequences({c}), t, &sum, &rep);
+  CHECK(rep.nodes.size() == 2 && rep.frames.size() == 4);
+  CHECK(rep.width == 160 && rep.height == 160);
+  for (const auto &n : rep.nodes) {
+    CHECK(n.c2.rows() == sum.frames_used && n.c2.cols() == 2);
+    CHECK(int(n.labels.size()) == sum.frames_used);
+    CHECK(!n.appearance_lambda.empty() && n.appearance_total > 0);
+  }
+  double worst = 0, changed = 0;
+  for (const auto &f : rep.frames) {
+    CHECK(f.original.size() == size_t(160 * 160 * 3) && f.reconstruction.size() == f.original.size());
+    double d = 0;
+    for (size_t i = 0; i < f.original.size(); ++i) d += std::abs(int(f.original[i]) - int(f.reconstruction[i]));
+    d /= double(f.original.size());
+    worst = std::max(worst, d);
+    changed += d > 0;
+  }
+  std::printf("  reconstructions: mean |difference| at most %.2f grey levels per pixel\n", worst);
+  CHECK(worst < 4.0);
+  CHECK(changed == 4);
+}
+
 TEST_MAIN

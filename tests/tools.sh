@@ -66,6 +66,11 @@ expect "train from video" 0 "wrote" -- $TR --video "$T/short/video.avi" --audio 
   --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm" --clusters 8
 expect "short footage is flagged" 0 "unstable below about 400 frames" -- $TR --video "$T/short/video.avi" \
   --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/m2.sfm" --clusters 8
+expect "training report and plain-words verdict" 0 "Verdict: the footage is not good enough" -- $TR --video "$T/short/video.avi" \
+  --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/m7.sfm" --clusters 8 --report "$T/report"
+n=0; for f in index.html modes.png variance.png clusters.png reconstructions.png landmarks.png; do [ -s "$T/report/$f" ] && n=$((n+1)); done
+[ "$n" = 6 ] && ok "report has its page and five plots" || bad "report has its page and five plots ($n of 6)"
+grep -q "Too short" "$T/report/index.html" && ok "report says the footage is too short" || bad "report says the footage is too short"
 expect "render with the new model" 0 "frames" -- $R --model "$T/m.sfm" --audio "$T/silence.wav" --frames "$T/png"
 [ -f "$T/png/000000.png" ] && ok "PNG frames written" || bad "PNG frames written"
 # Automatic landmarks (dlib), written for inspection; a video with no face fails clearly.

@@ -6,7 +6,8 @@ train_deps = [tools_dep]
 if dlib_dep.found()
   train_deps += detect_dep
 endif
-speechface_train = executable('speechface-train', 'speechface-train.cpp', dependencies : train_deps, install : true)
+speechface_train = executable('speechface-train', 'speechface-train.cpp', 'report.cpp', dependencies : train_deps,
+  install : true)
 speechface_render = executable('speechface-render', 'speechface-render.cpp', dependencies : [tools_dep], install : true)
 if espeak_dep.found()
   speechface_corpus = executable('speechface-corpus', 'speechface-corpus.cpp',

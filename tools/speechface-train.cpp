@@ -13,6 +13,7 @@
 #include "cli.h"
 #include "media.h"
 #include "progress.h"
+#include "report.h"
 #include "speechface/error.h"
 #include "speechface/geometry/landmark_io.h"
 #include "speechface/train/trainer.h"
@@ -33,6 +34,7 @@ static const char *kUsage =
     "  --audio A          speech for V (WAV or anything GStreamer decodes)\n"
     "  --landmarks L      68 iBUG landmarks per frame: CSV (frame,time_s,x0,y0,...) or a directory of .pts files\n"
     "  --save-landmarks L write the automatically found landmarks as CSV (with several videos: L, L.2, ...)\n"
+    "  --report DIR       write DIR/index.html: plots of what was learned and whether the footage was good enough\n"
     "  -o MODEL.sfm       the model to write\n"
     "  --clusters K       mixture components per node (default 60; fewer when frames are few)\n"
     "  --norm N           speech feature normalisation: none (default, the paper) or cmvn\n"
@@ -80,6 +82,12 @@ Timeline make_timeline(const std::string &path, double container_fps) {
     std::nth_element(gaps.begin(), gaps.begin() + long(gaps.size() / 2), gaps.end());
     tl.interval_s = gaps[gaps.size() / 2];
   }
+  // Some demuxers report no time (0) for the last frames: a time that does not
+  // advance is taken as one nominal interval after the previous frame.
+  for (size_t j = 1; j < t.size(); ++j)
+    if (!(t[j] > t[j - 1])) t[j] = t[j - 1] + tl.interval_s;
+  gaps.clear();
+  for (size_t i = 1; i < t.size(); ++i) gaps.push_back(t[i] - t[i - 1]);
   const bool constant = gaps.size() + 1 == t.size() &&
                         std::all_of(gaps.begin(), gaps.end(), [&](double g) { return std::abs(g - tl.interval_s) < 0.25 * tl.interval_s; });
   for (size_t j = 0; j < t.size(); ++j) {
@@ -98,7 +106,7 @@ Timeline make_timeline(const std::string &path, double container_fps) {
 int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
-                  "--photometric", "--seed", "--gate-db", "--save-landmarks"},
+                  "--photometric", "--seed", "--gate-db", "--save-landmarks", "--report"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
@@ -132,7 +140,8 @@ int main(int argc, char **argv) {
     std::vector<TrainingSequence> seqs;
     std::vector<std::unique_ptr<cv::VideoCapture>> caps(videos.size());
     std::vector<int> positions(videos.size(), 0);
-    int missing = 0;
+    int missing = 0, landmarked = 0, landmark_frames = 0;
+    std::vector<std::string> notes;
     for (size_t i = 0; i < videos.size(); ++i) {
       caps[i] = std::make_unique<cv::VideoCapture>(videos[i]);
       cv::VideoCapture &cap = *caps[i];
@@ -182,6 +191,9 @@ int main(int argc, char **argv) {
         for (size_t k = 0; k < track.times.size(); ++k) track.times[k] = double(k) * tl.interval_s;
         const TrackerStats &st = vl.stats;
         if (!quiet) std::printf("%s: %s\n", videos[i].c_str(), st.to_string().c_str());
+        notes.push_back(videos[i] + ": " + st.to_string() + ".");
+        landmarked += st.ok;
+        landmark_frames += st.frames;
         if (args.has("--save-landmarks")) {
           const std::string path = args.get("--save-landmarks") + (i ? "." + std::to_string(i + 1) : "");
           write_landmarks_csv(path, track);
@@ -227,13 +239,20 @@ int main(int argc, char **argv) {
     Progress bar(quiet);
     opt.progress = [&bar](const std::string &st, double f) { bar(st, f); };
     TrainSummary summary;
-    Model m = train_model(seqs, opt, &summary);
+    TrainReport rep;
+    Model m = train_model(seqs, opt, &summary, args.has("--report") ? &rep : nullptr);
     summary.frames_no_face -= missing;  // those were empty slots, not frames without a face
     summary.frames_missing = missing;
     save_model(m, out);
+    const report::Verdict verdict = report::assess(summary, landmarked, landmark_frames, double(opt.fps_n) / opt.fps_d);
     if (!quiet) {
       std::printf("%s", summary.to_string().c_str());
+      for (const auto &l : verdict.lines) std::printf("%s\n", l.c_str());
       std::printf("wrote %s\n", out.c_str());
+    }
+    if (args.has("--report")) {
+      report::write(args.get("--report"), rep, summary, verdict, notes);
+      if (!quiet) std::printf("wrote %s/index.html\n", args.get("--report").c_str());
     }
   } catch (const std::exception &e) {
     std::fprintf(stderr, "error: %s\n", e.what());

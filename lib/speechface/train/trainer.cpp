@@ -84,7 +84,8 @@ std::string TrainSummary::to_string() const {
   return o.str();
 }
 
-Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *out_summary) {
+Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *out_summary,
+                  TrainReport *report) {
   const auto t0 = std::chrono::steady_clock::now();
   TrainSummary summary;
   const LandmarkScheme &sch = scheme_by_name(opt.scheme);
@@ -232,6 +233,17 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     node.frame = make_texture_frame(subset(gpa.mean, def.points), node.px_per_unit, 3, feather);
     T[ni].resize(Eigen::Index(used.size()), 3 * node.frame.samples());
   }
+  // Report: a few evenly spaced training frames, kept for reconstruction.
+  std::vector<size_t> report_j;
+  if (report) {
+    report->width = W;
+    report->height = H;
+    report->plate_seq = used[plate_j].seq;
+    report->plate_frame = used[plate_j].frame;
+    const size_t nshow = std::min<size_t>(4, used.size());
+    for (size_t i = 0; i < nshow; ++i) report_j.push_back((2 * i + 1) * used.size() / (2 * nshow));
+    report->frames.resize(nshow);
+  }
   {
     std::vector<uint8_t> rgb;
     std::vector<float> pts, row;  // row: one texture, copied into the column-major matrix
@@ -243,6 +255,14 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
         if (!seqs[si].read_frame(fi, rgb) || rgb.size() != size_t(W) * H * 3)
           throw Error("sequence '" + seqs[si].name + "': cannot read frame " + std::to_string(fi));
         if (j == plate_j) { m.plate.width = W; m.plate.height = H; m.plate.rgb = rgb; }
+        for (size_t i = 0; i < report_j.size(); ++i)
+          if (report_j[i] == j) {
+            ReportFrame &rf = report->frames[i];
+            rf.seq = int(si);
+            rf.frame = fi;
+            rf.original = rgb;
+            rf.landmarks = shapes[j];
+          }
         const ConstImageView img{rgb.data(), W, H, size_t(W) * 3, 3};
         for (size_t ni = 0; ni < nn; ++ni) {
           NodeModel &node = m.nodes[ni];
@@ -317,6 +337,48 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
                        sd;
     }
 
+    if (report) {
+      NodeReport nr;
+      nr.name = node.name;
+      auto vec = [](const Eigen::VectorXd &v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+      nr.shape_lambda = vec(shape.lambda);
+      nr.texture_lambda = vec(tex.lambda);
+      nr.appearance_lambda = vec(app.lambda);
+      nr.shape_total = shape.total_variance;
+      nr.texture_total = tex.total_variance;
+      nr.appearance_total = app.total_variance;
+      nr.c2 = C.leftCols(std::min<Eigen::Index>(2, C.cols()));
+      report->nodes.push_back(std::move(nr));
+      if (ni == 0) {
+        // The root's reconstruction of each report frame from its c alone:
+        // b = Q c (eq. (3)), x = x̄ + P_s b_s / W_s, g = ḡ + P_g b_g (eqs. (1)-(2)),
+        // placed with the frame's own pose.
+        TextureCanvas canvas;
+        canvas.resize(node.frame);
+        for (size_t i = 0; i < report_j.size(); ++i) {
+          const size_t j = report_j[i];
+          const Eigen::VectorXd b = app.P * C.row(Eigen::Index(j)).transpose();
+          const Eigen::VectorXd xs = shape.mean + shape.P * (b.head(Bs.cols()) / ws);
+          const Eigen::VectorXf gv = (tex.mean + tex.P * b.tail(Bg.cols())).cast<float>();
+          Eigen::VectorXd full = gpa.aligned[j];
+          for (size_t k = 0; k < node.points.size(); ++k) {
+            full(2 * node.points[k]) = xs(Eigen::Index(2 * k));
+            full(2 * node.points[k] + 1) = xs(Eigen::Index(2 * k + 1));
+          }
+          const Eigen::VectorXd img = gpa.to_image[j].apply(full);
+          std::vector<float> p2(node.points.size() * 2);
+          for (size_t k = 0; k < node.points.size(); ++k) {
+            p2[2 * k] = float(img(2 * node.points[k]));
+            p2[2 * k + 1] = float(img(2 * node.points[k] + 1));
+          }
+          fill_canvas(node.frame, gv.data(), node.tex_sd, node.tex_mean, canvas, true);
+          ReportFrame &rf = report->frames[i];
+          rf.reconstruction = rf.original;
+          render_texture(node.frame, canvas, p2.data(), ImageView{rf.reconstruction.data(), W, H, size_t(W) * 3, 3, false});
+        }
+      }
+    }
+
     // Section 4.2: Gaussian mixture over c, initialised by k-means.
     int k = opt.clusters;
     const int kmax = std::max(1, int(used.size()) / std::max(1, opt.min_frames_per_cluster));
@@ -335,6 +397,7 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     const Eigen::RowVectorXd c_sd_all = (C.array().square().colwise().mean()).sqrt();
     std::vector<std::vector<int>> members(static_cast<size_t>(kk));
     for (size_t j = 0; j < used.size(); ++j) members[size_t(gmm.labels[j])].push_back(int(j));
+    if (report) report->nodes.back().labels = gmm.labels;
     for (int ci = 0; ci < kk; ++ci) {
       const auto &mem = members[size_t(ci)];
       if (mem.empty()) continue;

@@ -72,9 +72,33 @@ struct TrainSummary {
   std::string to_string() const;
 };
 
+// What a training report shows (docs/training.md): filled when train_model
+// is given one.
+struct NodeReport {
+  std::string name;
+  std::vector<double> shape_lambda, texture_lambda, appearance_lambda;  // the kept modes' variances
+  double shape_total = 0, texture_total = 0, appearance_total = 0;      // all modes' variance
+  Eigen::MatrixXd c2;        // per used frame: its first two appearance parameters (eq. (3))
+  std::vector<int> labels;   // per used frame: its cluster (section 4.2)
+};
+struct ReportFrame {
+  int seq = 0, frame = 0;
+  std::vector<uint8_t> original;        // RGB8, the footage's frame size
+  std::vector<uint8_t> reconstruction;  // the same frame with the root node's appearance-model
+                                        // reconstruction (eqs. (1)-(3)) warped onto it
+  Eigen::VectorXd landmarks;            // the frame's landmarks (pixels)
+};
+struct TrainReport {
+  int width = 0, height = 0;
+  std::vector<NodeReport> nodes;
+  std::vector<ReportFrame> frames;  // a few training frames, evenly spaced
+  int plate_seq = 0, plate_frame = 0;
+};
+
 // Throws Error when the data cannot make a model (too few frames, sizes that
 // differ, landmark count mismatch, no audio).
-Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *summary);
+Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *summary,
+                  TrainReport *report = nullptr);
 
 // The number of frames below which training refuses to run.
 constexpr int kMinTrainingFrames = 20;
