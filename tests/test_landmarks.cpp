@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "check.h"
+#include "metrics.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/detect/face_tracker.h"
 #include "speechface/error.h"
@@ -31,21 +32,8 @@ double error(const Eigen::VectorXd &s, const Eigen::VectorXd &t, int a, int b) {
   return e / (b - a) / eye(t);
 }
 
-double openness(const Eigen::VectorXd &s) {
-  double g = 0;
-  for (auto &p : ibug68().inner_lip_pairs) g += std::abs(s(2 * p.second + 1) - s(2 * p.first + 1));
-  return g / double(ibug68().inner_lip_pairs.size()) / eye(s);
-}
-
-double pearson(const std::vector<double> &a, const std::vector<double> &b) {
-  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
-  const double n = double(a.size());
-  for (size_t i = 0; i < a.size(); ++i) {
-    sa += a[i]; sb += b[i]; saa += a[i] * a[i]; sbb += b[i] * b[i]; sab += a[i] * b[i];
-  }
-  const double cov = sab / n - sa / n * sb / n, va = saa / n - sa / n * sa / n, vb = sbb / n - sb / n * sb / n;
-  return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
-}
+using metrics::openness;
+using metrics::pearson;
 
 }  // namespace
 

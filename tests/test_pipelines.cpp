@@ -19,6 +19,7 @@
 
 #include "../gst/gstspeechfacemeta.h"
 #include "check.h"
+#include "metrics.h"
 #include "speechface/corpus/corpus.h"
 
 using namespace speechface;
@@ -33,14 +34,6 @@ struct Speech {
   std::vector<double> truth;  // true mouth openness per 25 fps frame
 };
 
-double openness(const Eigen::VectorXd &s, const LandmarkScheme &sch) {
-  double g = 0;
-  for (auto &p : sch.inner_lip_pairs) g += std::abs(s(2 * p.second + 1) - s(2 * p.first + 1));
-  const double ex = s(2 * sch.eye_outer_left) - s(2 * sch.eye_outer_right);
-  const double ey = s(2 * sch.eye_outer_left + 1) - s(2 * sch.eye_outer_right + 1);
-  return g / sch.inner_lip_pairs.size() / std::sqrt(ex * ex + ey * ey);
-}
-
 const Speech &speech() {
   static const Speech sp = [] {
     corpus::CorpusOptions o;
@@ -51,26 +44,13 @@ const Speech &speech() {
     s.wav = g_dir + "/speech.wav";
     corpus::write_wav(s.wav, c.audio, c.sample_rate);
     s.seconds = c.duration();
-    for (auto &shape : c.shapes) s.truth.push_back(openness(shape, ibug68()));
+    for (auto &shape : c.shapes) s.truth.push_back(metrics::openness(shape));
     return s;
   }();
   return sp;
 }
 
-double pearson(const std::vector<double> &a, const std::vector<double> &b, int lag) {
-  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
-  int n = 0;
-  for (int i = 0; i < int(a.size()); ++i) {
-    const int j = i + lag;
-    if (j < 0 || j >= int(b.size())) continue;
-    sa += a[size_t(i)]; sb += b[size_t(j)]; saa += a[size_t(i)] * a[size_t(i)]; sbb += b[size_t(j)] * b[size_t(j)];
-    sab += a[size_t(i)] * b[size_t(j)];
-    ++n;
-  }
-  if (n < 3) return 0;
-  const double cov = sab / n - sa / n * sb / n, va = saa / n - sa / n * sa / n, vb = sbb / n - sb / n * sb / n;
-  return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
-}
+using metrics::pearson;
 
 struct RunResult {
   std::string error;  // empty: reached EOS

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "check.h"
+#include "metrics.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 #include "speechface/stats/cluster.h"
@@ -132,31 +133,17 @@ TEST(nan_inf_and_clipping_never_reach_the_picture) {
   CHECK(finite);
 }
 
+static int closed_frames(const Run &r) {
+  int closed = 0;
+  for (auto &l : r.landmarks) closed += metrics::openness(l) < 0.03;
+  return closed;
+}
+
 TEST(silence_gives_a_closed_mouth) {
   Synthesizer s(tiny_model(), SynthOptions{}, 48000);
   const Run r = run(s, std::vector<float>(48000 * 2, 0.0f), 4800, false);
   CHECK(r.landmarks.size() == 50);
-  const LandmarkScheme &sch = ibug68();
-  int closed = 0;
-  for (auto &l : r.landmarks) {
-    double gap = 0;
-    for (auto &p : sch.inner_lip_pairs) gap += std::abs(l[2 * p.second + 1] - l[2 * p.first + 1]);
-    const double eye = std::hypot(l[2 * 36] - l[2 * 45], l[2 * 36 + 1] - l[2 * 45 + 1]);
-    if (gap / 3 / eye < 0.03) ++closed;
-  }
-  CHECK(closed == 50);
-}
-
-static int closed_frames(const Run &r) {
-  const LandmarkScheme &sch = ibug68();
-  int closed = 0;
-  for (auto &l : r.landmarks) {
-    double gap = 0;
-    for (auto &p : sch.inner_lip_pairs) gap += std::abs(l[2 * p.second + 1] - l[2 * p.first + 1]);
-    const double eye = std::hypot(l[2 * 36] - l[2 * 45], l[2 * 36 + 1] - l[2 * 45 + 1]);
-    if (gap / 3 / eye < 0.03) ++closed;
-  }
-  return closed;
+  CHECK(closed_frames(r) == 50);
 }
 
 TEST(the_silence_gate_can_be_overridden) {

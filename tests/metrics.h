@@ -1,0 +1,42 @@
+// speechface tests: the evaluation measures shared by the quality program and
+// the tests (docs/quality.md defines them).
+#pragma once
+
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "speechface/geometry/landmarks.h"
+
+namespace metrics {
+
+// Pearson r of a[n] against b[n + lag] over the overlap; 0 when either is constant.
+inline double pearson(const std::vector<double> &a, const std::vector<double> &b, int lag = 0) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  int n = 0;
+  for (int i = 0; i < int(a.size()); ++i) {
+    const int j = i + lag;
+    if (j < 0 || j >= int(b.size())) continue;
+    sa += a[size_t(i)]; sb += b[size_t(j)]; saa += a[size_t(i)] * a[size_t(i)]; sbb += b[size_t(j)] * b[size_t(j)];
+    sab += a[size_t(i)] * b[size_t(j)];
+    ++n;
+  }
+  if (n < 3) return 0;
+  const double cov = sab / n - sa / n * sb / n, va = saa / n - sa / n * sa / n, vb = sbb / n - sb / n * sb / n;
+  return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
+}
+
+// Mouth openness: mean inner-lip gap over the eye-corner distance. Works on
+// any 2N container indexable with operator[] or operator().
+template <class Shape>
+double openness(const Shape &s, const speechface::LandmarkScheme &sch = speechface::ibug68()) {
+  auto at = [&](int i) { return double(s[size_t(i)]); };
+  double g = 0;
+  for (auto &p : sch.inner_lip_pairs) g += std::abs(at(2 * p.second + 1) - at(2 * p.first + 1));
+  const double ex = at(2 * sch.eye_outer_left) - at(2 * sch.eye_outer_right);
+  const double ey = at(2 * sch.eye_outer_left + 1) - at(2 * sch.eye_outer_right + 1);
+  return g / double(sch.inner_lip_pairs.size()) / std::sqrt(ex * ex + ey * ey);
+}
+
+}  // namespace metrics
