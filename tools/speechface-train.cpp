@@ -34,6 +34,7 @@ static const char *kUsage =
     "  --audio A          speech for V (WAV or anything GStreamer decodes)\n"
     "  --landmarks L      68 iBUG landmarks per frame: CSV (frame,time_s,x0,y0,...) or a directory of .pts files\n"
     "  --save-landmarks L write the automatically found landmarks as CSV (with several videos: L, L.2, ...)\n"
+    "  --landmark-smoothing M,R  smoothing windows (frames, odd) of found landmarks: lips, rest (default 5,9)\n"
     "  --report DIR       write DIR/index.html: plots of what was learned and whether the footage was good enough\n"
     "  -o MODEL.sfm       the model to write\n"
     "  --clusters K       mixture components per node (default 60; fewer when frames are few)\n"
@@ -106,7 +107,8 @@ Timeline make_timeline(const std::string &path, double container_fps) {
 int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
-                  "--photometric", "--seed", "--gate-db", "--save-landmarks", "--report"},
+                  "--photometric", "--seed", "--gate-db", "--save-landmarks", "--report",
+                  "--landmark-smoothing"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
@@ -183,7 +185,13 @@ int main(int argc, char **argv) {
       } else {
 #ifdef SPEECHFACE_HAVE_LANDMARKS
         Progress lbar(quiet);
-        const VideoLandmarks vl = landmark_video(videos[i], TrackerOptions{}, [&](double f) { lbar("landmarks", f); });
+        TrackerOptions topt;
+        if (args.has("--landmark-smoothing") &&
+            (std::sscanf(args.get("--landmark-smoothing").c_str(), "%d,%d", &topt.mouth_window, &topt.rigid_window) != 2 ||
+             topt.mouth_window < 1 || topt.rigid_window < 1 || topt.mouth_window > 99 || topt.rigid_window > 99 ||
+             topt.mouth_window % 2 == 0 || topt.rigid_window % 2 == 0))
+          args.fail("--landmark-smoothing must be two odd window lengths, e.g. 5,9");
+        const VideoLandmarks vl = landmark_video(videos[i], topt, [&](double f) { lbar("landmarks", f); });
         lbar("landmarks", 1.0);
         track = vl.track;
         track.shapes = to_slots(track.shapes, videos[i] + " (landmarked)");

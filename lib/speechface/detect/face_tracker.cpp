@@ -318,7 +318,7 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
     v.track.shapes.push_back(r.status == FitStatus::Ok ? r.shape : Eigen::VectorXd());
     if (progress && count > 0 && i % 10 == 0) progress(std::min(1.0, i / count));
   }
-  smooth_track(v.track);
+  smooth_track(v.track, opt.mouth_window, opt.rigid_window);
   v.stats = tracker.stats();
   return v;
 }

@@ -40,6 +40,8 @@ struct TrackerOptions {
   int detect_max_side = 400;     // the detector sees the frame scaled to at most this (pixels)
   double min_eye_px = 20.0;      // faces with a smaller eye-corner distance are "too small"
   double max_jump = 0.35;        // mean landmark motion per frame / eye-corner distance
+  int mouth_window = 5;          // smooth_track windows used by landmark_video (odd; 1 = off)
+  int rigid_window = 9;
 };
 
 enum class FitStatus { Ok, NoFace, TooSmall, Collapsed, Jump };
