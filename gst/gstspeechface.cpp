@@ -379,13 +379,61 @@ static void gst_speechface_init(GstSpeechface *self) {
   self->state = nullptr;
 }
 
-/* Negotiates the output from the audio caps: the model's size and frame rate
- * unless downstream wants others. */
-static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
+/* The output buffer pool: downstream's, when the allocation query offers
+ * one whose configuration takes our caps (with GstVideoMeta when downstream
+ * can read it, so its strides are honoured), else our own video pool. */
+static gboolean setup_pool(GstSpeechface *self, GstCaps *caps) {
   State *st = self->state;
-  if (!st) return FALSE;
-  GstAudioInfo ai;
-  if (!gst_audio_info_from_caps(&ai, caps)) return FALSE;
+  if (st->pool) {
+    gst_buffer_pool_set_active(st->pool, FALSE);
+    gst_object_unref(st->pool);
+    st->pool = nullptr;
+  }
+  const guint vsize = guint(GST_VIDEO_INFO_SIZE(&st->vinfo));
+  GstQuery *q = gst_query_new_allocation(caps, TRUE);
+  GstBufferPool *pool = nullptr;
+  guint size = vsize, min = 2, max = 0;
+  gboolean video_meta = FALSE;
+  if (gst_pad_peer_query(self->srcpad, q)) {
+    if (gst_query_get_n_allocation_pools(q) > 0) {
+      gst_query_parse_nth_allocation_pool(q, 0, &pool, &size, &min, &max);
+      size = std::max(size, vsize);
+      min = std::max(min, 2u);
+    }
+    video_meta = gst_query_find_allocation_meta(q, GST_VIDEO_META_API_TYPE, nullptr);
+  }
+  gst_query_unref(q);
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    if (!pool) pool = gst_video_buffer_pool_new();
+    GstStructure *cfg = gst_buffer_pool_get_config(pool);
+    gst_buffer_pool_config_set_params(cfg, caps, size, min, max);
+    if (video_meta) gst_buffer_pool_config_add_option(cfg, GST_BUFFER_POOL_OPTION_VIDEO_META);
+    gboolean ok = gst_buffer_pool_set_config(pool, cfg);
+    if (!ok) {  // the pool changed the configuration: accept it if it still fits
+      cfg = gst_buffer_pool_get_config(pool);
+      ok = gst_buffer_pool_config_validate_params(cfg, caps, vsize, min, max) && gst_buffer_pool_set_config(pool, cfg);
+      if (!ok && cfg) gst_structure_free(cfg);
+    }
+    if (ok && gst_buffer_pool_set_active(pool, TRUE)) {
+      GST_DEBUG_OBJECT(self, "output pool %" GST_PTR_FORMAT " (%s)", pool, attempt == 0 && size != vsize ? "downstream's" : "ours");
+      st->pool = pool;
+      return TRUE;
+    }
+    gst_object_unref(pool);
+    pool = nullptr;  // fall back to our own pool
+    size = vsize;
+    min = 2;
+    max = 0;
+  }
+  GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("Cannot set up an output buffer pool."), (nullptr));
+  return FALSE;
+}
+
+/* Negotiates the output for the current audio caps: the model's size and
+ * frame rate unless downstream wants others; builds the synthesiser and the
+ * output pool. */
+static gboolean negotiate_output(GstSpeechface *self) {
+  State *st = self->state;
   const Model &m = *st->model;
   GstCaps *tmpl = gst_pad_get_pad_template_caps(self->srcpad);
   GstCaps *peer = gst_pad_peer_query_caps(self->srcpad, tmpl);
@@ -426,31 +474,54 @@ static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
   o.channels = (f == GST_VIDEO_FORMAT_RGB || f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_I420) ? 3 : 4;
   o.bgr = f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_BGRx || f == GST_VIDEO_FORMAT_BGRA;
   try {
-    st->syn = std::make_unique<Synthesizer>(st->model, o, GST_AUDIO_INFO_RATE(&ai), GST_VIDEO_INFO_FPS_N(&vi),
+    st->syn = std::make_unique<Synthesizer>(st->model, o, GST_AUDIO_INFO_RATE(&st->ainfo), GST_VIDEO_INFO_FPS_N(&vi),
                                             GST_VIDEO_INFO_FPS_D(&vi));
   } catch (const std::exception &e) {
     gst_caps_unref(peer);
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Cannot synthesise for these caps."), ("%s", e.what()));
     return FALSE;
   }
-  st->ainfo = ai;
   st->vinfo = vi;
   st->have_audio = st->have_video = true;
   st->rgb.assign(f == GST_VIDEO_FORMAT_I420 ? size_t(o.width) * o.height * 3 : 0, 0);
-  if (st->pool) {
-    gst_buffer_pool_set_active(st->pool, FALSE);
-    gst_object_unref(st->pool);
-  }
-  st->pool = gst_video_buffer_pool_new();
-  GstStructure *cfg = gst_buffer_pool_get_config(st->pool);
-  gst_buffer_pool_config_set_params(cfg, peer, guint(GST_VIDEO_INFO_SIZE(&vi)), 2, 0);
-  gst_buffer_pool_set_config(st->pool, cfg);
-  gst_buffer_pool_set_active(st->pool, TRUE);
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT ", latency %.1f ms", peer, 1e3 * st->syn->latency_seconds());
-  const gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(peer));
+  gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(peer));
+  ok = ok && setup_pool(self, peer);
   gst_caps_unref(peer);
   gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
   return ok;
+}
+
+static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
+  State *st = self->state;
+  if (!st) return FALSE;
+  GstAudioInfo ai;
+  if (!gst_audio_info_from_caps(&ai, caps)) return FALSE;
+  st->ainfo = ai;
+  return negotiate_output(self);
+}
+
+/* Downstream asked to renegotiate (RECONFIGURE): keep the output if it still
+ * accepts it (only the pool is redone), else negotiate anew and start a new
+ * stream at the current time, so timestamps stay continuous. */
+static gboolean renegotiate(GstSpeechface *self) {
+  State *st = self->state;
+  GstCaps *cur = gst_pad_get_current_caps(self->srcpad);
+  if (cur && gst_pad_peer_query_accept_caps(self->srcpad, cur)) {
+    const gboolean ok = setup_pool(self, cur);
+    gst_caps_unref(cur);
+    return ok;
+  }
+  if (cur) gst_caps_unref(cur);
+  // The new stream starts where the audio received so far ends; the frames
+  // still inside the old synthesiser's latency window (a frame or two) are lost.
+  const GstClockTime t =
+      st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(GST_AUDIO_INFO_RATE(&st->ainfo)));
+  if (!negotiate_output(self)) return FALSE;
+  GST_INFO_OBJECT(self, "renegotiated; the new stream starts at %" GST_TIME_FORMAT, GST_TIME_ARGS(t));
+  st->base_ts = t;
+  st->samples_in = 0;
+  return TRUE;
 }
 
 /* BT.601 limited-range RGB -> I420 into the frame's planes. */
@@ -485,6 +556,10 @@ static void rgb_to_i420(const uint8_t *rgb, int w, int h, GstVideoFrame *vf) {
 /* Renders and pushes every ready frame. */
 static GstFlowReturn push_ready(GstSpeechface *self) {
   State *st = self->state;
+  if (gst_pad_check_reconfigure(self->srcpad) && !renegotiate(self)) {
+    gst_pad_mark_reconfigure(self->srcpad);
+    return GST_PAD_IS_FLUSHING(self->srcpad) ? GST_FLOW_FLUSHING : GST_FLOW_NOT_NEGOTIATED;
+  }
   Synthesizer &syn = *st->syn;
   GST_OBJECT_LOCK(self);
   const gint want_smoothing = self->smoothing;

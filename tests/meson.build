@@ -70,7 +70,7 @@ if gst_dep.found()
     memcheck_env.set('CHECK_ONLY', ','.join(['state_changes_null_playing_loop',
       'bad_models_post_an_error_naming_the_file', 'flush_and_new_segment_restart_the_stream',
       'two_instances_in_parallel_share_the_model', 'properties_round_trip_and_report_the_model',
-      'meta_carries_landmarks_and_clusters']))
+      'meta_carries_landmarks_and_clusters', 'downstream_buffer_pool_is_used', 'downstream_renegotiation_mid_stream']))
     test('element-memcheck', valgrind,
       args : ['--leak-check=full', '--errors-for-leak-kinds=definite', '--error-exitcode=1', '--num-callers=30',
               test_element],

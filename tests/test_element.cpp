@@ -242,6 +242,73 @@ TEST(gaps_and_discontinuities_give_a_closed_mouth) {
   gst_harness_teardown(h);
 }
 
+static GstPadProbeReturn propose_pool(GstPad *, GstPadProbeInfo *info, gpointer pool) {
+  GstQuery *q = GST_PAD_PROBE_INFO_QUERY(info);
+  if (GST_QUERY_TYPE(q) != GST_QUERY_ALLOCATION) return GST_PAD_PROBE_OK;
+  GstCaps *caps = nullptr;
+  gboolean need = FALSE;
+  gst_query_parse_allocation(q, &caps, &need);
+  GstVideoInfo vi;
+  if (!caps || !gst_video_info_from_caps(&vi, caps)) return GST_PAD_PROBE_OK;
+  gst_query_add_allocation_pool(q, GST_BUFFER_POOL(pool), guint(GST_VIDEO_INFO_SIZE(&vi)), 3, 0);
+  gst_query_add_allocation_meta(q, GST_VIDEO_META_API_TYPE, nullptr);
+  return GST_PAD_PROBE_HANDLED;
+}
+
+TEST(downstream_buffer_pool_is_used) {
+  GstBufferPool *pool = gst_video_buffer_pool_new();
+  GstHarness *h = gst_harness_new_parse(("speechface model=" + g_model).c_str());
+  gst_harness_set_sink_caps_str(h, "video/x-raw,format=RGBx,width=200,height=100");
+  gst_pad_add_probe(h->sinkpad, GST_PAD_PROBE_TYPE_QUERY_DOWNSTREAM, propose_pool, pool, nullptr);
+  gst_harness_set_src_caps_str(h, "audio/x-raw,format=F32LE,rate=16000,channels=1,layout=interleaved");
+  for (int i = 0; i < 5; ++i) gst_harness_push(h, audio_buffer(i * 1600, 1600, 16000));
+  gst_harness_push_event(h, gst_event_new_eos());
+  int n = 0, from_pool = 0;
+  while (GstBuffer *b = gst_harness_try_pull(h)) {
+    from_pool += b->pool == pool;
+    ++n;
+    gst_buffer_unref(b);
+  }
+  std::printf("  %d of %d frames in downstream's pool\n", from_pool, n);
+  CHECK(n == 13 && from_pool == n);
+  gst_harness_teardown(h);
+  gst_object_unref(pool);
+}
+
+TEST(downstream_renegotiation_mid_stream) {
+  // Downstream changes its mind (RECONFIGURE) after a second: the element
+  // switches to the new size and the timestamps keep going forward.
+  GstHarness *h = make("video/x-raw,format=RGB,width=320,height=320");
+  for (int i = 0; i < 10; ++i) gst_harness_push(h, audio_buffer(i * 1600, 1600, 16000));
+  gst_harness_set_sink_caps_str(h, "video/x-raw,format=RGB,width=160,height=90");
+  for (int i = 10; i < 20; ++i) gst_harness_push(h, audio_buffer(i * 1600, 1600, 16000));
+  gst_harness_push_event(h, gst_event_new_eos());
+  int big = 0, small = 0;
+  bool forward = true, sized = true;
+  GstClockTime last = 0;
+  bool first = true;
+  while (GstBuffer *b = gst_harness_try_pull(h)) {
+    if (!first && GST_BUFFER_PTS(b) <= last) forward = false;
+    first = false;
+    last = GST_BUFFER_PTS(b);
+    const gsize sz = gst_buffer_get_size(b);
+    if (sz == 320 * 320 * 3) ++big;
+    else if (sz >= 160 * 90 * 3 && sz < 320 * 320 * 3) ++small;
+    else sized = false;
+    gst_buffer_unref(b);
+  }
+  GstCaps *caps = gst_pad_get_current_caps(h->sinkpad);
+  GstVideoInfo vi;
+  const bool now_small = caps && gst_video_info_from_caps(&vi, caps) && GST_VIDEO_INFO_WIDTH(&vi) == 160;
+  if (caps) gst_caps_unref(caps);
+  std::printf("  %d frames at 320x320, then %d at 160x90; timestamps %s\n", big, small,
+              forward ? "increasing" : "NOT increasing");
+  CHECK(big >= 20 && small >= 20 && big + small >= 46 && sized);
+  CHECK(forward);
+  CHECK(now_small);
+  gst_harness_teardown(h);
+}
+
 TEST(latency_is_reported) {
   GstHarness *h = make("video/x-raw,format=RGB");
   gst_harness_push(h, audio_buffer(0, 1600, 16000));
