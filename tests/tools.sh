@@ -90,6 +90,21 @@ if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
     --audio "$T/short/audio.wav" -o "$T/m6.sfm" --clusters 8
   expect "variable frame rate: the model keeps 25 fps" 0 "at 25/1 fps" -- $R --model "$T/m6.sfm" --audio "$T/short/audio.wav" \
     --landmarks "$T/m6.csv"
+  # Rotation metadata (phones record sideways and tag the track): the picture
+  # is stored turned 90 degrees and the MP4's track matrix turns it back.
+  gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoconvert ! videoflip video-direction=90r \
+    ! x264enc ! mp4mux ! filesink location="$T/sideways.mp4" >/dev/null 2>&1
+  python3 - "$T/sideways.mp4" "$T/rotated.mp4" <<'PY'
+import struct, sys
+d = bytearray(open(sys.argv[1], "rb").read())
+i = d.find(b"tkhd")  # version 0: the 3x3 matrix starts 40 bytes after the box type
+struct.pack_into(">9i", d, i + 44, 0, 0x10000, 0, -0x10000, 0, 0, 0, 0, 0x40000000)
+open(sys.argv[2], "wb").write(d)
+PY
+  expect "sideways picture without rotation metadata: no face" 1 "No face was found" -- $TR --video "$T/sideways.mp4" \
+    --audio "$T/short/audio.wav" -o "$T/m8.sfm"
+  expect "rotation metadata is applied" 0 "frames landmarked" -- $TR --video "$T/rotated.mp4" \
+    --audio "$T/short/audio.wav" -o "$T/m8.sfm" --clusters 8
   expect "video with no face" 1 "No face was found" -- $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" -o "$T/m5.sfm"
 fi
 expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
