@@ -176,6 +176,9 @@ int main(int argc, char **argv) {
           if (tl.slot_of[j] >= 0) slots[size_t(tl.slot_of[j])] = per_src[j];
         return slots;
       };
+      // The speech first: a video without it fails before the landmarking pass.
+      s.audio = media::decode_audio(audios.empty() ? videos[i] : audios[i]);
+      s.sample_rate = media::kAnalysisRate;
       LandmarkTrack track;
       if (!marks.empty()) {
         const std::string &lm = marks[i];
@@ -222,8 +225,6 @@ int main(int argc, char **argv) {
 #endif
       }
       s.shapes = track.shapes;
-      s.audio = media::decode_audio(audios.empty() ? videos[i] : audios[i]);
-      s.sample_rate = media::kAnalysisRate;
       const size_t idx = i;
       s.read_frame = [&caps, &positions, idx, src_of = tl.src_of, w = s.width, h = s.height](int slot,
                                                                                         std::vector<uint8_t> &rgb) {
