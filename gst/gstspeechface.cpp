@@ -567,6 +567,8 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
   if (want_smoothing != self->smoothing_applied) {
     syn.set_smoothing(want_smoothing);
     self->smoothing_applied = want_smoothing;
+    // A wider window is more latency: let the pipeline re-query it.
+    gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
   }
   const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
   while (syn.frames_ready() > 0) {

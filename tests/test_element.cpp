@@ -328,6 +328,30 @@ TEST(latency_is_reported) {
   gst_harness_teardown(h);
 }
 
+TEST(changing_smoothing_while_playing_announces_the_new_latency) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  GstElement *e = gst_harness_find_element(h, "speechface");
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  gst_harness_push(h, audio_buffer(0, 1600, 16000));
+  guint64 before = 0, after = 0;
+  g_object_get(e, "latency", &before, nullptr);
+  while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_LATENCY)) gst_message_unref(m);
+  g_object_set(e, "smoothing", 9, nullptr);
+  gst_harness_push(h, audio_buffer(1600, 1600, 16000));
+  g_object_get(e, "latency", &after, nullptr);
+  int latency_messages = 0;
+  while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_LATENCY)) { ++latency_messages; gst_message_unref(m); }
+  std::printf("  smoothing 3 -> 9 frames: latency %.1f -> %.1f ms, %d LATENCY message(s)\n", double(before) / GST_MSECOND,
+              double(after) / GST_MSECOND, latency_messages);
+  CHECK(after > before);
+  CHECK(latency_messages >= 1);
+  gst_element_set_bus(e, nullptr);
+  gst_object_unref(bus);
+  gst_object_unref(e);
+  gst_harness_teardown(h);
+}
+
 TEST(nan_input_is_sanitised) {
   GstHarness *h = make("video/x-raw,format=RGB");
   for (int i = 0; i < 10; ++i) gst_harness_push(h, audio_buffer(i * 1600, 1600, 16000, true));
