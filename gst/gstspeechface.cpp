@@ -32,10 +32,6 @@
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 
-#ifndef SPEECHFACE_DATADIR
-#define SPEECHFACE_DATADIR "/usr/local/share/speechface"
-#endif
-
 GST_DEBUG_CATEGORY_STATIC(gst_speechface_debug);
 #define GST_CAT_DEFAULT gst_speechface_debug
 
@@ -94,14 +90,6 @@ std::shared_ptr<const Model> shared_model(const std::string &path) {
   return m;
 }
 
-std::string default_model_path() {
-  if (const char *e = g_getenv("SPEECHFACE_MODEL")) return e;
-#ifdef SPEECHFACE_BUILD_MODEL
-  if (g_file_test(SPEECHFACE_BUILD_MODEL, G_FILE_TEST_IS_REGULAR)) return SPEECHFACE_BUILD_MODEL;
-#endif
-  return std::string(SPEECHFACE_DATADIR) + "/default.sfm";
-}
-
 // Per-stream state, created in start (NULL -> READY) and deleted in stop.
 struct State {
   std::shared_ptr<const Model> model;
@@ -109,7 +97,6 @@ struct State {
   std::unique_ptr<Synthesizer> syn;
   GstAudioInfo ainfo;
   GstVideoInfo vinfo;
-  bool have_audio = false, have_video = false;
   GstSegment segment;
   GstClockTime base_ts = GST_CLOCK_TIME_NONE;  // PTS of frame 0
   guint64 samples_in = 0;                      // input samples since base_ts
@@ -218,7 +205,6 @@ static GstStateChangeReturn gst_speechface_change_state(GstElement *element, Gst
   if (ret == GST_STATE_CHANGE_FAILURE) return ret;
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY && self->state) {
     self->state->syn.reset();
-    self->state->have_audio = self->state->have_video = false;
     if (self->state->pool) {
       gst_buffer_pool_set_active(self->state->pool, FALSE);
       gst_object_unref(self->state->pool);
@@ -482,7 +468,6 @@ static gboolean negotiate_output(GstSpeechface *self) {
     return FALSE;
   }
   st->vinfo = vi;
-  st->have_audio = st->have_video = true;
   st->rgb.assign(f == GST_VIDEO_FORMAT_I420 ? size_t(o.width) * o.height * 3 : 0, 0);
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT ", latency %.1f ms", peer, 1e3 * st->syn->latency_seconds());
   gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(peer));
@@ -755,6 +740,8 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
       if (st && st->syn) {
         st->syn->finish();
         push_ready(self);
+        GST_INFO_OBJECT(self, "end of stream: %" G_GUINT64_FORMAT " frames pushed, %" G_GUINT64_FORMAT
+                        " dropped as late (QoS)", st->pushed, st->dropped);
       }
       break;
     case GST_EVENT_FLUSH_STOP:

@@ -4,8 +4,6 @@ plugins_install_dir = get_option('libdir') / 'gstreamer-1.0'
 gstspeechface = shared_library('gstspeechface',
   'plugin.cpp', 'gstspeechface.cpp', 'gstspeechfacemeta.cpp',
   dependencies : [speechface_dep, gst_dep, gstvideo_dep, gstaudio_dep],
-  cpp_args : ['-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
-              '-DSPEECHFACE_BUILD_MODEL="' + meson.project_build_root() / 'models' / 'default.sfm' + '"'],
   install : true,
   install_dir : plugins_install_dir)
 install_headers('gstspeechfacemeta.h', subdir : 'gstreamer-1.0/gst/speechface')

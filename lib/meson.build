@@ -19,7 +19,8 @@ speechface_inc = include_directories('.')
 speechface_lib = static_library('speechface', speechface_sources,
   include_directories : speechface_inc,
   dependencies : [eigen_dep, opencv_dep, fftw_dep, thread_dep],
-  cpp_args : ['-fPIC'],
+  cpp_args : ['-fPIC', '-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
+              '-DSPEECHFACE_BUILD_MODEL="' + meson.project_build_root() / 'models' / 'default.sfm' + '"'],
   install : false)
 speechface_dep = declare_dependency(link_with : speechface_lib,
   include_directories : speechface_inc,

@@ -7,8 +7,7 @@ if espeak_dep.found()
   benchmark('synthesis', speechface_bench, args : ['--model', default_model.full_path(), '--repeats', '3'],
     depends : [default_model], timeout : 600)
   speechface_quality = executable('speechface-quality', 'quality.cpp',
-    dependencies : [corpus_dep],
-    cpp_args : ['-DSPEECHFACE_DATADIR="' + pkgdatadir + '"'])
+    dependencies : [corpus_dep])
 endif
 
 unit_tests = {

@@ -1,7 +1,5 @@
 tools_common = static_library('speechface-tools', 'media.cpp', dependencies : [speechface_dep, gst_dep, gstapp_dep])
-tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechface_dep, gst_dep, gstapp_dep],
-  compile_args : ['-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
-                  '-DSPEECHFACE_BUILD_MODEL="' + meson.project_build_root() / 'models' / 'default.sfm' + '"'])
+tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechface_dep, gst_dep, gstapp_dep])
 train_deps = [tools_dep]
 if dlib_dep.found()
   train_deps += detect_dep

@@ -8,10 +8,6 @@
 #include "cli.h"
 #include "speechface/synth/synthesizer.h"
 
-#ifndef SPEECHFACE_DATADIR
-#define SPEECHFACE_DATADIR "/usr/local/share/speechface"
-#endif
-
 inline const char *kSynthUsage =
     "  --smoothing N      local averaging window in frames (default: the model's)\n"
     "  --mapping M        paper (d = R_s^T (s - s_i), eq. 11) or conditional (default)\n"
@@ -55,11 +51,4 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   return o;
 }
 
-// The default model: $SPEECHFACE_MODEL, else the build tree's, else the installed one.
-inline std::string default_model_path() {
-  if (const char *e = std::getenv("SPEECHFACE_MODEL")) return e;
-#ifdef SPEECHFACE_BUILD_MODEL
-  if (FILE *f = std::fopen(SPEECHFACE_BUILD_MODEL, "rb")) { std::fclose(f); return SPEECHFACE_BUILD_MODEL; }
-#endif
-  return std::string(SPEECHFACE_DATADIR) + "/default.sfm";
-}
+using speechface::default_model_path;  // $SPEECHFACE_MODEL, the build tree's, or the installed one

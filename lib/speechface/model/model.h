@@ -148,6 +148,10 @@ std::shared_ptr<const Model> load_model(const std::string &path);
 std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &bytes, const std::string &name);
 std::vector<uint8_t> serialize_model(const Model &m);
 void save_model(const Model &m, const std::string &path);  // writes to a temporary then renames
+// The default model: $SPEECHFACE_MODEL, else the build tree's (when this
+// library was built in a tree that made one), else the installed
+// $datadir/speechface/default.sfm. Used by the tools and the element alike.
+std::string default_model_path();
 
 uint32_t crc32(const uint8_t *data, size_t n, uint32_t crc = 0);
 

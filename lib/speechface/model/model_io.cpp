@@ -10,6 +10,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdlib>
+
 #include "speechface/error.h"
 #include "speechface/model/model.h"
 
@@ -340,6 +342,15 @@ std::shared_ptr<const Model> load_model(const std::string &path) {
   f.read(reinterpret_cast<char *>(bytes.data()), size);
   if (!f) throw Error(path + ": read failed");
   return load_model_from_memory(bytes, path);
+}
+
+std::string default_model_path() {
+  if (const char *e = std::getenv("SPEECHFACE_MODEL")) return e;
+#ifdef SPEECHFACE_BUILD_MODEL
+  struct stat sb;
+  if (::stat(SPEECHFACE_BUILD_MODEL, &sb) == 0 && S_ISREG(sb.st_mode)) return SPEECHFACE_BUILD_MODEL;
+#endif
+  return std::string(SPEECHFACE_DATADIR) + "/default.sfm";
 }
 
 }  // namespace speechface
