@@ -70,10 +70,26 @@ if gst_dep.found()
       'bad_models_post_an_error_naming_the_file', 'flush_and_new_segment_restart_the_stream',
       'two_instances_in_parallel_share_the_model', 'properties_round_trip_and_report_the_model',
       'meta_carries_landmarks_and_clusters', 'downstream_buffer_pool_is_used', 'downstream_renegotiation_mid_stream']))
+    # GLib's own suppressions, plus ours for the one-time allocations of GLib
+    # and GStreamer that depend on what else is installed (tests/valgrind.supp).
+    supp_files = [meson.current_source_dir() / 'valgrind.supp']
+    glib_supp = '/usr/share/glib-2.0/valgrind/glib.supp'
+    if import('fs').exists(glib_supp)
+      supp_files += [glib_supp]
+    endif
+    supp_args = []
+    foreach f : supp_files
+      supp_args += ['--suppressions=' + f]
+    endforeach
     test('element-memcheck', valgrind,
-      args : ['--leak-check=full', '--errors-for-leak-kinds=definite', '--error-exitcode=1', '--num-callers=30',
-              test_element],
+      args : ['--leak-check=full', '--errors-for-leak-kinds=definite', '--error-exitcode=1', '--num-callers=30']
+             + supp_args + [test_element],
       env : memcheck_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 900)
+    # ... and the proof that they hide no leak of ours: a planted leak is caught.
+    leak_canary = executable('leak-canary', 'leak_canary.cpp', dependencies : [gst_dep, gstcheck_dep])
+    test('memcheck-catches-planted-leak', find_program('bash'),
+      args : [files('memcheck_canary.sh'), valgrind.full_path(), leak_canary] + supp_files,
+      env : memcheck_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 600)
   endif
   speechface_bench_element = executable('speechface-bench-element', 'bench_element.cpp',
     dependencies : [corpus_dep, gst_dep])

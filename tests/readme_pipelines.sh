@@ -3,8 +3,8 @@
 # <!-- pipeline: NAME -->) as a user would, in a scratch directory with the
 # files they name: speech.wav (a LibriVox reading), dub.mp4 (a clip with an
 # audio track: the offline pipeline's output) and speaker.sfm (the default
-# model). The live pipeline runs for 4 s and is stopped with Ctrl-C (SIGINT,
-# -e turns it into EOS); with no display, autovideosink becomes fakesink.
+# model). The live pipeline runs for 4 s once PLAYING and is stopped with
+# Ctrl-C (SIGINT, -e turns it into EOS); with no display, autovideosink becomes fakesink.
 # Usage: readme_pipelines.sh README.md MODEL
 set -euo pipefail
 readme=$(realpath "$1"); model=$(realpath "$2")
@@ -23,12 +23,30 @@ for name in offline live resync; do
   [ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ] || cmd=${cmd//autovideosink/fakesink}
   echo "+ $cmd"
   if [ "$name" = live ]; then
+    # Wait for the pipeline to be PLAYING (gst-launch says so) before the 4 s
+    # start: on a loaded machine, or with a fresh registry of many plugins,
+    # gst_init alone can take seconds, and a SIGINT before gst-launch has its
+    # handler kills it (exit 130) instead of becoming EOS.
+    bash -c "exec $cmd" > "$name.log" 2>&1 &
+    pid=$!
+    for _ in $(seq 600); do
+      grep -q "Setting pipeline to PLAYING" "$name.log" && break
+      kill -0 "$pid" 2>/dev/null || break
+      sleep 0.1
+    done
+    check grep -q "Setting pipeline to PLAYING" "$name.log"
     start=$(date +%s.%N)
-    set +e; timeout --preserve-status -s INT -k 10 4 bash -c "$cmd" > "$name.log" 2>&1; rc=$?; set -e
+    sleep 4
+    kill -INT "$pid" 2>/dev/null
+    # -e: the SIGINT becomes EOS, and gst-launch exits 0 once it has drained
+    for _ in $(seq 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -0 "$pid" 2>/dev/null && { echo "FAIL: gst-launch still running 30 s after SIGINT"; kill -KILL "$pid"; }
+    set +e; wait "$pid"; rc=$?; set -e
     end=$(date +%s.%N)
     check [ "$rc" = 0 ]
     # it ran for the 4 s until stopped (a live source does not end by itself)
     check awk -v a="$start" -v b="$end" 'BEGIN { exit !(b - a >= 3.5) }'
+    check grep -q "EOS" "$name.log"
   else
     set +e; bash -c "$cmd" > "$name.log" 2>&1; rc=$?; set -e
     check [ "$rc" = 0 ]

@@ -54,7 +54,9 @@ using metrics::pearson;
 
 struct RunResult {
   std::string error;  // empty: reached EOS
-  double wall_s = 0;
+  double wall_s = 0;     // from the pipeline reaching PLAYING to EOS: model loading
+                         // and start-up under load are not counted
+  double startup_s = 0;  // from set_state(PLAYING) to PLAYING reached
   int qos_messages = 0;
 };
 
@@ -63,12 +65,20 @@ RunResult run(GstElement *pipe, double timeout_s) {
   RunResult r;
   GstBus *bus = gst_element_get_bus(pipe);
   const auto t0 = std::chrono::steady_clock::now();
+  auto t_play = t0;
   if (gst_element_set_state(pipe, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE) r.error = "cannot go to PLAYING";
   while (r.error.empty()) {
     GstMessage *m = gst_bus_timed_pop_filtered(
         bus, GstClockTime(timeout_s * GST_SECOND),
-        GstMessageType(GST_MESSAGE_EOS | GST_MESSAGE_ERROR | GST_MESSAGE_QOS));
+        GstMessageType(GST_MESSAGE_EOS | GST_MESSAGE_ERROR | GST_MESSAGE_QOS | GST_MESSAGE_STATE_CHANGED));
     if (!m) { r.error = "timeout"; break; }
+    if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_STATE_CHANGED) {
+      GstState old_state, new_state;
+      gst_message_parse_state_changed(m, &old_state, &new_state, nullptr);
+      if (GST_MESSAGE_SRC(m) == GST_OBJECT(pipe) && new_state == GST_STATE_PLAYING) t_play = std::chrono::steady_clock::now();
+      gst_message_unref(m);
+      continue;
+    }
     if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_QOS) { ++r.qos_messages; gst_message_unref(m); continue; }
     if (GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
       GError *e = nullptr;
@@ -79,7 +89,8 @@ RunResult run(GstElement *pipe, double timeout_s) {
     gst_message_unref(m);
     break;
   }
-  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_play).count();
+  r.startup_s = std::chrono::duration<double>(t_play - t0).count();
   gst_element_set_state(pipe, GST_STATE_NULL);
   gst_object_unref(bus);
   if (!r.error.empty()) std::printf("  pipeline: %s\n", r.error.c_str());
@@ -299,8 +310,9 @@ TEST(live_chain_runs_in_real_time_with_no_drops) {
   const size_t half = f.queue_level.size() / 2;
   guint peak1 = 0, peak2 = 0;
   for (size_t i = 0; i < f.queue_level.size(); ++i) (i < half ? peak1 : peak2) = std::max(i < half ? peak1 : peak2, f.queue_level[i]);
-  std::printf("  4 s live: %zu frames in %.2f s wall, %d QoS messages, queue peak %u buffers (first half), %u (second)\n",
-              f.pts.size(), r.wall_s, r.qos_messages, peak1, peak2);
+  std::printf("  4 s live: %zu frames in %.2f s wall once PLAYING (start-up %.2f s), %d QoS messages, queue peak %u "
+              "buffers (first half), %u (second)\n",
+              f.pts.size(), r.wall_s, r.startup_s, r.qos_messages, peak1, peak2);
   CHECK(r.error.empty());
   CHECK(f.pts.size() == 100);     // every frame made it
   CHECK(r.qos_messages == 0);     // no sink dropped anything as late
@@ -345,8 +357,8 @@ TEST(qos_drops_frames_when_downstream_is_too_slow) {
   Frames f;
   probe(p, "sf", &f);
   const RunResult r = run(p, 30);
-  std::printf("  slow downstream: %zu of 100 frames pushed in %.2f s wall, %d QoS messages\n", f.pts.size(),
-              r.wall_s, r.qos_messages);
+  std::printf("  slow downstream: %zu of 100 frames pushed in %.2f s wall once PLAYING (start-up %.2f s), %d QoS "
+              "messages\n", f.pts.size(), r.wall_s, r.startup_s, r.qos_messages);
   CHECK(r.error.empty());
   CHECK(f.pts.size() < 100);   // some frames were dropped ...
   CHECK(f.pts.size() >= 40);   // ... not all of them
