@@ -12,6 +12,7 @@ speechface_sources = files(
   'speechface/model/speech.cpp',
   'speechface/synth/synthesizer.cpp',
   'speechface/train/trainer.cpp',
+  'speechface/eval/lipsync.cpp',
 )
 
 opencv_core_dep = opencv_dep  # imgproc is used; OpenCV's pkg-config lists all modules

@@ -15,6 +15,7 @@ unit_tests = {
   'geometry' : 'test_geometry.cpp',
   'mfcc' : 'test_mfcc.cpp',
   'landmark_io' : 'test_landmark_io.cpp',
+  'lipsync' : 'test_lipsync.cpp',
 }
 foreach name, src : unit_tests
   test(name, executable('test-' + name, src, dependencies : [speechface_dep],
@@ -22,8 +23,12 @@ foreach name, src : unit_tests
 endforeach
 
 if espeak_dep.found() and gst_dep.found()
+  tool_targets = [speechface_render, speechface_train, speechface_corpus, default_model]
+  if dlib_dep.found()
+    tool_targets += [speechface_eval]
+  endif
   test('tools', find_program('bash'), args : [files('tools.sh'), meson.project_build_root()],
-    depends : [speechface_render, speechface_train, speechface_corpus, default_model],
+    depends : tool_targets,
     suite : 'tools', timeout : 300)
   test('quality', speechface_quality, args : ['--model', default_model.full_path(), '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)

@@ -1,5 +1,5 @@
 #!/bin/bash
-# Smoke tests of the three programs as a user runs them: usage errors, one-line
+# Smoke tests of the programs as a user runs them: usage errors, one-line
 # errors for bad inputs, a render to MP4 with both streams, and training from a
 # video file. Arguments: BUILD_DIR. Prints "N passed, M failed".
 set -u
@@ -105,6 +105,49 @@ PY
     --audio "$T/short/audio.wav" -o "$T/m8.sfm"
   expect "rotation metadata is applied" 0 "frames landmarked" -- $TR --video "$T/rotated.mp4" \
     --audio "$T/short/audio.wav" -o "$T/m8.sfm" --clusters 8
+  # speechface-eval on the virtual speaker: two held-out sentences, each in a
+  # voice the default model never heard, muxed with their audio as a user's
+  # clips would be. The true mouth is the tracker's reading of the real frames.
+  E=$B/tools/speechface-eval
+  expect "eval without clips" 2 "no clips" -- $E --model $M
+  expect "eval of a missing clip" 1 "none.mp4: no such file" -- $E --model $M --clip "$T/none.mp4"
+  printf '# clips\n%s  spk-a\n%s spk-b extra\n' "$T/a.mkv" "$T/b.mkv" > "$T/bad.list"
+  expect "eval clip list with a bad line" 1 "bad.list:3: expected 'VIDEO \\[SPEAKER\\]'" -- $E --model $M --clips "$T/bad.list"
+  # Different held-out sentences per clip, so that one clip's mouth is chance for the other's.
+  printf '%s\n' "Glue the sheet to the dark blue background." "The birch canoe slid on the smooth planks." \
+    "Rice is often served in round bowls." "Four hours of steady work faced us." > "$T/ev1.txt"
+  printf '%s\n' "The boy was there when the sun rose." "A pot of tea helps to pass the evening." \
+    "Smoky fires lack flame and heat." "The soft cushion broke the man's fall." > "$T/ev2.txt"
+  i=0
+  for v in en-us+f3 en-us+m3; do
+    i=$((i + 1))
+    $C -o "$T/ev$i" --voice $v --sentences "$T/ev$i.txt" >/dev/null 2>&1 || bad "corpus for eval ($v)"
+    gst-launch-1.0 -q filesrc location="$T/ev$i/video.avi" ! avidemux ! queue ! mux. \
+      filesrc location="$T/ev$i/audio.wav" ! wavparse ! audioconvert ! queue ! mux. \
+      matroskamux name=mux ! filesink location="$T/ev$i.mkv" >/dev/null 2>&1 || bad "mux eval clip $i"
+  done
+  expect "eval of two clips" 0 "means over 2 speakers" -- $E --model $M --clip "$T/ev1.mkv@f3" --clip "$T/ev2.mkv@m3" \
+    --json "$T/ev.json" --report "$T/evrep" --cache "$T/evcache"
+  python3 - "$T/ev.json" <<'PY' && ok "eval: the mouth follows the speech, on pixels and landmarks, above chance" || bad "eval figures (see above)"
+import json, sys
+j = json.load(open(sys.argv[1]))
+m = j["speaker_means"]
+for c in j["clips"]:
+    print("  %s: pixels r0 %.2f r0_hp %.2f, landmarks r0 %.2f, energy r0 %.2f, chance %.2f / %.2f, closed %.2f" % (
+        c["speaker"], c["pixels"]["r0"], c["pixels"]["r0_hp"], c["landmarks"]["r0"], c["energy"]["r0"],
+        c["chance_r0"], c["chance_r0_hp"], c["pixels"]["closed_in_silence"]))
+ok = len(j["clips"]) == 2 and all(c["frames"] > 100 and c["pause_frames"] > 10 for c in j["clips"])
+ok &= m["landmarks r0"]["mean"] > 0.6 and m["pixels r0"]["mean"] > 0.5
+# Chance: both clips go silence, speech, pause, ..., silence, so another clip's
+# mouth shares the speech/silence pattern (r0 about 0.3, as on GRID) but not the
+# syllables (r0_hp about 0).
+ok &= m["pixels r0"]["mean"] > m["chance r0 (other clips' mouths)"]["mean"] + 0.2
+ok &= abs(m["chance r0_hp"]["mean"]) < 0.15
+ok &= m["pixels closed-in-silence"]["mean"] > 0.8
+sys.exit(0 if ok else 1)
+PY
+  grep -q "<svg" "$T/evrep/index.html" && ok "eval report has its plots" || bad "eval report has its plots"
+  [ "$(ls "$T/evcache" | wc -l)" = 2 ] && ok "eval cached both true mouths" || bad "eval cached both true mouths"
   expect "video with no face" 1 "No face was found" -- $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" -o "$T/m5.sfm"
 fi
 expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \

@@ -11,3 +11,7 @@ if espeak_dep.found()
   speechface_corpus = executable('speechface-corpus', 'speechface-corpus.cpp',
     dependencies : [corpus_dep], install : true)
 endif
+if dlib_dep.found()
+  speechface_eval = executable('speechface-eval', 'speechface-eval.cpp', dependencies : [tools_dep, detect_dep],
+    install : true)
+endif

@@ -6,12 +6,15 @@
 
 namespace speechface {
 
-const char *to_string(FeatureNorm n) { return n == FeatureNorm::Cmvn ? "cmvn" : "none"; }
+const char *to_string(FeatureNorm n) {
+  return n == FeatureNorm::Cmvn ? "cmvn" : n == FeatureNorm::SpeechCmvn ? "speech-cmvn" : "none";
+}
 
 FeatureNorm feature_norm_from_string(const std::string &s) {
   if (s == "none") return FeatureNorm::None;
   if (s == "cmvn") return FeatureNorm::Cmvn;
-  throw Error("unknown feature normalisation '" + s + "' (known: none, cmvn)");
+  if (s == "speech-cmvn") return FeatureNorm::SpeechCmvn;
+  throw Error("unknown feature normalisation '" + s + "' (known: none, cmvn, speech-cmvn)");
 }
 
 std::string FeatureOptions::to_string() const {

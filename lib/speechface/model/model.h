@@ -36,9 +36,11 @@ using VecF = Eigen::Matrix<float, Eigen::Dynamic, 1>;
 enum class FeatureNorm : uint32_t {
   None = 0,     // the paper: raw MFCCs
   Cmvn = 1,     // running cepstral mean/variance normalisation (speaker independence)
+  SpeechCmvn = 2,  // the same, starting from the training speech's statistics and updated on
+                   // speech frames only, so pauses neither move it nor look like speech
 };
 const char *to_string(FeatureNorm n);
-FeatureNorm feature_norm_from_string(const std::string &s);  // "none" | "cmvn"; throws Error
+FeatureNorm feature_norm_from_string(const std::string &s);  // "none" | "cmvn" | "speech-cmvn"; throws Error
 
 struct FeatureOptions {
   MfccOptions mfcc;

@@ -269,7 +269,7 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
       f.mfcc.fmax_hz = s.f64(); f.mfcc.n_ceps = s.i32(); f.mfcc.lifter = s.f64(); f.mfcc.use_energy = s.u32() != 0;
       f.mfcc.energy_floor = s.f64();
       const uint32_t norm = s.u32("normalisation");
-      if (norm > 1) s.fail("unknown feature normalisation " + std::to_string(norm));
+      if (norm > 2) s.fail("unknown feature normalisation " + std::to_string(norm));
       f.norm = FeatureNorm(norm);
       f.cmvn_time_constant_s = s.f64(); f.context = s.i32();
       f.level_norm = s.u32() != 0; f.gate_db = s.f64(); f.level_decay_db_s = s.f64(); m->speech.speech_level = s.f32();

@@ -35,6 +35,7 @@ void SpeechPipeline::push(const float *f) {
   if (ready() > 0 && !finished_) throw Error("speech pipeline: pull the ready frames before pushing more");
   const size_t slots = size_t(2 * k_ + 2);
   float *dst = &ring_[size_t(pushed_ % long(slots)) * fd_];
+  bool quiet = false;
   if (opt_.level_norm || opt_.gate_db > 0) {
     // Running speech peak of c0: follows rises at once, decays slowly.
     level_ = std::max(f[0], level_ - decay_);
@@ -45,7 +46,7 @@ void SpeechPipeline::push(const float *f) {
     const long have = std::min<long>(n_c0_, long(recent_c0_.size()));
     for (long i = 0; i < have; ++i) floor_c0 = std::min(floor_c0, recent_c0_[size_t(i)]);
     std::copy(f, f + fd_, g_.begin());
-    const bool quiet = f[0] < level_ - gate_ || (have >= 3 && f[0] < floor_c0 + noise_margin_ &&
+    quiet = f[0] < level_ - gate_ || (have >= 3 && f[0] < floor_c0 + noise_margin_ &&
                                                  floor_c0 > silence_c0_ + 1.0f);
     if (opt_.gate_db > 0 && quiet) {
       // Below the gate: the features of digital silence (c0 at the floor, a flat spectrum).
@@ -65,6 +66,22 @@ void SpeechPipeline::push(const float *f) {
       var_(i) += alpha_ * (d * d - var_(i));
       var_(i) = std::max(var_(i), 1e-4f * var0_(i));
       dst[i] = (f[i] - mean_(i)) / std::sqrt(var_(i));
+    }
+  } else if (opt_.norm == FeatureNorm::SpeechCmvn) {
+    // Speech-only running CMVN: the statistics start from the training
+    // speech's and move on speech frames only. A pause keeps them, and is
+    // normalised with the training statistics, so every speaker's silence
+    // looks like the training silence.
+    if (quiet && opt_.gate_db > 0) {
+      for (int i = 0; i < fd_; ++i) dst[i] = (f[i] - mean0_(i)) / std::sqrt(var0_(i));
+    } else {
+      for (int i = 0; i < fd_; ++i) {
+        const float d = f[i] - mean_(i);
+        mean_(i) += alpha_ * d;
+        var_(i) += alpha_ * (d * d - var_(i));
+        var_(i) = std::max(var_(i), 1e-4f * var0_(i));
+        dst[i] = (f[i] - mean_(i)) / std::sqrt(var_(i));
+      }
     }
   } else {
     for (int i = 0; i < fd_; ++i) dst[i] = f[i];

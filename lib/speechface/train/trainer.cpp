@@ -133,12 +133,6 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     throw Error("only " + std::to_string(used.size()) + " frames have both a face and audio; training needs at least " +
                 std::to_string(kMinTrainingFrames) + " (about 400 for a stable model, 700 for good results)");
   const int nf = opt.features.mfcc.n_ceps;
-  Eigen::VectorXd fmean = Eigen::VectorXd::Zero(nf), fsq = Eigen::VectorXd::Zero(nf);
-  long fcount = 0;
-  for (const auto &seqraw : raw)
-    for (const auto &f : seqraw) { fmean += f.cast<double>(); fsq += f.cast<double>().array().square().matrix(); ++fcount; }
-  fmean /= double(fcount);
-  Eigen::VectorXd fsd = (fsq / double(fcount) - fmean.array().square().matrix()).cwiseMax(1e-8).cwiseSqrt();
   // The training speech level: the 95th percentile of c0 over all frames.
   float level = 0;
   {
@@ -148,6 +142,20 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     std::sort(c0.begin(), c0.end());
     level = c0[size_t(0.95 * double(c0.size() - 1))];
   }
+  // Per-coefficient statistics: of every frame, or (speech-only CMVN) of the
+  // frames within the silence gate of the speech level.
+  const bool speech_only = opt.features.norm == FeatureNorm::SpeechCmvn && opt.features.gate_db > 0;
+  const float min_c0 = level - float(opt.features.gate_db * std::log(10.0) / 10.0);
+  Eigen::VectorXd fmean = Eigen::VectorXd::Zero(nf), fsq = Eigen::VectorXd::Zero(nf);
+  long fcount = 0;
+  for (const auto &seqraw : raw)
+    for (const auto &f : seqraw) {
+      if (speech_only && f(0) < min_c0) continue;
+      fmean += f.cast<double>(); fsq += f.cast<double>().array().square().matrix(); ++fcount;
+    }
+  if (fcount == 0) throw Error("no training frame is within the silence gate of the speech level");
+  fmean /= double(fcount);
+  Eigen::VectorXd fsd = (fsq / double(fcount) - fmean.array().square().matrix()).cwiseMax(1e-8).cwiseSqrt();
 
   Model m;
   m.scheme_name = sch.name;
