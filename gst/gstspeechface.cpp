@@ -326,7 +326,7 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
       gobject_class, PROP_NORMALISATION,
       g_param_spec_string("normalisation", "Feature normalisation",
                           "Speech feature normalisation the model was trained with (\"none\" = the paper, "
-                          "\"cmvn\"); fixed by the model, chosen at training (known from READY)",
+                          "\"cmvn\", \"speech-cmvn\"); fixed by the model, chosen at training (known from READY)",
                           nullptr, GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
   g_object_class_install_property(
       gobject_class, PROP_LATENCY,

@@ -438,7 +438,7 @@ TEST(properties_round_trip_and_report_the_model) {
   CHECK(norm == nullptr);  // unknown before the model is loaded
   CHECK(gst_element_set_state(e, GST_STATE_READY) == GST_STATE_CHANGE_SUCCESS);
   g_object_get(e, "normalisation", &norm, nullptr);
-  CHECK(norm && std::string(norm) == "none");  // the default model is trained without CMVN
+  CHECK(norm && std::string(norm) == "speech-cmvn");  // the default model's (models/default.recipe)
   g_free(norm);
   gst_element_set_state(e, GST_STATE_NULL);
   gst_object_unref(e);

@@ -42,7 +42,9 @@ static std::string usage() {
              "  --report DIR       DIR/index.html: per-clip plots of true and synthesised openness\n"
              "  --cache DIR        keep the true mouths found in DIR, keyed by file, size and time\n"
              "  --no-pixels        measure the model's own landmarks only (faster; not what a viewer sees)\n"
-             "  --closed X         openness below X counts as a closed mouth (default 0.03)\n") +
+             "  --closed X         openness below X counts as a closed mouth (default 0.03)\n"
+             "  --against B.sfm    also evaluate model B (same synthesis options) and print B minus the\n"
+             "                     model per figure, paired by clip, with its bootstrap s.e. over speakers\n") +
          kSynthUsage + "  --quiet            no progress bar\n";
 }
 
@@ -98,8 +100,8 @@ static std::vector<Clip> read_clip_list(const std::string &file) {
 
 // The true mouth of a clip: openness per frame on the clip's nominal frame
 // grid, NaN where no face was accepted.
-static std::vector<double> true_mouth(const std::string &path, const std::string &cache_dir, double *fps,
-                                      Progress &bar) {
+static std::vector<double> true_mouth_of_file(const std::string &path, const std::string &cache_dir, double *fps,
+                                              Progress &bar) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0) throw Error(path + ": no such file");
   std::string cache;
@@ -130,6 +132,15 @@ static std::vector<double> true_mouth(const std::string &path, const std::string
     out << *fps << "\n";
     for (double x : v) out << (std::isnan(x) ? std::string("nan") : std::to_string(x)) << "\n";
   }
+  return v;
+}
+
+static std::vector<double> true_mouth(const std::string &path, const std::string &cache_dir, double *fps,
+                                      Progress &bar) {
+  static std::map<std::string, std::pair<double, std::vector<double>>> seen;  // this run's, for --against
+  if (seen.count(path)) { *fps = seen[path].first; return seen[path].second; }
+  std::vector<double> v = true_mouth_of_file(path, cache_dir, fps, bar);
+  seen[path] = {*fps, v};
   return v;
 }
 
@@ -301,7 +312,8 @@ static std::string svg_plot(const ClipResult &r, bool pixels) {
 
 int main(int argc, char **argv) {
   static const std::string u = usage();
-  std::set<std::string> opts = {"--model", "--clip", "--clips", "--json", "--report", "--cache", "--closed"};
+  std::set<std::string> opts = {"--model", "--clip", "--clips", "--json", "--report", "--cache", "--closed",
+                                "--against"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
   std::set<std::string> flags = {"--quiet", "--no-pixels"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
@@ -411,6 +423,38 @@ int main(int argc, char **argv) {
                     json_num(m.mean) + ", \"se\": " + json_num(m.se) + "}";
     }
 
+    if (args.has("--against")) {
+      const std::string other_path = args.get("--against");
+      auto other = load_model(other_path);
+      if (other->scheme().name != "ibug68") throw Error(other_path + ": not an ibug68 model");
+      std::map<std::string, ClipResult> by_path;
+      for (const Clip &c : clips) {
+        by_path[c.path] = evaluate(c, other, so, pixels, closed_below, args.get("--cache"), bar, tracker.get());
+        bar("synthesising", 1.0);
+      }
+      std::printf("\n%s minus %s, paired by clip, means over speakers +- bootstrap s.e.\n"
+                  "(a difference within about two s.e. of zero is noise):\n",
+                  other_path.c_str(), model_path.c_str());
+      struct Diff { const char *name; double Figures::*f; bool px; };
+      const std::vector<Diff> diffs = {{"pixels r0", &Figures::r0, true}, {"pixels r0_hp", &Figures::r0_hp, true},
+                                       {"pixels closed-in-silence", &Figures::closed, true},
+                                       {"pixels sd ratio", &Figures::sd_ratio, true},
+                                       {"landmarks r0", &Figures::r0, false}, {"landmarks r0_hp", &Figures::r0_hp, false},
+                                       {"landmarks closed-in-silence", &Figures::closed, false},
+                                       {"landmarks sd ratio", &Figures::sd_ratio, false}};
+      for (const Diff &d : diffs) {
+        if (d.px && !pixels) continue;
+        const Mean m = speaker_mean(rs, [&](const ClipResult &r) {
+          const ClipResult &o = by_path.at(r.clip.path);
+          return d.px ? o.px.*d.f - r.px.*d.f : o.lm.*d.f - r.lm.*d.f;
+        });
+        const Mean b = speaker_mean(rs, [&](const ClipResult &r) {
+          const ClipResult &o = by_path.at(r.clip.path);
+          return d.px ? o.px.*d.f : o.lm.*d.f;
+        });
+        std::printf("  %-30s B %6s  B - model %+7.3f +- %s\n", d.name, num(b.mean).c_str(), m.mean, num(m.se).c_str());
+      }
+    }
     if (args.has("--json")) {
       std::string j = "{\n  \"model\": \"" + model_path + "\",\n  \"options\": \"" + so.to_string() +
                       "\",\n  \"closed_below\": " + json_num(closed_below) + ",\n  \"clips\": [\n";

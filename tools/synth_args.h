@@ -12,6 +12,7 @@ inline const char *kSynthUsage =
     "  --smoothing N      local averaging window in frames (default: the model's)\n"
     "  --mapping M        paper (d = R_s^T (s - s_i), eq. 11) or conditional (default)\n"
     "  --selection S      hard (nearest cluster, eq. 8) or soft (posterior blend, default)\n"
+    "  --temperature T    soft selection: weights p(cluster | s)^(1/T); below 1 sharpens (default 1)\n"
     "  --clamp SD         clamp c to +-SD s.d. of its cluster (default 3; 0 = off)\n"
     "  --no-feather       paste the mouth with a hard edge (the paper)\n"
     "  --no-match         no mean/variance intensity matching of the mouth\n"
@@ -20,7 +21,7 @@ inline const char *kSynthUsage =
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
     "  --paper            all of the paper's settings: paper mapping, hard selection, no feather\n";
 
-inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp",
+inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
                                                      "--gate-db", "--noise-margin-db"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper"};
 
@@ -43,6 +44,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   else if (s == "soft") o.selection = speechface::Selection::Soft;
   else if (!s.empty()) a.fail("--selection must be hard or soft");
   o.clamp_sd = a.get_double("--clamp", 3.0, 0.0, 100.0);
+  o.soft_temperature = a.get_double("--temperature", 1.0, 0.01, 100.0);
   if (a.flag("--no-feather")) o.feather = false;
   if (a.flag("--no-match")) o.intensity_match = false;
   if (a.flag("--root-only")) o.mouth_node = false;

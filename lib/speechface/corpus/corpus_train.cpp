@@ -92,6 +92,8 @@ Recipe read_recipe(const std::string &path) {
       else throw Error(path + ":" + std::to_string(no) + ": photometric must be meanvar or none");
     } else if (k == "gate_db") {
       r.train.features.gate_db = num(v, 0, 120);
+    } else if (k == "noise_margin_db") {
+      r.train.features.noise_margin_db = num(v, 0, 40);
     } else if (k == "level_norm") {
       r.train.features.level_norm = num(v, 0, 1) != 0;
     } else if (k == "texture_keep") {

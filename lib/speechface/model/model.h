@@ -57,6 +57,9 @@ struct FeatureOptions {
   double level_decay_db_s = 6.0;
   // ... and frames within noise_margin_db of the noise floor (the quietest
   // frame of the last noise_window_s) too, when that floor is above digital silence.
+  // On real recordings with room noise 14 dB closes the mouth in more pauses
+  // (docs/quality.md, "Real speech"), but gates quiet consonants over a
+  // -50 dBFS noise floor; the default stays 6 dB.
   double noise_margin_db = 6.0;
   double noise_window_s = 2.0;
   std::string to_string() const;
