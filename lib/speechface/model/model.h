@@ -57,10 +57,13 @@ struct FeatureOptions {
   double level_decay_db_s = 6.0;
   // ... and frames within noise_margin_db of the noise floor (the quietest
   // frame of the last noise_window_s) too, when that floor is above digital silence.
-  // On real recordings with room noise 14 dB closes the mouth in more pauses
-  // (docs/quality.md, "Real speech"), but gates quiet consonants over a
-  // -50 dBFS noise floor; the default stays 6 dB.
-  double noise_margin_db = 6.0;
+  // 4 dB over a floor tracked on c0 averaged over 0.2 s (speech.cpp), chosen
+  // with speechface-eval on the tuning part of the real-speech development
+  // set (docs/quality.md): against 6 dB over the raw minimum (the earlier
+  // default) the mouth closed in 92 % of real pauses instead of 80 %. Wider
+  // margins closed more real pauses but gated quiet consonants over the
+  // virtual speaker's -50 dBFS noise test.
+  double noise_margin_db = 4.0;
   double noise_window_s = 2.0;
   std::string to_string() const;
 };

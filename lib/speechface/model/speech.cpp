@@ -7,6 +7,9 @@
 
 namespace speechface {
 
+// The noise floor is tracked on c0 averaged over this long (seconds).
+constexpr double kNoiseSmoothS = 0.2;
+
 SpeechPipeline::SpeechPipeline(const FeatureOptions &f, const VecF &feat_mean, const VecF &feat_sd,
                                float speech_level, double fps, const PcaF *pca)
     : opt_(f), fd_(f.mfcc.n_ceps), k_(f.context), pca_(pca) {
@@ -18,6 +21,7 @@ SpeechPipeline::SpeechPipeline(const FeatureOptions &f, const VecF &feat_mean, c
   silence_c0_ = float(std::log(f.mfcc.energy_floor));
   noise_margin_ = float(f.noise_margin_db) * nat_per_db;
   recent_c0_.assign(size_t(std::max(1.0, std::round(f.noise_window_s * fps))), 0.0f);
+  raw_c0_.assign(size_t(std::max(1.0, std::round(kNoiseSmoothS * fps))), 0.0f);
   g_.resize(size_t(fd_));
   if (feat_mean.size() != fd_ || feat_sd.size() != fd_) throw Error("speech pipeline: feature statistics size");
   mean0_ = feat_mean;
@@ -39,10 +43,18 @@ void SpeechPipeline::push(const float *f) {
   if (opt_.level_norm || opt_.gate_db > 0) {
     // Running speech peak of c0: follows rises at once, decays slowly.
     level_ = std::max(f[0], level_ - decay_);
-    // Noise floor: the quietest frame of the last noise_window_s (minimum statistics).
-    recent_c0_[size_t(n_c0_ % long(recent_c0_.size()))] = f[0];
+    // Noise floor: the minimum of c0 averaged over kNoiseSmoothS. A raw
+    // minimum sits at the quietest dip of a fluctuating room noise, so the
+    // noise's ordinary frames would read as speech; a stationary floor
+    // (white noise) has the same minimum either way.
+    raw_c0_[size_t(n_c0_ % long(raw_c0_.size()))] = f[0];
+    const long nraw = std::min<long>(n_c0_ + 1, long(raw_c0_.size()));
+    float avg = 0;
+    for (long i = 0; i < nraw; ++i) avg += raw_c0_[size_t(i)];
+    avg /= float(nraw);
+    recent_c0_[size_t(n_c0_ % long(recent_c0_.size()))] = avg;
     ++n_c0_;
-    float floor_c0 = f[0];
+    float floor_c0 = avg;
     const long have = std::min<long>(n_c0_, long(recent_c0_.size()));
     for (long i = 0; i < have; ++i) floor_c0 = std::min(floor_c0, recent_c0_[size_t(i)]);
     std::copy(f, f + fd_, g_.begin());

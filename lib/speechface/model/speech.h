@@ -43,7 +43,8 @@ private:
   VecF mean_, var_;
   float alpha_;
   float level0_, level_, decay_, gate_, silence_c0_, noise_margin_;
-  std::vector<float> recent_c0_;  // the last floor_window frames' c0 (a ring): the noise floor is their minimum
+  std::vector<float> recent_c0_;  // the last floor_window frames' smoothed c0 (a ring): the noise floor is their minimum
+  std::vector<float> raw_c0_;     // the last few frames' c0 (a ring), averaged into recent_c0_
   long n_c0_ = 0;
   std::vector<float> g_;  // the gated, level-normalised frame
   const PcaF *pca_;
