@@ -16,6 +16,7 @@ unit_tests = {
   'mfcc' : 'test_mfcc.cpp',
   'landmark_io' : 'test_landmark_io.cpp',
   'lipsync' : 'test_lipsync.cpp',
+  'speech' : 'test_speech.cpp',
 }
 foreach name, src : unit_tests
   test(name, executable('test-' + name, src, dependencies : [speechface_dep],

@@ -1,0 +1,99 @@
+// The speech pipeline's normalisations (lib/speechface/model/speech.h): the
+// silence gate, and speech-only CMVN, whose statistics pauses must not move.
+#include <cmath>
+#include <vector>
+
+#include "check.h"
+#include "speechface/error.h"
+#include "speechface/model/speech.h"
+
+using namespace speechface;
+
+namespace {
+const int kDim = 13;
+const double kFps = 25;
+
+FeatureOptions options(FeatureNorm norm) {
+  FeatureOptions f;
+  f.norm = norm;
+  f.gate_db = 35;
+  f.level_norm = false;
+  // Only the gate below the speech peak: the noise-floor rule would also gate
+  // this steady test speech, which has no dips.
+  f.noise_margin_db = 0;
+  return f;
+}
+
+// A speech frame: c0 at the training level, the other coefficients varying.
+std::vector<float> speech_frame(int n, float offset) {
+  std::vector<float> v(kDim);
+  v[0] = -3.0f;
+  for (int i = 1; i < kDim; ++i) v[size_t(i)] = offset + float(std::sin(0.3 * n * i));
+  return v;
+}
+
+// A pause: 60 dB below the speech (far under the 35 dB gate).
+std::vector<float> pause_frame() {
+  std::vector<float> v(kDim, 0.0f);
+  v[0] = -3.0f - float(60 * std::log(10.0) / 10);
+  return v;
+}
+
+struct Run {
+  std::vector<std::vector<float>> out;
+};
+
+// Pushes frames through a pipeline; returns the output vectors a.
+Run run(FeatureNorm norm, const std::vector<std::vector<float>> &frames) {
+  VecF mean = VecF::Zero(kDim), sd = VecF::Ones(kDim);
+  mean(0) = -3.0f;
+  SpeechPipeline sp(options(norm), mean, sd, -2.7f, kFps, nullptr);
+  Run r;
+  std::vector<float> a(size_t(sp.input_dim()));
+  for (auto &f : frames) {
+    sp.push(f.data());
+    while (sp.ready() > 0) { sp.pull(a.data(), nullptr); r.out.push_back(a); }
+  }
+  sp.finish();
+  while (sp.ready() > 0) { sp.pull(a.data(), nullptr); r.out.push_back(a); }
+  return r;
+}
+}  // namespace
+
+TEST(speech_cmvn_statistics_ignore_pauses) {
+  // A speaker whose coefficients sit 2 units above the training's: 3 s of
+  // speech, then either 4 s of pause or none, then the same 1 s of speech.
+  std::vector<std::vector<float>> with_pause, without;
+  for (int n = 0; n < 75; ++n) { with_pause.push_back(speech_frame(n, 2.0f)); without.push_back(speech_frame(n, 2.0f)); }
+  for (int n = 0; n < 100; ++n) with_pause.push_back(pause_frame());
+  for (int n = 75; n < 100; ++n) { with_pause.push_back(speech_frame(n, 2.0f)); without.push_back(speech_frame(n, 2.0f)); }
+  for (FeatureNorm norm : {FeatureNorm::SpeechCmvn, FeatureNorm::Cmvn}) {
+    const Run a = run(norm, with_pause), b = run(norm, without);
+    CHECK(a.out.size() == 200 && b.out.size() == 100);
+    double diff = 0;
+    for (int k = 0; k < 25; ++k)
+      for (int i = 1; i < kDim; ++i) diff = std::max(diff, double(std::abs(a.out[size_t(175 + k)][size_t(i)] - b.out[size_t(75 + k)][size_t(i)])));
+    if (norm == FeatureNorm::SpeechCmvn) {
+      CHECK(diff < 1e-5);  // the pause changed nothing about the speech after it
+      // Every pause frame is the training silence, whatever the speaker's statistics.
+      double spread = 0;
+      for (int k = 75; k < 175; ++k)
+        for (int i = 0; i < kDim; ++i) spread = std::max(spread, double(std::abs(a.out[size_t(k)][size_t(i)] - a.out[75][size_t(i)])));
+      CHECK(spread < 1e-6);
+      // ... and the speaker's offset has been normalised away by the end of the speech.
+      double m = 0;
+      for (int k = 50; k < 75; ++k) m += a.out[size_t(k)][1];
+      CHECK(std::abs(m / 25) < 0.6);
+    } else {
+      CHECK(diff > 0.1);  // plain running CMVN: the pause dragged the statistics
+    }
+  }
+}
+
+TEST(normalisation_names_round_trip) {
+  for (FeatureNorm n : {FeatureNorm::None, FeatureNorm::Cmvn, FeatureNorm::SpeechCmvn})
+    CHECK(feature_norm_from_string(to_string(n)) == n);
+  CHECK_THROWS_WITH(feature_norm_from_string("cepstral"), "known: none, cmvn, speech-cmvn");
+}
+
+TEST_MAIN
