@@ -45,6 +45,7 @@ enum {
   PROP_SELECTION,
   PROP_CLAMP_SD,
   PROP_FEATHER,
+  PROP_REST_POSE,
   PROP_INTENSITY_MATCH,
   PROP_GATE_DB,
   PROP_NOISE_MARGIN_DB,
@@ -58,6 +59,7 @@ enum {
 #define DEFAULT_SELECTION 1
 #define DEFAULT_CLAMP_SD 3.0
 #define DEFAULT_FEATHER TRUE
+#define DEFAULT_REST_POSE TRUE
 #define DEFAULT_INTENSITY_MATCH TRUE
 #define DEFAULT_GATE_DB -1.0
 #define DEFAULT_NOISE_MARGIN_DB -1.0
@@ -125,6 +127,7 @@ struct _GstSpeechface {
   gint selection;
   gdouble clamp_sd;
   gboolean feather;
+  gboolean rest_pose;
   gboolean intensity_match;
   gdouble gate_db, noise_margin_db;
   gint smoothing_applied;
@@ -225,6 +228,7 @@ static void gst_speechface_set_property(GObject *object, guint id, const GValue 
     case PROP_SELECTION: self->selection = g_value_get_enum(value); break;
     case PROP_CLAMP_SD: self->clamp_sd = g_value_get_double(value); break;
     case PROP_FEATHER: self->feather = g_value_get_boolean(value); break;
+    case PROP_REST_POSE: self->rest_pose = g_value_get_boolean(value); break;
     case PROP_INTENSITY_MATCH: self->intensity_match = g_value_get_boolean(value); break;
     case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
     case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
@@ -243,6 +247,7 @@ static void gst_speechface_get_property(GObject *object, guint id, GValue *value
     case PROP_SELECTION: g_value_set_enum(value, self->selection); break;
     case PROP_CLAMP_SD: g_value_set_double(value, self->clamp_sd); break;
     case PROP_FEATHER: g_value_set_boolean(value, self->feather); break;
+    case PROP_REST_POSE: g_value_set_boolean(value, self->rest_pose); break;
     case PROP_INTENSITY_MATCH: g_value_set_boolean(value, self->intensity_match); break;
     case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
     case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
@@ -306,6 +311,12 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
       g_param_spec_boolean("feather", "Feather", "Blend the mouth patch with a feathered seam (off = the paper)",
                            DEFAULT_FEATHER, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   g_object_class_install_property(
+      gobject_class, PROP_REST_POSE,
+      g_param_spec_boolean("rest-pose", "Rest pose",
+                           "Show the model's rest pose (lips together) in the frames the silence gate marks silent "
+                           "(off = the paper: silence goes through the clusters like speech)",
+                           DEFAULT_REST_POSE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
       gobject_class, PROP_INTENSITY_MATCH,
       g_param_spec_boolean("intensity-match", "Intensity match",
                            "Match the mouth patch's mean and variance to the face (section 5)",
@@ -358,6 +369,7 @@ static void gst_speechface_init(GstSpeechface *self) {
   self->selection = DEFAULT_SELECTION;
   self->clamp_sd = DEFAULT_CLAMP_SD;
   self->feather = DEFAULT_FEATHER;
+  self->rest_pose = DEFAULT_REST_POSE;
   self->intensity_match = DEFAULT_INTENSITY_MATCH;
   self->gate_db = DEFAULT_GATE_DB;
   self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
@@ -449,6 +461,7 @@ static gboolean negotiate_output(GstSpeechface *self) {
   o.selection = self->selection == 0 ? Selection::Hard : Selection::Soft;
   o.clamp_sd = self->clamp_sd;
   o.feather = self->feather;
+  o.rest_pose = self->rest_pose;
   o.intensity_match = self->intensity_match;
   o.gate_db = self->gate_db;
   o.noise_margin_db = self->noise_margin_db;

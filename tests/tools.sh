@@ -71,6 +71,45 @@ expect "training report and plain-words verdict" 0 "Verdict: the footage is not 
 n=0; for f in index.html modes.png variance.png clusters.png reconstructions.png landmarks.png; do [ -s "$T/report/$f" ] && n=$((n+1)); done
 [ "$n" = 6 ] && ok "report has its page and five plots" || bad "report has its page and five plots ($n of 6)"
 grep -q "Too short" "$T/report/index.html" && ok "report says the footage is too short" || bad "report says the footage is too short"
+# The rest pose: the mouth is closed in silence whatever the footage. From
+# frames with the lips together when there are some; from the shape model when
+# the footage has none (here the lower inner lip moved 6 px down in every frame).
+openness_max() {  # the largest inner-lip openness of a landmark CSV
+  python3 - "$1" <<'PY'
+import csv, math, sys
+rows = list(csv.reader(open(sys.argv[1])))[1:]
+worst = 0
+for r in rows:
+    v = list(map(float, r[2:]))
+    g = sum(abs(v[2*b+1] - v[2*a+1]) for a, b in [(61, 67), (62, 66), (63, 65)]) / 3
+    worst = max(worst, g / math.hypot(v[72] - v[90], v[73] - v[91]))
+print("%.4f" % worst)
+PY
+}
+expect "rest pose from frames with the lips together" 0 "rest pose: the mean of" -- $TR --video "$T/short/video.avi" \
+  --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/rest1.sfm" --clusters 8
+python3 - "$T/short/landmarks.csv" "$T/apart.csv" <<'PY'
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+out = [rows[0]]
+for r in rows[1:]:
+    for i in (65, 66, 67):
+        r[2 + 2 * i + 1] = "%.3f" % (float(r[2 + 2 * i + 1]) + 6.0)
+    out.append(r)
+csv.writer(open(sys.argv[2], "w", newline="")).writerows(out)
+PY
+expect "rest pose from the shape model when the lips never touch" 0 "rest pose: made from the shape model" -- $TR \
+  --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/apart.csv" -o "$T/rest2.sfm" --clusters 8
+for k in 1 2; do
+  $R --model "$T/rest$k.sfm" --audio "$T/silence.wav" --landmarks "$T/rest$k.csv" >/dev/null 2>&1
+  o=$(openness_max "$T/rest$k.csv")
+  awk -v o="$o" 'BEGIN { exit !(o < 0.03) }' && ok "rest pose $k: silence shows the lips together (openness <= $o)" \
+    || bad "rest pose $k: silence shows an open mouth (openness up to $o)"
+done
+$R --model "$T/rest2.sfm" --audio "$T/silence.wav" --landmarks "$T/rest2-paper.csv" --no-rest >/dev/null 2>&1
+o=$(openness_max "$T/rest2-paper.csv")
+awk -v o="$o" 'BEGIN { exit !(o >= 0.03) }' && ok "without the rest pose that model's silent mouth is open ($o)" \
+  || bad "without the rest pose that model's silent mouth is open (only $o)"
 expect "render with the new model" 0 "frames" -- $R --model "$T/m.sfm" --audio "$T/silence.wav" --frames "$T/png"
 [ -f "$T/png/000000.png" ] && ok "PNG frames written" || bad "PNG frames written"
 # Automatic landmarks (dlib), written for inspection; a video with no face fails clearly.

@@ -17,13 +17,14 @@ inline const char *kSynthUsage =
     "  --no-feather       paste the mouth with a hard edge (the paper)\n"
     "  --no-match         no mean/variance intensity matching of the mouth\n"
     "  --root-only        synthesise the root node only (no mouth node)\n"
+    "  --no-rest          silent frames go through the clusters (the paper) instead of the rest pose\n"
     "  --gate-db DB       silence gate below the speech peak (default: the model's; 0 = off)\n"
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
     "  --paper            all of the paper's settings: paper mapping, hard selection, no feather\n";
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
                                                      "--gate-db", "--noise-margin-db"};
-inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper"};
+inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
 inline speechface::SynthOptions synth_options(const cli::Args &a) {
   speechface::SynthOptions o;
@@ -33,6 +34,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.mapping = speechface::Mapping::Paper;
     o.selection = speechface::Selection::Hard;
     o.feather = false;
+    o.rest_pose = false;
   }
   o.smoothing = a.get_int("--smoothing", 0, 0, 25);
   const std::string m = a.get("--mapping", "");
@@ -48,6 +50,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   if (a.flag("--no-feather")) o.feather = false;
   if (a.flag("--no-match")) o.intensity_match = false;
   if (a.flag("--root-only")) o.mouth_node = false;
+  if (a.flag("--no-rest")) o.rest_pose = false;
   o.gate_db = a.get_double("--gate-db", -1.0, -1.0, 120.0);
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);
   return o;

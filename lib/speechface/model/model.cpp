@@ -29,6 +29,10 @@ std::string FeatureOptions::to_string() const {
 void Model::prepare() {
   const LandmarkScheme &sch = scheme();
   auto bad = [](const std::string &what) { throw Error("model is inconsistent: " + what); };
+  for (const NodeModel &n : nodes)
+    if (n.rest_c.size() != 0 && (n.rest_c.size() != n.combined.P.cols() || !n.rest_c.allFinite()))
+      bad("node '" + n.name + "': rest pose has " + std::to_string(n.rest_c.size()) + " values for " +
+          std::to_string(n.combined.P.cols()) + " appearance modes");
   if (frame_width < 16 || frame_height < 16 || frame_width > 8192 || frame_height > 8192)
     bad("frame size " + std::to_string(frame_width) + "x" + std::to_string(frame_height));
   if (fps_n <= 0 || fps_d <= 0 || fps() > 1000 || fps() < 1) bad("frame rate");

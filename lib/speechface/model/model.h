@@ -103,6 +103,10 @@ struct NodeModel {
   PcaF combined;                // b = [W_s b_s; b_g] = Q c, eq. (3): P = Q, lambda = var(c)
   double wc = 1.0;              // W_c = wc I: sqrt(total speech variance / total appearance variance)
   std::vector<Cluster> clusters;
+  // The rest pose: appearance parameters c (eq. (3)) of the face at rest with
+  // the lips together, shown for frames the silence gate marks silent. Empty:
+  // none (models from before it; silence then goes through the clusters).
+  VecF rest_c;
 
   int n_shape() const { return int(shape.P.cols()); }
   int n_tex() const { return int(texture.P.cols()); }

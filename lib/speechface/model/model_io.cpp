@@ -195,6 +195,14 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     w.raw(m.plate.rgb.data(), m.plate.rgb.size());
     secs.emplace_back("PLAT", std::move(w));
   }
+  bool any_rest = false;
+  for (const NodeModel &n : m.nodes) any_rest = any_rest || n.rest_c.size() > 0;
+  if (any_rest) {
+    Writer w;
+    w.u32(uint32_t(m.nodes.size()));
+    for (const NodeModel &n : m.nodes) w.vec(n.rest_c);
+    secs.emplace_back("REST", std::move(w));
+  }
   Writer out;
   out.raw(kMagic, 8);
   out.u32(kVersion);
@@ -308,6 +316,10 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
       m->plate.rgb.resize(sz);
       s.raw(m->plate.rgb.data(), sz, "plate pixels");
       have_plat = true;
+    } else if (t == "REST") {
+      const uint32_t k = s.u32("node count");
+      if (k != m->nodes.size()) s.fail("rest poses for " + std::to_string(k) + " nodes, the model has " + std::to_string(m->nodes.size()));
+      for (NodeModel &nd : m->nodes) nd.rest_c = s.vec("rest pose");
     }  // unknown sections are skipped (forward compatible within a version)
     else {
       s.skip(s.left());

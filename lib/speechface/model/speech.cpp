@@ -30,6 +30,7 @@ SpeechPipeline::SpeechPipeline(const FeatureOptions &f, const VecF &feat_mean, c
   var_ = var0_;
   alpha_ = float(1.0 - std::exp(-1.0 / (f.cmvn_time_constant_s * fps)));
   ring_.assign(size_t(fd_) * (2 * k_ + 2), 0.0f);
+  gated_.assign(size_t(2 * k_ + 2), 0);
   a_.resize(input_dim());
   if (pca_ && (pca_->mean.size() != input_dim() || pca_->P.rows() != input_dim()))
     throw Error("speech pipeline: PCA dimension differs from the features");
@@ -98,6 +99,7 @@ void SpeechPipeline::push(const float *f) {
   } else {
     for (int i = 0; i < fd_; ++i) dst[i] = f[i];
   }
+  gated_[size_t(pushed_ % long(slots))] = char(quiet && opt_.gate_db > 0);
   ++pushed_;
 }
 
@@ -108,7 +110,7 @@ int SpeechPipeline::ready() const {
   return int(std::max(0L, avail - pulled_));
 }
 
-void SpeechPipeline::pull(float *a, float *s) {
+bool SpeechPipeline::pull(float *a, float *s) {
   const size_t slots = size_t(2 * k_ + 2);
   const long n = pulled_;
   for (int j = -k_; j <= k_; ++j) {
@@ -123,7 +125,9 @@ void SpeechPipeline::pull(float *a, float *s) {
     Eigen::Map<VecF> sv(s, pca_->P.cols());
     sv.noalias() = pca_->P.transpose() * (a_ - pca_->mean);
   }
+  const bool gated = gated_[size_t(std::min(n, pushed_ - 1) % long(slots))] != 0;
   ++pulled_;
+  return gated;
 }
 
 void SpeechPipeline::reset() {

@@ -33,7 +33,8 @@ public:
   void finish();
   int ready() const;
   // out: a (input_dim values) and, with a PCA, s (n_s values; may be null).
-  void pull(float *a, float *s);
+  // Returns true when the silence gate made the (centre) frame silent.
+  bool pull(float *a, float *s);
   void reset();
 
 private:
@@ -49,6 +50,7 @@ private:
   std::vector<float> g_;  // the gated, level-normalised frame
   const PcaF *pca_;
   std::vector<float> ring_;  // (2k+1) frames, circular by absolute index
+  std::vector<char> gated_;  // per ring slot: the gate made that frame silent
   long pushed_ = 0, pulled_ = 0;
   bool finished_ = false;
   VecF a_;

@@ -16,7 +16,7 @@ std::string SynthOptions::to_string() const {
   o << "smoothing=" << smoothing << " mapping=" << (mapping == Mapping::Paper ? "paper" : "conditional")
     << " selection=" << (selection == Selection::Hard ? "hard" : "soft") << " soft_temperature=" << soft_temperature
     << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
-    << " mouth_node=" << mouth_node;
+    << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose;
   if (gate_db >= 0) o << " gate_db=" << gate_db;
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
   return o.str();
@@ -290,7 +290,7 @@ void Synthesizer::pump() {
   const Model &m = *model_;
   for (;;) {
     while (sp_->ready() > 0) {
-      sp_->pull(a_.data(), s_.data());
+      const bool silent = sp_->pull(a_.data(), s_.data());
       for (size_t ni = 0; ni < nodes_.size(); ++ni) {
         NodeState &st = nodes_[ni];
         if (estimated_ - rendered_ + half_ + 1 >= st.cap) {
@@ -308,6 +308,9 @@ void Synthesizer::pump() {
         }
         const size_t slot = size_t(estimated_ % st.cap);
         estimate(ni, s_.data(), &st.ring[slot * st.nc], &st.ring_cluster[slot]);
+        const VecF &rest = m.nodes[ni].rest_c;
+        if (silent && opt_.rest_pose && rest.size() == st.nc)  // the rest pose; smoothing eases in and out
+          std::copy_n(rest.data(), st.nc, &st.ring[slot * st.nc]);
       }
       ++estimated_;
     }

@@ -38,6 +38,9 @@ struct SynthOptions {
   bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
   bool intensity_match = true;    // mean/variance matching of the mouth patch (section 5)
   bool mouth_node = true;         // false: render the root node only
+  bool rest_pose = true;          // frames the silence gate marks silent show the model's rest pose
+                                  // (lips together), where the model has one; false: the paper
+                                  // (silence goes through the clusters like any speech)
   // Silence gate overrides (docs/how-it-works.md); negative = the model's own
   // setting. Lower gate_db / raise noise_margin_db when background noise opens
   // the mouth; the reverse when quiet speech is lost. gate_db = 0 turns the

@@ -79,6 +79,7 @@ std::string TrainSummary::to_string() const {
       << " grey levels RMS\n";
     o.precision(1);
   }
+  if (!rest_pose.empty()) o << "rest pose: " << rest_pose << "\n";
   for (const std::string &w : warnings) o << "warning: " << w << "\n";
   o << "training took " << seconds << " s\n";
   return o.str();
@@ -326,6 +327,59 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     Pca app = fit_pca(B, opt.appearance_keep);
     app.mean.setZero();  // b has zero mean by construction; eq. (3) is c = Q^T b
     const Eigen::MatrixXd C = B * app.P;  // eq. (3), one row per frame
+    // The rest pose, lips together: the mean c of the frames whose lips
+    // touch (inner-lip openness below kRestOpenness), or, when the footage
+    // has fewer than three, the shape model's mean shape with the inner lips
+    // closed and the texture of the least open twentieth of the frames.
+    {
+      std::vector<size_t> closed;
+      std::vector<std::pair<double, size_t>> by_open;
+      for (size_t j = 0; j < used.size(); ++j) {
+        const double o = openness(shapes[j], sch);
+        by_open.push_back({o, j});
+        if (o < kRestOpenness) closed.push_back(j);
+      }
+      if (closed.size() >= 3) {
+        node.rest_c = Eigen::VectorXd::Zero(C.cols()).cast<float>();
+        Eigen::VectorXd acc = Eigen::VectorXd::Zero(C.cols());
+        for (size_t j : closed) acc += C.row(Eigen::Index(j)).transpose();
+        node.rest_c = (acc / double(closed.size())).cast<float>();
+        if (ni == 0)
+          summary.rest_pose = "the mean of " + std::to_string(closed.size()) + " frames with the lips together";
+      } else {
+        // The most probable shape under the shape model (b ~ N(0, diag λ))
+        // whose inner lips touch: the gap is linear in b, gap(b) = gap0 + gᵀb,
+        // and the least-norm b in standard deviations with gap(b) = 0 is
+        // b = −gap0 Λg / (gᵀΛg).
+        auto gap = [&](auto col) {
+          double g = 0;
+          for (const auto &pr : sch.inner_lip_pairs) {
+            const auto up = std::find(node.points.begin(), node.points.end(), pr.first);
+            const auto lo = std::find(node.points.begin(), node.points.end(), pr.second);
+            if (up == node.points.end() || lo == node.points.end()) continue;
+            g += col(2 * (lo - node.points.begin()) + 1) - col(2 * (up - node.points.begin()) + 1);
+          }
+          return g;
+        };
+        const double gap0 = gap([&](Eigen::Index i) { return shape.mean(i); });
+        Eigen::VectorXd g(shape.P.cols());
+        for (Eigen::Index k = 0; k < g.size(); ++k) g(k) = gap([&](Eigen::Index i) { return shape.P(i, k); });
+        const Eigen::VectorXd lg = shape.lambda.cwiseProduct(g);
+        const double denom = g.dot(lg);
+        const Eigen::VectorXd bs = denom > 1e-12 ? Eigen::VectorXd(-gap0 * lg / denom) : Eigen::VectorXd::Zero(g.size());
+        std::sort(by_open.begin(), by_open.end());
+        const size_t k = std::max<size_t>(1, by_open.size() / 20);
+        Eigen::VectorXd bg = Eigen::VectorXd::Zero(Bg.cols());
+        for (size_t i = 0; i < k; ++i) bg += Bg.row(Eigen::Index(by_open[i].second)).transpose();
+        bg /= double(k);
+        Eigen::VectorXd b(bs.size() + bg.size());
+        b << ws * bs, bg;
+        node.rest_c = (app.P.transpose() * b).cast<float>();  // eq. (3): c = Q^T b
+        if (ni == 0)
+          summary.rest_pose = "made from the shape model (only " + std::to_string(closed.size()) +
+                              " frames have the lips together)";
+      }
+    }
     node.shape = to_float(shape);
     node.texture = to_float(tex);
     node.ws = ws;

@@ -68,6 +68,7 @@ struct TrainSummary {
   double speech_kept = 0;
   std::vector<NodeSummary> nodes;
   std::vector<std::string> warnings;
+  std::string rest_pose;  // how the rest pose (lips together) was found
   double seconds = 0;
   std::string to_string() const;
 };
@@ -102,5 +103,8 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
 
 // The number of frames below which training refuses to run.
 constexpr int kMinTrainingFrames = 20;
+// Lips "together" for the rest pose: inner-lip openness (gap / eye-corner
+// distance) below this; the closed mouth of docs/quality.md.
+constexpr double kRestOpenness = 0.03;
 
 }  // namespace speechface
