@@ -110,6 +110,19 @@ $R --model "$T/rest2.sfm" --audio "$T/silence.wav" --landmarks "$T/rest2-paper.c
 o=$(openness_max "$T/rest2-paper.csv")
 awk -v o="$o" 'BEGIN { exit !(o >= 0.03) }' && ok "without the rest pose that model's silent mouth is open ($o)" \
   || bad "without the rest pose that model's silent mouth is open (only $o)"
+# -o onto something that is not a regular file: a FIFO (as /dev/null, a device)
+# is written to, never replaced by a regular file; a directory is refused.
+mkfifo "$T/fifo"
+timeout 120 cat "$T/fifo" > "$T/from-fifo.sfm" &  # bounded: a replaced FIFO would get no writer
+reader=$!
+expect "model written into a FIFO" 0 "wrote" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
+  --landmarks "$T/short/landmarks.csv" -o "$T/fifo" --clusters 8
+wait $reader
+[ -p "$T/fifo" ] && cmp -s <(head -c 8 "$T/from-fifo.sfm") <(printf 'SPEECHFM') && ok "the FIFO is still a FIFO and carried the model" \
+  || bad "the FIFO is still a FIFO and carried the model"
+mkdir "$T/adir"
+expect "model onto a directory" 1 "adir: is a directory" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
+  --landmarks "$T/short/landmarks.csv" -o "$T/adir" --clusters 8
 expect "render with the new model" 0 "frames" -- $R --model "$T/m.sfm" --audio "$T/silence.wav" --frames "$T/png"
 [ -f "$T/png/000000.png" ] && ok "PNG frames written" || bad "PNG frames written"
 # Automatic landmarks (dlib), written for inspection; a video with no face fails clearly.

@@ -2,15 +2,16 @@
 //   "SPEECHFM" | u32 version | u64 total file length | u32 section count |
 //   sections: char tag[4] | u64 payload length | payload |
 //   u32 CRC-32 (IEEE) of every preceding byte.
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <limits>
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
-
-#include <cstdlib>
 
 #include "speechface/error.h"
 #include "speechface/model/model.h"
@@ -217,14 +218,36 @@ std::vector<uint8_t> serialize_model(const Model &m) {
 
 void save_model(const Model &m, const std::string &path) {
   const std::vector<uint8_t> bytes = serialize_model(m);
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw Error(path + ": cannot open for writing");
-    f.write(reinterpret_cast<const char *>(bytes.data()), std::streamsize(bytes.size()));
-    f.flush();
-    if (!f) { std::remove(tmp.c_str()); throw Error(path + ": write failed (disk full?)"); }
+  auto write_all = [&](int fd) {
+    size_t done = 0;
+    while (done < bytes.size()) {
+      const ssize_t k = ::write(fd, bytes.data() + done, bytes.size() - done);
+      if (k < 0 && errno == EINTR) continue;
+      if (k <= 0) return false;
+      done += size_t(k);
+    }
+    return true;
+  };
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) throw Error(path + ": is a directory");
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+    // A device or a pipe (/dev/null, a FIFO): written as it is, never
+    // replaced by a renamed regular file.
+    const int fd = ::open(path.c_str(), O_WRONLY);
+    if (fd < 0) throw Error(path + ": cannot open for writing");
+    const bool ok = write_all(fd);
+    ::close(fd);
+    if (!ok) throw Error(path + ": write failed");
+    return;
   }
+  // A regular file: written beside it, flushed to disk, then renamed over it,
+  // so that a crash or kill at any point leaves the old model intact.
+  const std::string tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) throw Error(path + ": cannot open " + tmp + " for writing");
+  const bool ok = write_all(fd) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok) { std::remove(tmp.c_str()); throw Error(path + ": write failed (disk full?)"); }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) { std::remove(tmp.c_str()); throw Error(path + ": cannot rename into place"); }
 }
 
