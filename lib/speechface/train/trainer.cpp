@@ -328,17 +328,19 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     app.mean.setZero();  // b has zero mean by construction; eq. (3) is c = Q^T b
     const Eigen::MatrixXd C = B * app.P;  // eq. (3), one row per frame
     // The rest pose, lips together: the mean c of the frames whose lips
-    // touch (inner-lip openness below kRestOpenness), or, when the footage
-    // has fewer than three, the shape model's mean shape with the inner lips
-    // closed and the texture of the least open twentieth of the frames.
+    // touch (inner-lip openness below kRestOpenness, and among the least open
+    // fifth of the frames, for a speaker whose lips touch in most frames), or,
+    // when the footage has fewer than three, the shape model's mean shape
+    // with the inner lips closed and the texture of the least open twentieth.
     {
       std::vector<size_t> closed;
       std::vector<std::pair<double, size_t>> by_open;
-      for (size_t j = 0; j < used.size(); ++j) {
-        const double o = openness(shapes[j], sch);
-        by_open.push_back({o, j});
-        if (o < kRestOpenness) closed.push_back(j);
-      }
+      for (size_t j = 0; j < used.size(); ++j) by_open.push_back({openness(shapes[j], sch), j});
+      std::vector<std::pair<double, size_t>> sorted = by_open;
+      std::sort(sorted.begin(), sorted.end());
+      const double limit = std::min(kRestOpenness, sorted[sorted.size() / 5].first);
+      for (const auto &p : by_open)
+        if (p.first < kRestOpenness && p.first <= limit) closed.push_back(p.second);
       if (closed.size() >= 3) {
         node.rest_c = Eigen::VectorXd::Zero(C.cols()).cast<float>();
         Eigen::VectorXd acc = Eigen::VectorXd::Zero(C.cols());
