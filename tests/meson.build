@@ -8,6 +8,12 @@ if espeak_dep.found()
     depends : [default_model], timeout : 600)
   speechface_quality = executable('speechface-quality', 'quality.cpp',
     dependencies : [corpus_dep])
+  # The model loader under a structure-aware mutator that keeps the checksum
+  # right, from a small seed model (docs/reliability.md has the long runs).
+  fuzz_seed = custom_target('fuzz-seed-model', input : 'fuzz_seed.recipe', output : 'fuzz-seed.sfm',
+    command : [make_model, '@INPUT@', '-o', '@OUTPUT@'])
+  test('fuzz-model-smoke', executable('fuzz-model', 'fuzz_model.cpp', dependencies : [speechface_dep]),
+    args : [fuzz_seed, '1000'], depends : [fuzz_seed], suite : 'unit', timeout : 300)
 endif
 
 unit_tests = {
