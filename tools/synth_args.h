@@ -20,7 +20,7 @@ inline const char *kSynthUsage =
     "  --no-rest          silent frames go through the clusters (the paper) instead of the rest pose\n"
     "  --gate-db DB       silence gate below the speech peak (default: the model's; 0 = off)\n"
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
-    "  --paper            all of the paper's settings: paper mapping, hard selection, no feather\n";
+    "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest pose\n";
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
                                                      "--gate-db", "--noise-margin-db"};

@@ -71,7 +71,11 @@ public:
     if (n > left_)
       fail(std::string(what) + " claims " + std::to_string(n) + " bytes, " + std::to_string(left_) + " left");
   }
-  void raw(void *dst, size_t n, const char *what) { need(n, what); std::memcpy(dst, p_, n); p_ += n; left_ -= n; }
+  void raw(void *dst, size_t n, const char *what) {
+    need(n, what);
+    if (n) std::memcpy(dst, p_, n);  // dst may be null for n == 0 (an empty vector's data())
+    p_ += n; left_ -= n;
+  }
   uint32_t u32(const char *what = "value") { uint8_t t[4]; raw(t, 4, what); uint32_t v = 0; for (int i = 0; i < 4; ++i) v |= uint32_t(t[i]) << (8 * i); return v; }
   uint64_t u64(const char *what = "value") { uint8_t t[8]; raw(t, 8, what); uint64_t v = 0; for (int i = 0; i < 8; ++i) v |= uint64_t(t[i]) << (8 * i); return v; }
   int32_t i32(const char *what = "value") { return int32_t(u32(what)); }
