@@ -70,9 +70,9 @@ void SpeechPipeline::push(const float *f) {
     }
     f = g_.data();
   }
-  if (opt_.norm == FeatureNorm::Cmvn) {
-    // Running cepstral mean and variance normalisation, causal: statistics
-    // include the current frame, start from the training statistics.
+  // Running cepstral mean and variance normalisation, causal: the statistics
+  // include the current frame and start from the training statistics.
+  auto running_cmvn = [&]() {
     for (int i = 0; i < fd_; ++i) {
       const float d = f[i] - mean_(i);
       mean_(i) += alpha_ * d;
@@ -80,21 +80,18 @@ void SpeechPipeline::push(const float *f) {
       var_(i) = std::max(var_(i), 1e-4f * var0_(i));
       dst[i] = (f[i] - mean_(i)) / std::sqrt(var_(i));
     }
+  };
+  if (opt_.norm == FeatureNorm::Cmvn) {
+    running_cmvn();
   } else if (opt_.norm == FeatureNorm::SpeechCmvn) {
-    // Speech-only running CMVN: the statistics start from the training
-    // speech's and move on speech frames only. A pause keeps them, and is
-    // normalised with the training statistics, so every speaker's silence
-    // looks like the training silence.
+    // Speech-only: the statistics start from the training speech's and move
+    // on speech frames only. A pause keeps them, and is normalised with the
+    // training statistics, so every speaker's silence looks like the training
+    // silence.
     if (quiet && opt_.gate_db > 0) {
       for (int i = 0; i < fd_; ++i) dst[i] = (f[i] - mean0_(i)) / std::sqrt(var0_(i));
     } else {
-      for (int i = 0; i < fd_; ++i) {
-        const float d = f[i] - mean_(i);
-        mean_(i) += alpha_ * d;
-        var_(i) += alpha_ * (d * d - var_(i));
-        var_(i) = std::max(var_(i), 1e-4f * var0_(i));
-        dst[i] = (f[i] - mean_(i)) / std::sqrt(var_(i));
-      }
+      running_cmvn();
     }
   } else {
     for (int i = 0; i < fd_; ++i) dst[i] = f[i];

@@ -342,7 +342,6 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
       for (const auto &p : by_open)
         if (p.first < kRestOpenness && p.first <= limit) closed.push_back(p.second);
       if (closed.size() >= 3) {
-        node.rest_c = Eigen::VectorXd::Zero(C.cols()).cast<float>();
         Eigen::VectorXd acc = Eigen::VectorXd::Zero(C.cols());
         for (size_t j : closed) acc += C.row(Eigen::Index(j)).transpose();
         node.rest_c = (acc / double(closed.size())).cast<float>();
@@ -369,10 +368,9 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
         const Eigen::VectorXd lg = shape.lambda.cwiseProduct(g);
         const double denom = g.dot(lg);
         const Eigen::VectorXd bs = denom > 1e-12 ? Eigen::VectorXd(-gap0 * lg / denom) : Eigen::VectorXd::Zero(g.size());
-        std::sort(by_open.begin(), by_open.end());
-        const size_t k = std::max<size_t>(1, by_open.size() / 20);
+        const size_t k = std::max<size_t>(1, sorted.size() / 20);
         Eigen::VectorXd bg = Eigen::VectorXd::Zero(Bg.cols());
-        for (size_t i = 0; i < k; ++i) bg += Bg.row(Eigen::Index(by_open[i].second)).transpose();
+        for (size_t i = 0; i < k; ++i) bg += Bg.row(Eigen::Index(sorted[i].second)).transpose();
         bg /= double(k);
         Eigen::VectorXd b(bs.size() + bg.size());
         b << ws * bs, bg;
