@@ -46,6 +46,8 @@ enum {
   PROP_CLAMP_SD,
   PROP_FEATHER,
   PROP_REST_POSE,
+  PROP_EYES,
+  PROP_BLINK_SEED,
   PROP_INTENSITY_MATCH,
   PROP_GATE_DB,
   PROP_NOISE_MARGIN_DB,
@@ -60,6 +62,8 @@ enum {
 #define DEFAULT_CLAMP_SD 3.0
 #define DEFAULT_FEATHER TRUE
 #define DEFAULT_REST_POSE TRUE
+#define DEFAULT_EYES 2
+#define DEFAULT_BLINK_SEED 1
 #define DEFAULT_INTENSITY_MATCH TRUE
 #define DEFAULT_GATE_DB -1.0
 #define DEFAULT_NOISE_MARGIN_DB -1.0
@@ -128,6 +132,8 @@ struct _GstSpeechface {
   gdouble clamp_sd;
   gboolean feather;
   gboolean rest_pose;
+  gint eyes;
+  guint64 blink_seed;
   gboolean intensity_match;
   gdouble gate_db, noise_margin_db;
   gint smoothing_applied;
@@ -154,6 +160,17 @@ static GType selection_get_type(void) {
                                       {1, "Blend of clusters weighted by p(cluster | speech)", "soft"},
                                       {0, nullptr, nullptr}};
   if (!t) t = g_enum_register_static("GstSpeechfaceSelection", values);
+  return t;
+}
+
+static GType eyes_get_type(void) {
+  static GType t = 0;
+  static const GEnumValue values[] = {
+      {0, "Driven by the speech through the face's clusters, like the rest of the face (the paper)", "speech"},
+      {1, "Open at the model's mean aperture, no blinks", "open"},
+      {2, "Open, with natural blinks (about 17 a minute, 0.29 s each; seeded by blink-seed)", "blink"},
+      {0, nullptr, nullptr}};
+  if (!t) t = g_enum_register_static("GstSpeechfaceEyes", values);
   return t;
 }
 
@@ -229,6 +246,8 @@ static void gst_speechface_set_property(GObject *object, guint id, const GValue 
     case PROP_CLAMP_SD: self->clamp_sd = g_value_get_double(value); break;
     case PROP_FEATHER: self->feather = g_value_get_boolean(value); break;
     case PROP_REST_POSE: self->rest_pose = g_value_get_boolean(value); break;
+    case PROP_EYES: self->eyes = g_value_get_enum(value); break;
+    case PROP_BLINK_SEED: self->blink_seed = g_value_get_uint64(value); break;
     case PROP_INTENSITY_MATCH: self->intensity_match = g_value_get_boolean(value); break;
     case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
     case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
@@ -248,6 +267,8 @@ static void gst_speechface_get_property(GObject *object, guint id, GValue *value
     case PROP_CLAMP_SD: g_value_set_double(value, self->clamp_sd); break;
     case PROP_FEATHER: g_value_set_boolean(value, self->feather); break;
     case PROP_REST_POSE: g_value_set_boolean(value, self->rest_pose); break;
+    case PROP_EYES: g_value_set_enum(value, self->eyes); break;
+    case PROP_BLINK_SEED: g_value_set_uint64(value, self->blink_seed); break;
     case PROP_INTENSITY_MATCH: g_value_set_boolean(value, self->intensity_match); break;
     case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
     case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
@@ -317,6 +338,14 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
                            "(off = the paper: silence goes through the clusters like speech)",
                            DEFAULT_REST_POSE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   g_object_class_install_property(
+      gobject_class, PROP_EYES,
+      g_param_spec_enum("eyes", "Eyes", "What moves the eyelids", eyes_get_type(), DEFAULT_EYES,
+                        GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_BLINK_SEED,
+      g_param_spec_uint64("blink-seed", "Blink seed", "Seed of the blink timing (eyes=blink): the same seed, the same "
+                          "blinks", 0, G_MAXUINT64, DEFAULT_BLINK_SEED, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
       gobject_class, PROP_INTENSITY_MATCH,
       g_param_spec_boolean("intensity-match", "Intensity match",
                            "Match the mouth patch's mean and variance to the face (section 5)",
@@ -351,6 +380,7 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
   element_class->change_state = gst_speechface_change_state;
   gst_type_mark_as_plugin_api(mapping_get_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(selection_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(eyes_get_type(), GstPluginAPIFlags(0));
 }
 
 static void gst_speechface_init(GstSpeechface *self) {
@@ -370,6 +400,8 @@ static void gst_speechface_init(GstSpeechface *self) {
   self->clamp_sd = DEFAULT_CLAMP_SD;
   self->feather = DEFAULT_FEATHER;
   self->rest_pose = DEFAULT_REST_POSE;
+  self->eyes = DEFAULT_EYES;
+  self->blink_seed = DEFAULT_BLINK_SEED;
   self->intensity_match = DEFAULT_INTENSITY_MATCH;
   self->gate_db = DEFAULT_GATE_DB;
   self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
@@ -462,6 +494,8 @@ static gboolean negotiate_output(GstSpeechface *self) {
   o.clamp_sd = self->clamp_sd;
   o.feather = self->feather;
   o.rest_pose = self->rest_pose;
+  o.eyes = self->eyes == 0 ? Eyes::Speech : self->eyes == 1 ? Eyes::Open : Eyes::Blink;
+  o.blink_seed = self->blink_seed;
   o.intensity_match = self->intensity_match;
   o.gate_db = self->gate_db;
   o.noise_margin_db = self->noise_margin_db;

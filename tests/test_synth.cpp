@@ -39,6 +39,7 @@ static const corpus::Corpus &speech() {
 struct Run {
   std::vector<std::vector<float>> landmarks;
   std::vector<std::vector<int>> clusters;
+  std::vector<float> eyes, blink;  // FrameInfo::eye_openness, ::blink
 };
 
 static Run run(Synthesizer &s, const std::vector<float> &audio, size_t chunk, bool pixels) {
@@ -53,6 +54,8 @@ static Run run(Synthesizer &s, const std::vector<float> &audio, size_t chunk, bo
       if (pixels) s.render(v, &info); else s.skip(&info);
       r.landmarks.push_back(info.landmarks);
       r.clusters.push_back(info.cluster);
+      r.eyes.push_back(info.eye_openness);
+      r.blink.push_back(info.blink);
     }
   };
   for (size_t i = 0; i < audio.size();) {
@@ -269,6 +272,84 @@ TEST(no_heap_allocation_per_frame) {
   std::printf("  %ld heap allocations over %d frames\n", allocs, frames);
   CHECK(frames >= 50);
   CHECK(allocs == 0);
+}
+
+static double sd_of(const std::vector<float> &v, size_t from = 0) {
+  double m = 0, q = 0;
+  for (size_t i = from; i < v.size(); ++i) m += v[i];
+  m /= double(v.size() - from);
+  for (size_t i = from; i < v.size(); ++i) q += (v[i] - m) * (v[i] - m);
+  return std::sqrt(q / double(v.size() - from));
+}
+
+TEST(speech_does_not_move_the_eyelids) {
+  // The tiny model's training face blinks, so its face clusters carry lid
+  // shapes that speech then selects (Eyes::Speech, the paper). Open eyes keep
+  // the mean aperture whatever the speech.
+  const auto &c = speech();
+  SynthOptions paper, open;
+  paper.eyes = Eyes::Speech;
+  open.eyes = Eyes::Open;
+  Synthesizer sp(tiny_model(), paper, c.sample_rate), so(tiny_model(), open, c.sample_rate);
+  const Run a = run(sp, c.audio, 1000, true), b = run(so, c.audio, 1000, true);
+  const double sd_speech = sd_of(a.eyes), sd_open = sd_of(b.eyes);
+  std::printf("    eye openness s.d. over %zu frames: eyes=speech %.4f, eyes=open %.5f\n", a.eyes.size(), sd_speech,
+              sd_open);
+  CHECK(a.eyes.size() == b.eyes.size());
+  CHECK(sd_speech > 0.002);
+  CHECK(sd_open < 0.1 * sd_speech);
+  float lo = 1e9f;
+  for (float e : b.eyes) lo = std::min(lo, e);
+  CHECK(lo > 0.05f);  // never closed
+  for (float x : b.blink) CHECK(x == 0.0f);
+  CHECK(eyes_from_string("blink") == Eyes::Blink);
+  CHECK_THROWS_WITH(eyes_from_string("wink"), "eyes must be");
+}
+
+TEST(blinks_are_natural_seeded_and_independent_of_the_speech) {
+  // A minute of speech (the clip looped) and a minute of silence.
+  const auto &c = speech();
+  std::vector<float> talk;
+  while (talk.size() < size_t(c.sample_rate) * 60) talk.insert(talk.end(), c.audio.begin(), c.audio.end());
+  talk.resize(size_t(c.sample_rate) * 60);
+  const std::vector<float> quiet(talk.size(), 0.0f);
+  SynthOptions o;  // the default: Eyes::Blink, seed 1
+  Synthesizer s1(tiny_model(), o, c.sample_rate), s2(tiny_model(), o, c.sample_rate);
+  const Run a = run(s1, talk, 2205, false), b = run(s2, quiet, 4410, false);
+  SynthOptions o7 = o;
+  o7.blink_seed = 7;
+  Synthesizer s3(tiny_model(), o7, c.sample_rate);
+  const Run d = run(s3, talk, 2205, false);
+  CHECK(a.blink == b.blink);   // blinks follow time and the seed, not the speech
+  CHECK(a.blink != d.blink);   // another seed, other blinks
+  float open_ap = 0;
+  for (size_t i = 0; i < a.eyes.size(); ++i) if (a.blink[i] == 0) open_ap = std::max(open_ap, a.eyes[i]);
+  int blinks = 0, longest = 0, run_len = 0, shut = 0;
+  float deepest = 1;
+  for (size_t i = 0; i <= a.blink.size(); ++i) {
+    if (i < a.blink.size() && a.blink[i] > 0) {
+      ++run_len;
+      deepest = std::min(deepest, a.eyes[i]);
+      continue;
+    }
+    if (run_len > 0) {
+      ++blinks;
+      longest = std::max(longest, run_len);
+      if (deepest < 0.1f * open_ap) ++shut;
+    }
+    run_len = 0;
+    deepest = 1;
+  }
+  const double minutes = double(a.blink.size()) / 25.0 / 60.0;
+  std::printf("    %d blinks in %.2f min (%.1f a minute), %d of them shut, the longest %d frames; open aperture %.3f\n",
+              blinks, minutes, blinks / minutes, shut, longest, open_ap);
+  CHECK(blinks / minutes >= 10 && blinks / minutes <= 30);  // people blink 10-30 times a minute when talking
+  CHECK(shut == blinks);                                   // each blink shuts the eyes
+  CHECK(longest * 40 <= 400);                              // and lasts at most 0.4 s
+  // A reset stream repeats its blinks.
+  s1.reset();
+  const Run again = run(s1, talk, 1000, false);
+  CHECK(again.blink == a.blink);
 }
 
 TEST_MAIN

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "cli.h"
+#include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 
 inline const char *kSynthUsage =
@@ -20,10 +21,14 @@ inline const char *kSynthUsage =
     "  --no-rest          silent frames go through the clusters (the paper) instead of the rest pose\n"
     "  --gate-db DB       silence gate below the speech peak (default: the model's; 0 = off)\n"
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
-    "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest pose\n";
+    "  --eyes E           blink (default: open eyes with natural, seeded blinks), open (no blinks) or\n"
+    "                     speech (the paper: the face's clusters move the lids with the speech)\n"
+    "  --blink-seed N     blink timing seed (default 1): the same seed gives the same blinks\n"
+    "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest\n"
+    "                     pose, eyes driven by speech\n";
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
-                                                     "--gate-db", "--noise-margin-db"};
+                                                     "--gate-db", "--noise-margin-db", "--eyes", "--blink-seed"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
 inline speechface::SynthOptions synth_options(const cli::Args &a) {
@@ -35,6 +40,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.selection = speechface::Selection::Hard;
     o.feather = false;
     o.rest_pose = false;
+    o.eyes = speechface::Eyes::Speech;
   }
   o.smoothing = a.get_int("--smoothing", 0, 0, 25);
   const std::string m = a.get("--mapping", "");
@@ -51,6 +57,15 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   if (a.flag("--no-match")) o.intensity_match = false;
   if (a.flag("--root-only")) o.mouth_node = false;
   if (a.flag("--no-rest")) o.rest_pose = false;
+  const std::string e = a.get("--eyes", "");
+  if (!e.empty()) {
+    try {
+      o.eyes = speechface::eyes_from_string(e);
+    } catch (const speechface::Error &) {
+      a.fail("--eyes must be blink, open or speech");
+    }
+  }
+  o.blink_seed = uint64_t(a.get_int("--blink-seed", 1, 0, 2147483647));
   o.gate_db = a.get_double("--gate-db", -1.0, -1.0, 120.0);
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);
   return o;

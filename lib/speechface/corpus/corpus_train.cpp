@@ -82,6 +82,8 @@ Recipe read_recipe(const std::string &path) {
       r.train.features.norm = feature_norm_from_string(v);
     } else if (k == "cmvn_time_constant") {
       r.train.features.cmvn_time_constant_s = num(v, 0.1, 600);
+    } else if (k == "ceps") {
+      r.train.features.mfcc.n_ceps = int(num(v, 1, 26));
     } else if (k == "context") {
       r.train.features.context = int(num(v, 0, 10));
     } else if (k == "smoothing") {

@@ -11,12 +11,47 @@
 
 namespace speechface {
 
+Eyes eyes_from_string(const std::string &s) {
+  if (s == "speech") return Eyes::Speech;
+  if (s == "open") return Eyes::Open;
+  if (s == "blink") return Eyes::Blink;
+  throw Error("eyes must be speech, open or blink, not '" + s + "'");
+}
+
+const char *to_string(Eyes e) { return e == Eyes::Speech ? "speech" : e == Eyes::Open ? "open" : "blink"; }
+
+namespace {
+// Blinks (Eyes::Blink). Spontaneous blinks come every 3-4 s while talking
+// (about 17 a minute, Bentivoglio et al. 1997) and last 0.25-0.3 s: a quick
+// closing, a brief closure and a slower opening.
+constexpr double kBlinkClose = 0.08, kBlinkHold = 0.04, kBlinkOpen = 0.17;
+constexpr double kBlinkMinGap = 0.8, kBlinkMeanExtra = 2.7, kBlinkMaxGap = 10.0;
+// Where the lids meet: a quarter of the way from the lower lid to the upper.
+constexpr float kLidMeet = 0.25f;
+// The warp closes the lids only this far; the rest of the closure is painted
+// into the eye's texture (lid skin and a lash line), so the skin between lid
+// and brow is not stretched over the brow.
+constexpr float kWarpClose = 0.35f;
+
+uint64_t splitmix(uint64_t &x) {
+  uint64_t z = (x += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+double uniform01(uint64_t &x) { return double(splitmix(x) >> 11) * (1.0 / 9007199254740992.0); }
+double blink_gap(uint64_t &x) {
+  return std::min(kBlinkMaxGap, kBlinkMinGap - kBlinkMeanExtra * std::log(1.0 - uniform01(x)));
+}
+}  // namespace
+
 std::string SynthOptions::to_string() const {
   std::ostringstream o;
   o << "smoothing=" << smoothing << " mapping=" << (mapping == Mapping::Paper ? "paper" : "conditional")
     << " selection=" << (selection == Selection::Hard ? "hard" : "soft") << " soft_temperature=" << soft_temperature
     << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
-    << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose;
+    << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose << " eyes=" << speechface::to_string(eyes);
+  if (eyes == Eyes::Blink) o << " blink_seed=" << blink_seed;
   if (gate_db >= 0) o << " gate_db=" << gate_db;
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
   return o.str();
@@ -175,6 +210,112 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
       if (iu < 0 || iv < 0 || iu >= root.frame.width || iv >= root.frame.height) continue;
       const int ri = root_at[size_t(iv) * root.frame.width + iu];
       if (ri >= 0) nodes_[ni].match.emplace_back(int(j), ri);
+    }
+  }
+  // Eyes: the lids' mean placement relative to the corners, from the root's
+  // mean shape, and the root texture samples around the eyes.
+  if (opt_.eyes != Eyes::Speech && sch.left_eye.size() == 6 && sch.right_eye.size() == 6) {
+    const VecF &mean = root.shape.mean;
+    const std::vector<int> &rl = nodes_[0].local;
+    bool ok = true;
+    for (const auto *e : {&sch.left_eye, &sch.right_eye})
+      for (int p : *e) ok = ok && rl[size_t(p)] >= 0;
+    if (ok) {
+      cv::Mat inside(root.frame.height, root.frame.width, CV_8U, cv::Scalar(255));
+      double eye_px = 0;
+      for (const auto *e : {&sch.left_eye, &sch.right_eye}) {
+        EyeRef ref;
+        ref.pts = *e;
+        auto at = [&](const VecF &v, int p) {
+          return cv::Point2f(v(2 * rl[size_t(p)]), v(2 * rl[size_t(p)] + 1));
+        };
+        const cv::Point2f a = at(mean, ref.pts[0]), b = at(mean, ref.pts[3]), ax = b - a, pp(-ax.y, ax.x);
+        const float n2 = ax.dot(ax);
+        for (int p : ref.pts) {
+          const cv::Point2f d = at(mean, p) - a;
+          ref.uv.push_back(d.dot(ax) / n2);
+          ref.uv.push_back(d.dot(pp) / n2);
+        }
+        eyes_.push_back(ref);
+        std::vector<cv::Point> poly;
+        for (int p : ref.pts)
+          poly.emplace_back(int(std::lround(root.frame.vertices[2 * size_t(rl[size_t(p)])])),
+                            int(std::lround(root.frame.vertices[2 * size_t(rl[size_t(p)]) + 1])));
+        cv::fillPoly(inside, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(0));
+        eye_px += cv::norm(poly[3] - poly[0]) / 2;
+      }
+      // Weight 1 over the eye and a margin of a tenth of its width, then a
+      // linear ramp to 0 over another fifth: the lids' skin moves with them.
+      cv::Mat dist;
+      cv::distanceTransform(inside, dist, cv::DIST_L2, 3);
+      const float margin = float(0.1 * eye_px), ramp = float(std::max(1.0, 0.2 * eye_px));
+      for (size_t i = 0; i < root.frame.pixels.size(); ++i) {
+        const int px = root.frame.pixels[i];
+        const float d = dist.at<float>(px / root.frame.width, px % root.frame.width);
+        const float w = d <= margin ? 1.0f : 1.0f - (d - margin) / ramp;
+        if (w > 0) eye_tex_.emplace_back(int(i), w);
+      }
+      // The closed eye, in the texture frame: lid skin (the mean texture just
+      // above the upper lid) over the eye, and a lash line where the lids meet.
+      const NodeModel &r = root;
+      for (const EyeRef &e : eyes_) {
+        std::vector<cv::Point2f> v;
+        for (int p : e.pts)
+          v.emplace_back(r.frame.vertices[2 * size_t(rl[size_t(p)])], r.frame.vertices[2 * size_t(rl[size_t(p)]) + 1]);
+        // y of a polyline at x (the upper lid 0-1-2-3, the lower 0-5-4-3).
+        auto at_x = [](const cv::Point2f *q, float x) {
+          for (int k = 0; k < 3; ++k) {
+            const float x0 = q[k].x, x1 = q[k + 1].x;
+            if ((x >= std::min(x0, x1) && x <= std::max(x0, x1)) || k == 2) {
+              const float t = std::abs(x1 - x0) > 1e-6f ? std::clamp((x - x0) / (x1 - x0), 0.0f, 1.0f) : 0.5f;
+              return q[k].y + t * (q[k + 1].y - q[k].y);
+            }
+          }
+          return q[0].y;
+        };
+        const cv::Point2f upper[4] = {v[0], v[1], v[2], v[3]}, lower[4] = {v[0], v[5], v[4], v[3]};
+        const float width = float(cv::norm(v[3] - v[0]));
+        const float x_lo = std::min(v[0].x, v[3].x), x_hi = std::max(v[0].x, v[3].x);
+        double skin[3] = {0, 0, 0};
+        int n_skin = 0;
+        std::vector<std::pair<int, float>> inner;  // (sample, y - meet line)
+        std::vector<int> band;                     // samples above the upper lid
+        for (size_t i = 0; i < r.frame.pixels.size(); ++i) {
+          const int px = r.frame.pixels[i];
+          const float x = float(px % r.frame.width), y = float(px / r.frame.width);
+          if (x < x_lo || x > x_hi) continue;
+          const float yu = at_x(upper, x), yl = at_x(lower, x);
+          if (y >= yu && y <= yl) {
+            inner.emplace_back(int(i), y - (yl + kLidMeet * (yu - yl)));
+          } else if (y < yu - 0.06f * width && y >= yu - 0.2f * width && x > x_lo + 0.2f * width &&
+                     x < x_hi - 0.2f * width) {
+            band.push_back(int(i));
+          }
+        }
+        // The lid's skin: the brighter half of that band (lashes, crease and
+        // brow hairs are darker than skin).
+        std::vector<std::pair<float, int>> lum;
+        for (int i : band) {
+          float y = 0;
+          for (int k = 0; k < 3; ++k) y += r.texture.mean(3 * Eigen::Index(i) + k);
+          lum.emplace_back(y, i);
+        }
+        std::sort(lum.begin(), lum.end());
+        for (size_t q = lum.size() / 2; q < lum.size(); ++q, ++n_skin)
+          for (int k = 0; k < 3; ++k) skin[k] += r.texture.mean(3 * Eigen::Index(lum[q].second) + k);
+        if (n_skin == 0) continue;
+        for (auto &k : skin) k /= n_skin;
+        const float lash = std::max(0.8f, 0.03f * width);  // lash line half-width, texture pixels
+        for (const auto &pr : inner) {
+          const float dark = std::max(0.0f, 1.0f - std::abs(pr.second) / lash);
+          for (int k = 0; k < 3; ++k) {
+            // Normalised texture: darken towards the texture's low end, not 0.
+            const float lo = -1.5f;
+            lid_tex_.push_back(float(skin[k] + 0.5 * dark * (lo - skin[k])));
+          }
+          lid_at_.push_back(pr.first);
+        }
+      }
     }
   }
   // Plate at the output size and layout: the model frame scaled uniformly to
@@ -354,6 +495,7 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
         shape_[2 * size_t(node.points[k]) + 1] = nodes_[ni].x(Eigen::Index(2 * k + 1));
       }
     }
+  place_eyes(n);
   const Similarity &p = m.pose;
   for (size_t k = 0; k < shape_.size() / 2; ++k) {
     const float x = shape_[2 * k], y = shape_[2 * k + 1];
@@ -363,6 +505,21 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
   if (info) {
     info->index = n;
     info->landmarks.assign(img_shape_.begin(), img_shape_.end());
+    if (blink_ > 0) {
+      // What the viewer sees is a shut eye: the lids where a full warp would
+      // put them (the warp closes kWarpClose of the way; the texture the rest).
+      const float f = (1.0f - blink_) / (1.0f - kWarpClose * blink_);
+      for (const EyeRef &e : eyes_)
+        for (auto pr : {std::pair<int, int>{1, 5}, std::pair<int, int>{2, 4}}) {
+          float *up = &info->landmarks[2 * size_t(e.pts[size_t(pr.first)])];
+          float *lo = &info->landmarks[2 * size_t(e.pts[size_t(pr.second)])];
+          for (int c = 0; c < 2; ++c) {
+            const float meet = lo[c] + kLidMeet * (up[c] - lo[c]);
+            up[c] = meet + f * (up[c] - meet);
+            lo[c] = meet + f * (lo[c] - meet);
+          }
+        }
+    }
     info->cluster.resize(nodes_.size());
     for (size_t ni = 0; ni < nodes_.size(); ++ni) info->cluster[ni] = nodes_[ni].ring_cluster[size_t(n % nodes_[ni].cap)];
     const LandmarkScheme &sch = m.scheme();
@@ -370,7 +527,64 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
     for (auto &pr : sch.inner_lip_pairs) gap += std::abs(img_shape_[2 * pr.second + 1] - img_shape_[2 * pr.first + 1]);
     const float ex = img_shape_[2 * sch.eye_outer_left] - img_shape_[2 * sch.eye_outer_right];
     const float ey = img_shape_[2 * sch.eye_outer_left + 1] - img_shape_[2 * sch.eye_outer_right + 1];
-    info->openness = gap / float(sch.inner_lip_pairs.size()) / std::sqrt(ex * ex + ey * ey);
+    const float eye = std::sqrt(ex * ex + ey * ey);
+    info->openness = gap / float(sch.inner_lip_pairs.size()) / eye;
+    float lids = 0;
+    int pairs = 0;
+    for (const auto *e : {&sch.left_eye, &sch.right_eye}) {
+      if (e->size() != 6) continue;
+      for (auto pr : {std::pair<int, int>{1, 5}, std::pair<int, int>{2, 4}}) {
+        const int u = (*e)[size_t(pr.first)], l = (*e)[size_t(pr.second)];
+        const std::vector<float> &q = info->landmarks;
+        lids += std::hypot(q[2 * size_t(u)] - q[2 * size_t(l)], q[2 * size_t(u) + 1] - q[2 * size_t(l) + 1]);
+        ++pairs;
+      }
+    }
+    info->eye_openness = pairs ? lids / float(pairs) / eye : 0.0f;
+    info->blink = blink_;
+  }
+}
+
+float Synthesizer::blink_at(long n) {
+  const double t = double(n) * fps_d_ / fps_n_;
+  if (n == 0 || t < blink_t_) {  // a new stream (or a reset): the first blink comes after a gap
+    blink_rng_ = opt_.blink_seed;
+    blink_start_ = 0.5 + uniform01(blink_rng_) * kBlinkMeanExtra;
+  }
+  blink_t_ = t;
+  const double total = kBlinkClose + kBlinkHold + kBlinkOpen;
+  while (t >= blink_start_ + total) blink_start_ += total + blink_gap(blink_rng_);
+  const double d = t - blink_start_;
+  if (d < 0) return 0.0f;
+  if (d < kBlinkClose) return float(d / kBlinkClose);
+  if (d < kBlinkClose + kBlinkHold) return 1.0f;
+  return float(1.0 - (d - kBlinkClose - kBlinkHold) / kBlinkOpen);
+}
+
+void Synthesizer::place_eyes(long n) {
+  blink_ = 0;
+  if (eyes_.empty()) return;
+  if (opt_.eyes == Eyes::Blink) blink_ = blink_at(n);
+  for (const EyeRef &e : eyes_) {
+    // The corners stay where the face puts them; the lids go to the mean
+    // aperture in the corners' frame.
+    float *s = shape_.data();
+    const float ax = s[2 * e.pts[3]] - s[2 * e.pts[0]], ay = s[2 * e.pts[3] + 1] - s[2 * e.pts[0] + 1];
+    const float x0 = s[2 * e.pts[0]], y0 = s[2 * e.pts[0] + 1];
+    for (int k : {1, 2, 4, 5}) {
+      const float u = e.uv[2 * size_t(k)], v = e.uv[2 * size_t(k) + 1];
+      s[2 * e.pts[size_t(k)]] = x0 + u * ax - v * ay;
+      s[2 * e.pts[size_t(k)] + 1] = y0 + u * ay + v * ax;
+    }
+    if (blink_ > 0)
+      for (auto pr : {std::pair<int, int>{1, 5}, std::pair<int, int>{2, 4}}) {
+        float *up = &s[2 * e.pts[size_t(pr.first)]], *lo = &s[2 * e.pts[size_t(pr.second)]];
+        for (int c = 0; c < 2; ++c) {
+          const float meet = lo[c] + kLidMeet * (up[c] - lo[c]);
+          up[c] += kWarpClose * blink_ * (meet - up[c]);
+          lo[c] += kWarpClose * blink_ * (meet - lo[c]);
+        }
+      }
   }
 }
 
@@ -398,6 +612,20 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
     const NodeModel &node = m.nodes[ni];
     st.g = node.texture.mean;
     st.g.noalias() += m.derived[ni].Ag * st.c;  // eq. (2)
+    if (ni == 0)  // Eyes::Open/Blink: the mean texture over the eyes (none under Speech)
+      for (const auto &pr : eye_tex_)
+        for (int k = 0; k < 3; ++k) {
+          const Eigen::Index j = 3 * Eigen::Index(pr.first) + k;
+          st.g(j) = node.texture.mean(j) + (1.0f - pr.second) * (st.g(j) - node.texture.mean(j));
+        }
+    if (ni == 0 && blink_ > 0) {  // the painted part of a blink: lid skin grows over the eye
+      const float w = std::min(1.0f, blink_ * 1.25f);
+      for (size_t q = 0; q < lid_at_.size(); ++q)
+        for (int k = 0; k < 3; ++k) {
+          const Eigen::Index j = 3 * Eigen::Index(lid_at_[q]) + k;
+          st.g(j) += w * (lid_tex_[3 * q + size_t(k)] - st.g(j));
+        }
+    }
     // Undo the photometric normalisation with the training's average statistics.
     float gain[3], offset[3];
     for (int k = 0; k < 3; ++k) { gain[k] = node.tex_sd[k]; offset[k] = node.tex_mean[k]; }

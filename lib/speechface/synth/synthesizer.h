@@ -28,6 +28,13 @@ namespace speechface {
 
 enum class Mapping { Paper, LeastSquares };     // d = R_s^T (s - s̄) (eq. 11) | regularised least squares
 enum class Selection { Hard, Soft };            // nearest cluster (eq. 8) | blend by p(cluster | s)
+// Eyes: Speech = the paper (the root node's clusters drive the lids like the
+// rest of the face, so speech can half-close them); Open = the lids at the
+// model's mean aperture relative to the eye corners, the eye texture at the
+// mean; Blink = Open plus natural blinks, seeded (docs/how-it-works.md).
+enum class Eyes { Speech, Open, Blink };
+Eyes eyes_from_string(const std::string &s);  // "speech" | "open" | "blink"; throws Error
+const char *to_string(Eyes e);
 
 struct SynthOptions {
   int smoothing = 0;              // local averaging window in frames (odd); 0 = the model's default; 1 = off
@@ -47,6 +54,8 @@ struct SynthOptions {
   // gate off altogether (the paper).
   double gate_db = -1.0;
   double noise_margin_db = -1.0;
+  Eyes eyes = Eyes::Blink;
+  uint64_t blink_seed = 1;        // Eyes::Blink: the same seed gives the same blinks
   int width = 0, height = 0;      // output size; 0 = the model's frame size. Another aspect
                                   // ratio keeps the face's: the frame is scaled to fit and
                                   // centred, with black borders (as videoscale add-borders)
@@ -60,6 +69,8 @@ struct FrameInfo {
   std::vector<float> landmarks;   // 2N, output pixels
   std::vector<int> cluster;       // chosen cluster per node (the nearest, also under soft selection)
   float openness = 0.0f;          // mean inner-lip gap / eye-corner distance
+  float eye_openness = 0.0f;      // mean lid gap (37-41, 38-40, 43-47, 44-46) / eye-corner distance
+  float blink = 0.0f;             // Eyes::Blink: how far the lids are closed, 0 open .. 1 shut
 };
 
 class Synthesizer {
@@ -104,6 +115,8 @@ private:
   void pump();
   void estimate(size_t node, const float *s, float *c, int *cluster);
   void shape_for(long n, FrameInfo *info);
+  void place_eyes(long n);
+  float blink_at(long n);
   std::shared_ptr<const Model> model_;
   SynthOptions opt_;
   int rate_, fps_n_, fps_d_, w_, h_;
@@ -119,6 +132,21 @@ private:
   std::vector<float> shape_;    // composite aligned shape (2N)
   std::vector<float> img_shape_;
   float scale_ = 1, ox_ = 0, oy_ = 0;  // model frame -> output: uniform scale, centred
+  // Eyes (Open/Blink): per eye, the outline's points and their mean position in
+  // the frame of the eye's two corners; the root texture's eye samples and
+  // their weights (1 inside the eyes, feathered outward).
+  struct EyeRef {
+    std::vector<int> pts;        // 6 landmark indices: corner, 2 upper lid, corner, 2 lower lid
+    std::vector<float> uv;       // 2 per point: along and across the corner-to-corner axis
+  };
+  std::vector<EyeRef> eyes_;
+  std::vector<std::pair<int, float>> eye_tex_;  // (root texture sample, weight)
+  std::vector<int> lid_at_;      // root texture samples inside the eyes
+  std::vector<float> lid_tex_;   // 3 per lid_at_ sample: the closed eye (lid skin, lash line)
+  uint64_t blink_rng_ = 0;
+  double blink_start_ = 0;       // start time of the current or next blink, seconds
+  double blink_t_ = -1;          // the last frame time asked
+  float blink_ = 0;
 };
 
 }  // namespace speechface
