@@ -4,7 +4,9 @@ train_deps = [tools_dep]
 if dlib_dep.found()
   train_deps += detect_dep
 endif
-speechface_train = executable('speechface-train', 'speechface-train.cpp', 'report.cpp', dependencies : train_deps,
+footage_lib = static_library('speechface-footage', 'footage.cpp', dependencies : train_deps)
+footage_dep = declare_dependency(link_with : footage_lib, dependencies : train_deps)
+speechface_train = executable('speechface-train', 'speechface-train.cpp', 'report.cpp', dependencies : [footage_dep],
   install : true)
 speechface_render = executable('speechface-render', 'speechface-render.cpp', dependencies : [tools_dep], install : true)
 if espeak_dep.found()

@@ -1,4 +1,4 @@
-detect_lib = static_library('speechface-detect', files('face_tracker.cpp'),
+detect_lib = static_library('speechface-detect', files('face_tracker.cpp', '../resync/resync.cpp'),
   include_directories : speechface_inc,
   dependencies : [speechface_dep, dlib_dep],
   cpp_args : ['-fPIC'])

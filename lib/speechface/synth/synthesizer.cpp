@@ -318,6 +318,19 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
       }
     }
   }
+  // Re-sync: the rigid points (those the mouth and the lids do not move), and
+  // the mouth samples under its feathered border (skin in footage and model).
+  for (int p : {0, 1, 2, 14, 15, 16, 27, 28, 29, 30, 36, 39, 42, 45})
+    if (p < sch.n_points && nodes_[0].local[size_t(p)] >= 0) rigid_.push_back(p);
+  if (m.nodes.size() > 1) {
+    const TextureFrame &mf = m.nodes[1].frame;
+    for (size_t j = 0; j < mf.alpha.size(); ++j)
+      if (mf.alpha[j] < 1.0f) ring_.push_back(int(j));
+    if (ring_.size() < 20) {
+      ring_.clear();
+      for (size_t j = 0; j < mf.alpha.size(); ++j) ring_.push_back(int(j));
+    }
+  }
   // Plate at the output size and layout: the model frame scaled uniformly to
   // fit and centred; black borders where the aspect ratios differ.
   scale_ = std::min(float(w_) / m.frame_width, float(h_) / m.frame_height);
@@ -671,6 +684,109 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
     render_texture(node.frame, st.canvas, pts.data(), out);
   }
   ++rendered_;
+}
+
+void Synthesizer::render_into(const ImageView &frame, const float *face, FrameInfo *info) {
+  if (frames_ready() <= 0) throw Error("synthesizer: no frame is ready");
+  if (!face) throw Error("synthesizer: render_into needs the frame's landmarks");
+  const Model &m = *model_;
+  const LandmarkScheme &sch = m.scheme();
+  shape_for(rendered_, nullptr);
+  ++rendered_;
+  // The pose: least-squares similarity from the synthesised face (aligned
+  // coordinates, shape_) to the tracked one at the rigid points.
+  double mx = 0, my = 0, fx = 0, fy = 0;
+  const double nr = double(rigid_.size());
+  for (int p : rigid_) {
+    mx += shape_[2 * size_t(p)]; my += shape_[2 * size_t(p) + 1];
+    fx += face[2 * p]; fy += face[2 * p + 1];
+  }
+  mx /= nr; my /= nr; fx /= nr; fy /= nr;
+  double sxx = 0, sa = 0, sb = 0;
+  for (int p : rigid_) {
+    const double x = shape_[2 * size_t(p)] - mx, y = shape_[2 * size_t(p) + 1] - my;
+    const double u = face[2 * p] - fx, v = face[2 * p + 1] - fy;
+    sxx += x * x + y * y;
+    sa += x * u + y * v;
+    sb += x * v - y * u;
+  }
+  const double a = sxx > 0 ? sa / sxx : 1.0, b = sxx > 0 ? sb / sxx : 0.0;
+  auto place = [&](size_t k, float *out) {
+    const double x = shape_[2 * k] - mx, y = shape_[2 * k + 1] - my;
+    out[0] = float(a * x - b * y + fx);
+    out[1] = float(b * x + a * y + fy);
+  };
+  double res = 0;
+  for (int p : rigid_) {
+    float q[2];
+    place(size_t(p), q);
+    res += (q[0] - face[2 * p]) * (q[0] - face[2 * p]) + (q[1] - face[2 * p + 1]) * (q[1] - face[2 * p + 1]);
+  }
+  const double eye = std::hypot(face[2 * sch.eye_outer_left] - face[2 * sch.eye_outer_right],
+                                face[2 * sch.eye_outer_left + 1] - face[2 * sch.eye_outer_right + 1]);
+  if (info) {
+    info->index = rendered_ - 1;
+    info->landmarks.assign(face, face + 2 * sch.n_points);
+    info->fit_error = eye > 0 ? float(std::sqrt(res / nr) / eye) : 0.0f;
+    info->cluster.resize(nodes_.size());
+    for (size_t ni = 0; ni < nodes_.size(); ++ni)
+      info->cluster[ni] = nodes_[ni].ring_cluster[size_t((rendered_ - 1) % nodes_[ni].cap)];
+  }
+  if (nodes_.size() < 2 || !opt_.mouth_node) return;
+  NodeState &st = nodes_[1];
+  const NodeModel &node = m.nodes[1];
+  for (size_t k = 0; k < node.points.size(); ++k) place(size_t(node.points[k]), &st.pts[2 * k]);
+  st.g = node.texture.mean;
+  st.g.noalias() += m.derived[1].Ag * st.c;  // eq. (2)
+  float gain[3], offset[3];
+  for (int k = 0; k < 3; ++k) { gain[k] = node.tex_sd[k]; offset[k] = node.tex_mean[k]; }
+  if (opt_.intensity_match) {
+    // The frame's pixels where the patch's border samples land, against the
+    // patch's own values there.
+    const int ri = frame.bgr ? 2 : 0, bi = frame.bgr ? 0 : 2;
+    double fm[3] = {0, 0, 0}, fq[3] = {0, 0, 0}, sm[3] = {0, 0, 0}, sq[3] = {0, 0, 0};
+    int cnt = 0;
+    for (int j : ring_) {
+      const auto &t = node.frame.triangles[size_t(node.frame.pixel_tri[size_t(j)])];
+      float x = 0, y = 0;
+      for (int k = 0; k < 3; ++k) {
+        x += node.frame.bary[3 * size_t(j) + size_t(k)] * st.pts[2 * size_t(t[size_t(k)])];
+        y += node.frame.bary[3 * size_t(j) + size_t(k)] * st.pts[2 * size_t(t[size_t(k)]) + 1];
+      }
+      const int ix = int(std::lround(x)), iy = int(std::lround(y));
+      if (ix < 0 || iy < 0 || ix >= frame.width || iy >= frame.height) continue;
+      const uint8_t *px = frame.data + size_t(iy) * frame.stride + size_t(ix) * size_t(frame.channels);
+      const int chan[3] = {ri, 1, bi};
+      for (int k = 0; k < 3; ++k) {
+        const double f = px[chan[k]], v = gain[k] * st.g(3 * Eigen::Index(j) + k) + offset[k];
+        fm[k] += f; fq[k] += f * f; sm[k] += v; sq[k] += v * v;
+      }
+      ++cnt;
+    }
+    if (cnt >= 10)
+      for (int k = 0; k < 3; ++k) {
+        const double fmu = fm[k] / cnt, smu = sm[k] / cnt;
+        const double fv = std::max(1.0, fq[k] / cnt - fmu * fmu), sv = std::max(1.0, sq[k] / cnt - smu * smu);
+        // Variance matching is bounded: the border is small and a shadow or a
+        // hand over it should not wash the mouth out.
+        const double gk = std::clamp(std::sqrt(fv / sv), 0.5, 2.0);
+        gain[k] = float(gk * gain[k]);
+        offset[k] = float(gk * (offset[k] - smu) + fmu);
+      }
+  }
+  fill_canvas(node.frame, st.g.data(), gain, offset, st.canvas, true);
+  render_texture(node.frame, st.canvas, st.pts.data(), frame);
+  if (info)
+    for (size_t k = 0; k < node.points.size(); ++k) {
+      info->landmarks[2 * size_t(node.points[k])] = st.pts[2 * k];
+      info->landmarks[2 * size_t(node.points[k]) + 1] = st.pts[2 * k + 1];
+    }
+  if (info) {
+    float gap = 0;
+    const std::vector<float> &q = info->landmarks;
+    for (auto &pr : sch.inner_lip_pairs) gap += std::abs(q[2 * size_t(pr.second) + 1] - q[2 * size_t(pr.first) + 1]);
+    info->openness = eye > 0 ? float(gap / sch.inner_lip_pairs.size() / eye) : 0.0f;
+  }
 }
 
 void Synthesizer::reset() {

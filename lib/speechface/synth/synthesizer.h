@@ -71,6 +71,8 @@ struct FrameInfo {
   float openness = 0.0f;          // mean inner-lip gap / eye-corner distance
   float eye_openness = 0.0f;      // mean lid gap (37-41, 38-40, 43-47, 44-46) / eye-corner distance
   float blink = 0.0f;             // Eyes::Blink: how far the lids are closed, 0 open .. 1 shut
+  float fit_error = 0.0f;         // render_into: RMS distance of the tracked rigid points from the
+                                  // model's after the fit, over the eye-corner distance
 };
 
 class Synthesizer {
@@ -104,6 +106,20 @@ public:
   void render(const ImageView &dst, FrameInfo *info);
   // Parameters only (no pixels): fills info for the next frame and advances.
   void skip(FrameInfo *info);
+
+  // Lip re-sync: draws the next frame's mouth node into `frame`, a real frame
+  // of the model's speaker, in place, and advances. `face` is that frame's 68
+  // tracked landmarks (frame pixels). A similarity fitted from the synthesised
+  // face to the tracked one at the rigid points (eye corners, nose bridge,
+  // upper jaw) places the mouth: the head's pose, not the model's mean pose.
+  // The patch is matched in mean and variance to the frame's own skin under
+  // its feathered border (section 5's intensity matching, with the footage in
+  // the root's place) and blended with the feathered seam; pixels outside the
+  // patch are not touched. info->landmarks: the tracked face with the mouth
+  // node's points replaced; info->fit_error: how far the tracked rigid points
+  // are from the model's (RMS over the eye-corner distance).
+  // frame may be any size; its channels/bgr are its own.
+  void render_into(const ImageView &frame, const float *face, FrameInfo *info);
 
   void reset();
 
@@ -141,6 +157,8 @@ private:
   };
   std::vector<EyeRef> eyes_;
   std::vector<std::pair<int, float>> eye_tex_;  // (root texture sample, weight)
+  std::vector<int> rigid_;       // render_into: points the pose is fitted on
+  std::vector<int> ring_;        // render_into: mouth samples under the feathered border
   std::vector<int> lid_at_;      // root texture samples inside the eyes
   std::vector<float> lid_tex_;   // 3 per lid_at_ sample: the closed eye (lid skin, lash line)
   uint64_t blink_rng_ = 0;

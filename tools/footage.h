@@ -1,0 +1,46 @@
+// speechface tools: training footage (videos, their speech, their landmarks
+// found or given) as the trainer's sequences. Shared by speechface-train and
+// speechface-resync (which trains on its input when given no model).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "speechface/train/trainer.h"
+
+namespace cv {
+class VideoCapture;
+}
+
+struct FootageOptions {
+  std::vector<std::string> videos, audios, landmarks;  // audios/landmarks: empty or one per video
+  std::string save_landmarks;                          // write found landmarks as CSV here (empty = no)
+  int mouth_window = 5, rigid_window = 9;              // landmark smoothing windows (odd)
+  bool quiet = false;
+};
+
+// A frame rate as a fraction: integers, NTSC's x/1001, else millihertz.
+void fps_fraction(double fps, int &n, int &d);
+
+// Opens every video, decodes its speech, finds (or reads) its landmarks, and
+// puts variable-frame-rate footage on a constant-rate timeline. The
+// sequences read their frames from the videos on demand, so a Footage must
+// outlive the training. Throws Error naming the file and the problem.
+class Footage {
+public:
+  explicit Footage(const FootageOptions &o);
+  ~Footage();
+  Footage(const Footage &) = delete;
+  Footage &operator=(const Footage &) = delete;
+
+  std::vector<speechface::TrainingSequence> seqs;
+  int fps_n = 25, fps_d = 1;
+  int missing = 0;                       // timeline slots no frame fills
+  int landmarked = 0, landmark_frames = 0;  // automatic landmarks: faces found, frames searched
+  std::vector<std::string> notes;        // one line per landmarked video, for the report
+
+private:
+  std::vector<std::unique_ptr<cv::VideoCapture>> caps_;
+  std::vector<int> positions_;
+};
