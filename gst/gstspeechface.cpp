@@ -29,6 +29,7 @@
 #include <gst/video/gstvideopool.h>
 
 #include "gstspeechfacemeta.h"
+#include "model_cache.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 
@@ -81,21 +82,7 @@ static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
                     "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ], "
                     "pixel-aspect-ratio = (fraction) 1/1"));
 
-/* Models are shared between instances: one load per file. */
 namespace {
-std::mutex g_cache_mutex;
-std::map<std::string, std::weak_ptr<const Model>> g_cache;
-
-std::shared_ptr<const Model> shared_model(const std::string &path) {
-  std::lock_guard<std::mutex> lock(g_cache_mutex);
-  auto it = g_cache.find(path);
-  if (it != g_cache.end())
-    if (auto m = it->second.lock()) return m;
-  auto m = load_model(path);
-  g_cache[path] = m;
-  return m;
-}
-
 // Per-stream state, created in start (NULL -> READY) and deleted in stop.
 struct State {
   std::shared_ptr<const Model> model;

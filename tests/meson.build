@@ -16,6 +16,13 @@ if espeak_dep.found()
     args : [fuzz_seed, '1000'], depends : [fuzz_seed], suite : 'unit', timeout : 300)
 endif
 
+if espeak_dep.found() and dlib_dep.found()
+  resync_env = environment()
+  resync_env.set('SPEECHFACE_MODEL', default_model.full_path())
+  test('resync', executable('test-resync', 'test_resync.cpp', dependencies : [corpus_dep, detect_dep]),
+    env : resync_env, depends : [default_model], suite : 'unit', timeout : 300)
+endif
+
 unit_tests = {
   'stats' : 'test_stats.cpp',
   'geometry' : 'test_geometry.cpp',
@@ -32,7 +39,7 @@ endforeach
 if espeak_dep.found() and gst_dep.found()
   tool_targets = [speechface_render, speechface_train, speechface_corpus, default_model]
   if dlib_dep.found()
-    tool_targets += [speechface_eval]
+    tool_targets += [speechface_eval, speechface_resync]
   endif
   test('tools', find_program('bash'), args : [files('tools.sh'), meson.project_build_root()],
     depends : tool_targets,
@@ -71,6 +78,11 @@ if gst_dep.found()
       dependencies : [corpus_dep, gst_dep, gstvideo_dep])
     test('pipelines', test_pipelines, env : element_env, depends : [gstspeechface, default_model],
       suite : 'element', timeout : 300, is_parallel : false)
+    if dlib_dep.found()
+      test('resync-element', executable('test-resync-element', 'test_resync_element.cpp',
+          dependencies : [corpus_dep, gst_dep, gstcheck_dep]),
+        env : element_env, depends : [gstspeechfaceresync, default_model], suite : 'element', timeout : 300)
+    endif
   endif
   # Leaks and memory errors in the element: the tests that create and destroy
   # state (state changes, errors, flushes, threads) under valgrind memcheck.
@@ -109,7 +121,7 @@ if gst_dep.found()
     env : element_env, depends : [gstspeechface, default_model], timeout : 1200)
   test('readme-pipelines', find_program('bash'),
     args : [files('readme_pipelines.sh'), files('../README.md'), default_model.full_path()],
-    env : element_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 300,
+    env : element_env, depends : [gstspeechface, gstspeechfaceresync, default_model], suite : 'element', timeout : 300,
     is_parallel : false)
 endif
 

@@ -1,15 +1,16 @@
 #!/bin/bash
 # Runs the README's gst-launch-1.0 pipelines (the blocks after
 # <!-- pipeline: NAME -->) as a user would, in a scratch directory with the
-# files they name: speech.wav (a LibriVox reading), dub.mp4 (a clip with an
-# audio track: the offline pipeline's output) and speaker.sfm (the default
-# model). The live pipeline runs for 4 s once PLAYING and is stopped with
+# files they name: speech.wav (a LibriVox reading), speaker.mp4 (footage of
+# the speaker: the offline pipeline's output, the default model's face),
+# new-speech.wav (another reading) and speaker.sfm (the default model). The live pipeline runs for 4 s once PLAYING and is stopped with
 # Ctrl-C (SIGINT, -e turns it into EOS); with no display, autovideosink becomes fakesink.
 # Usage: readme_pipelines.sh README.md MODEL
 set -euo pipefail
 readme=$(realpath "$1"); model=$(realpath "$2")
 dir=$(mktemp -d); trap 'rm -rf "$dir"' EXIT; cd "$dir"
 cp /usr/share/pocketsphinx/test/data/librivox/sense_and_sensibility_01_austen_64kb-0880.wav speech.wav
+cp /usr/share/pocketsphinx/test/data/librivox/sense_and_sensibility_01_austen_64kb-0920.wav new-speech.wav
 cp "$model" speaker.sfm
 block() {  # the pipeline after <!-- pipeline: $1 -->, continuation lines joined
   awk -v n="$1" '$0 ~ "<!-- pipeline: " n " -->" {f=1; next} f && /^```sh/ {g=1; next} g && /^```/ {exit} g {print}' "$readme" |
@@ -52,8 +53,17 @@ for name in offline live resync; do
     check [ "$rc" = 0 ]
   fi
   if grep -q "ERROR" "$name.log"; then cat "$name.log"; fail=$((fail+1)); fi
-  [ "$name" = offline ] && { check [ -s face.mp4 ]; cp face.mp4 dub.mp4; }
-  [ "$name" = resync ] && check [ -s resynced.mp4 ]
+  [ "$name" = offline ] && { check [ -s face.mp4 ]; cp face.mp4 speaker.mp4; }
+  if [ "$name" = resync ]; then
+    check [ -s resynced.mp4 ]
+    # frame for frame: the re-synced video has the footage's frames
+    frames() {  # video frames in an MP4: buffers out of the demuxer's video pad
+      gst-launch-1.0 -v filesrc location="$1" ! qtdemux name=d d.video_0 ! fakesink sync=false silent=false 2>&1 |
+        grep -c "last-message = chain"
+    }
+    echo "frames: speaker.mp4 $(frames speaker.mp4), resynced.mp4 $(frames resynced.mp4)"
+    check [ "$(frames speaker.mp4)" = "$(frames resynced.mp4)" ]
+  fi
 done
 echo "$pass passed, $fail failed"
 [ "$fail" = 0 ]

@@ -201,6 +201,29 @@ PY
   grep -q "<svg" "$T/evrep/index.html" && ok "eval report has its plots" || bad "eval report has its plots"
   [ "$(ls "$T/evcache" | wc -l)" = 2 ] && ok "eval cached both true mouths" || bad "eval cached both true mouths"
   expect "video with no face" 1 "No face was found" -- $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" -o "$T/m5.sfm"
+  # speechface-resync: the virtual speaker's footage (the default model's face)
+  # re-synced to other speech, frame for frame; trained on the footage itself
+  # when no model is given; faceless frames pass through.
+  RS=$B/tools/speechface-resync
+  vframes() {  # video frames of a file: buffers out of the demuxer's video pad
+    gst-launch-1.0 -v filesrc location="$1" ! parsebin ! fakesink sync=false silent=false 2>&1 | grep -c "last-message = chain"
+  }
+  expect "resync without arguments shows usage" 2 "usage: speechface-resync" -- $RS
+  expect "resync with a model and --save-model" 2 "save-model keeps a model" -- $RS --video a --audio b --model $M \
+    --save-model x.sfm -o x.mp4
+  expect "resync of a missing video" 1 "none.mp4: cannot open video" -- $RS --video "$T/none.mp4" --audio "$T/short/audio.wav" \
+    --model $M -o "$T/x.mp4"
+  expect "resync of undecodable speech" 1 "garbage.wav" -- $RS --video "$T/ev1.mkv" --audio "$T/garbage.wav" --model $M -o "$T/x.mp4"
+  expect "resync with the default model" 0 "the mouth re-synced in" -- $RS --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" \
+    --model $M -o "$T/rs.mp4" --landmarks "$T/rs.csv"
+  fin=$(vframes "$T/ev1/video.avi"); fout=$(vframes "$T/rs.mp4")
+  [ "$fin" -gt 100 ] && [ "$fin" = "$fout" ] && ok "resync keeps every frame ($fin in, $fout out)" \
+    || bad "resync keeps every frame ($fin in, $fout out)"
+  expect "resync trains on the footage when no model is given" 0 "no --model: training one" -- $RS --video "$T/ev1.mkv" \
+    --audio "$T/ev2/audio.wav" -o "$T/rs2.mp4" --save-model "$T/rs2.sfm"
+  [ -s "$T/rs2.sfm" ] && ok "resync kept the model it trained" || bad "resync kept the model it trained"
+  expect "resync of faceless footage passes it through" 0 "re-synced in 0, 40 without a face passed through" -- $RS \
+    --video "$T/noface.avi" --audio "$T/short/audio.wav" --model $M -o "$T/rs3.mp4"
 fi
 expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
   --landmarks "$T/garbage.wav" -o "$T/m3.sfm"

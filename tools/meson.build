@@ -14,6 +14,8 @@ if espeak_dep.found()
     dependencies : [corpus_dep], install : true)
 endif
 if dlib_dep.found()
+  speechface_resync = executable('speechface-resync', 'speechface-resync.cpp', dependencies : [footage_dep, detect_dep],
+    install : true)
   speechface_eval = executable('speechface-eval', 'speechface-eval.cpp', dependencies : [tools_dep, detect_dep],
     install : true)
 endif

@@ -1,0 +1,524 @@
+/* speechface: speechfaceresync — lip re-sync of the speaker's own footage.
+ *
+ * Two always sink pads, "video" (RGB) and "audio" (F32LE mono, any rate), and
+ * a "src" pad with the video's own caps. Every input video frame comes out,
+ * with its own PTS, duration and flags, and only the mouth changed: the face
+ * is tracked (a full detection every redetect-interval frames, a local search
+ * between), the model's mouth is synthesised from the speech at the frame's
+ * time and drawn in at the tracked pose (lib/speechface/resync). Frames
+ * without a face pass through unchanged.
+ *
+ * Built on GstAggregator rather than GstVideoAggregator: the latter mixes
+ * video pads (one output frame per output time, inputs converted and
+ * composited), while here one pad is audio, and the output is the video
+ * pad's own frames, one for one. GstAggregator gives the running-time
+ * synchronisation of the two streams, live timeouts and latency handling.
+ *
+ * Timing: frame n of the synthesiser belongs to running time t0 + n / fps,
+ * t0 the first video frame's. Audio is placed on that timeline by its running
+ * time: a gap is filled with silence (the mouth closes), an overlap is
+ * dropped. A video frame waits until the audio reaches its time plus the
+ * synthesis latency (reported as the element's latency), or the audio pad is
+ * at EOS, or, live, the aggregator's deadline passes: the missing speech is
+ * then silence, so the video never stalls.
+ */
+#include "gstspeechfaceresync.h"
+
+#include <gst/audio/audio.h>
+#include <gst/video/video.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "model_cache.h"
+#include "speechface/error.h"
+#include "speechface/resync/resync.h"
+
+GST_DEBUG_CATEGORY_STATIC(gst_speechface_resync_debug);
+#define GST_CAT_DEFAULT gst_speechface_resync_debug
+
+using namespace speechface;
+
+enum {
+  PROP_0,
+  PROP_MODEL,
+  PROP_SMOOTHING,
+  PROP_REST_POSE,
+  PROP_GATE_DB,
+  PROP_NOISE_MARGIN_DB,
+  PROP_REDETECT_INTERVAL,
+  PROP_SYNTHESIS_LATENCY,
+  PROP_FRAMES_RESYNCED,
+  PROP_FRAMES_PASSED,
+};
+
+#define DEFAULT_SMOOTHING 0
+#define DEFAULT_REST_POSE TRUE
+#define DEFAULT_GATE_DB -1.0
+#define DEFAULT_NOISE_MARGIN_DB -1.0
+#define DEFAULT_REDETECT_INTERVAL 10
+
+static GstStaticPadTemplate video_template =
+    GST_STATIC_PAD_TEMPLATE("video", GST_PAD_SINK, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS("video/x-raw, format = (string) RGB, width = (int) [ 16, 8192 ], "
+                                            "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ]"));
+static GstStaticPadTemplate audio_template =
+    GST_STATIC_PAD_TEMPLATE("audio", GST_PAD_SINK, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) [ 8000, 384000 ], "
+                                            "channels = (int) 1, layout = (string) interleaved"));
+static GstStaticPadTemplate src_template =
+    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS("video/x-raw, format = (string) RGB, width = (int) [ 16, 8192 ], "
+                                            "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ]"));
+
+namespace {
+// Streaming state: made when both caps are known, reset on flush.
+struct Stream {
+  std::unique_ptr<Resyncer> rs;
+  GstClockTime t0 = GST_CLOCK_TIME_NONE;  // running time of synthesiser frame 0
+  guint64 pushed = 0;                     // samples given to the synthesiser since t0
+  bool warned = false;
+};
+}  // namespace
+
+struct _GstSpeechfaceResync {
+  GstAggregator parent;
+  GstAggregatorPad *vpad, *apad;
+  /* settings (object lock) */
+  gchar *model;
+  gint smoothing;
+  gboolean rest_pose;
+  gdouble gate_db, noise_margin_db;
+  gint redetect_interval;
+  guint64 resynced, passed;
+  GstClockTime latency;
+  /* streaming thread */
+  std::shared_ptr<const Model> loaded;
+  GstVideoInfo vinfo;
+  gboolean have_vinfo;
+  gint rate;
+  Stream *stream;
+  std::vector<float> *silence;
+};
+
+G_DEFINE_TYPE_WITH_CODE(GstSpeechfaceResync, gst_speechface_resync, GST_TYPE_AGGREGATOR,
+                        GST_DEBUG_CATEGORY_INIT(gst_speechface_resync_debug, "speechfaceresync", 0,
+                                                "lip re-sync"));
+GST_ELEMENT_REGISTER_DEFINE(speechfaceresync, "speechfaceresync", GST_RANK_NONE, GST_TYPE_SPEECHFACE_RESYNC);
+
+static SynthOptions synth_options(GstSpeechfaceResync *self) {
+  SynthOptions o;
+  o.mapping = Mapping::LeastSquares;
+  o.selection = Selection::Soft;
+  GST_OBJECT_LOCK(self);
+  o.smoothing = self->smoothing;
+  o.rest_pose = self->rest_pose;
+  o.gate_db = self->gate_db;
+  o.noise_margin_db = self->noise_margin_db;
+  GST_OBJECT_UNLOCK(self);
+  o.eyes = Eyes::Open;  // the eyes are the footage's; only the mouth node is drawn
+  return o;
+}
+
+static void set_latency(GstSpeechfaceResync *self, double seconds) {
+  const GstClockTime l = GstClockTime(std::llround(seconds * GST_SECOND));
+  GST_OBJECT_LOCK(self);
+  const bool changed = l != self->latency;
+  self->latency = l;
+  GST_OBJECT_UNLOCK(self);
+  gst_aggregator_set_latency(GST_AGGREGATOR(self), l, l);
+  if (changed) gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+}
+
+static void drop_stream(GstSpeechfaceResync *self) {
+  delete self->stream;
+  self->stream = nullptr;
+}
+
+/* The stream needs the video's frame rate and the audio's sample rate. */
+static gboolean make_stream(GstSpeechfaceResync *self) {
+  if (self->stream) return TRUE;
+  if (!self->have_vinfo || self->rate <= 0) return FALSE;
+  gint redetect;
+  GST_OBJECT_LOCK(self);
+  redetect = self->redetect_interval;
+  GST_OBJECT_UNLOCK(self);
+  TrackerOptions to;
+  to.redetect_interval = redetect;
+  auto *s = new Stream;
+  try {
+    s->rs = std::make_unique<Resyncer>(self->loaded, synth_options(self), to, self->rate,
+                                       GST_VIDEO_INFO_FPS_N(&self->vinfo), GST_VIDEO_INFO_FPS_D(&self->vinfo));
+  } catch (const std::exception &e) {
+    delete s;
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Cannot set up lip re-sync."), ("%s", e.what()));
+    return FALSE;
+  }
+  self->stream = s;
+  set_latency(self, s->rs->synth().latency_seconds());
+  return TRUE;
+}
+
+static gboolean gst_speechface_resync_start(GstAggregator *agg) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
+  GST_OBJECT_LOCK(self);
+  std::string path = self->model ? self->model : "";
+  self->resynced = self->passed = 0;
+  GST_OBJECT_UNLOCK(self);
+  if (path.empty()) path = default_model_path();
+  try {
+    self->loaded = shared_model(path);
+    if (self->loaded->nodes.size() < 2) throw Error("the model has no mouth node");
+    // The latency before caps are known: the model's frame rate, 48 kHz.
+    Synthesizer probe(self->loaded, synth_options(self), 48000);
+    set_latency(self, probe.latency_seconds());
+  } catch (const std::exception &e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load speechface model \"%s\".", path.c_str()),
+                      ("%s", e.what()));
+    return FALSE;
+  }
+  self->have_vinfo = FALSE;
+  self->rate = 0;
+  return TRUE;
+}
+
+static gboolean gst_speechface_resync_stop(GstAggregator *agg) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
+  drop_stream(self);
+  self->loaded.reset();
+  return TRUE;
+}
+
+static GstFlowReturn gst_speechface_resync_flush(GstAggregator *agg) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
+  if (self->stream) {
+    self->stream->rs->reset();
+    self->stream->t0 = GST_CLOCK_TIME_NONE;
+    self->stream->pushed = 0;
+  }
+  return GST_FLOW_OK;
+}
+
+static gboolean gst_speechface_resync_sink_event(GstAggregator *agg, GstAggregatorPad *pad, GstEvent *event) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
+  if (GST_EVENT_TYPE(event) == GST_EVENT_CAPS) {
+    GstCaps *caps;
+    gst_event_parse_caps(event, &caps);
+    if (pad == self->vpad) {
+      GstVideoInfo vi;
+      if (!gst_video_info_from_caps(&vi, caps)) {
+        GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Invalid video caps."), ("%" GST_PTR_FORMAT, caps));
+        gst_event_unref(event);
+        return FALSE;
+      }
+      const bool same = self->have_vinfo && GST_VIDEO_INFO_FPS_N(&vi) == GST_VIDEO_INFO_FPS_N(&self->vinfo) &&
+                        GST_VIDEO_INFO_FPS_D(&vi) == GST_VIDEO_INFO_FPS_D(&self->vinfo);
+      self->vinfo = vi;
+      self->have_vinfo = TRUE;
+      if (!same) drop_stream(self);
+      gst_pad_mark_reconfigure(GST_AGGREGATOR_SRC_PAD(agg));
+    } else {
+      GstAudioInfo ai;
+      if (!gst_audio_info_from_caps(&ai, caps)) {
+        GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Invalid audio caps."), ("%" GST_PTR_FORMAT, caps));
+        gst_event_unref(event);
+        return FALSE;
+      }
+      if (GST_AUDIO_INFO_RATE(&ai) != self->rate) drop_stream(self);
+      self->rate = GST_AUDIO_INFO_RATE(&ai);
+    }
+  } else if (GST_EVENT_TYPE(event) == GST_EVENT_SEGMENT) {
+    const GstSegment *seg;
+    gst_event_parse_segment(event, &seg);
+    if (seg->format != GST_FORMAT_TIME) {
+      GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("Only TIME segments are supported."), (nullptr));
+      gst_event_unref(event);
+      return FALSE;
+    }
+  }
+  return GST_AGGREGATOR_CLASS(gst_speechface_resync_parent_class)->sink_event(agg, pad, event);
+}
+
+static GstFlowReturn gst_speechface_resync_update_src_caps(GstAggregator *agg, GstCaps *, GstCaps **ret) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
+  GstCaps *vc = gst_pad_get_current_caps(GST_PAD(self->vpad));
+  if (!vc) {
+    *ret = nullptr;
+    return GST_AGGREGATOR_FLOW_NEED_DATA;
+  }
+  *ret = vc;  // the output is the input video, frame for frame
+  return GST_FLOW_OK;
+}
+
+/* Gives the synthesiser one audio buffer, placed on its timeline. */
+static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf) {
+  Stream &s = *self->stream;
+  GstMapInfo map;
+  if (!gst_buffer_map(buf, &map, GST_MAP_READ)) return;
+  const float *x = reinterpret_cast<const float *>(map.data);
+  size_t n = map.size / sizeof(float);
+  const GstClockTime pts = GST_BUFFER_PTS(buf);
+  if (GST_CLOCK_TIME_IS_VALID(pts)) {
+    const GstClockTime rt = gst_segment_to_running_time(&self->apad->segment, GST_FORMAT_TIME, pts);
+    if (GST_CLOCK_TIME_IS_VALID(rt)) {
+      // Where this buffer starts on the synthesiser's timeline, in samples.
+      const gint64 pos = rt >= s.t0 ? gint64(gst_util_uint64_scale_round(rt - s.t0, self->rate, GST_SECOND))
+                                    : -gint64(gst_util_uint64_scale_round(s.t0 - rt, self->rate, GST_SECOND));
+      const gint64 tol = self->rate / 100;  // 10 ms: timestamp rounding is not a gap
+      if (pos > gint64(s.pushed) + tol) {
+        guint64 gap = guint64(pos) - s.pushed;  // missing speech is silence: the mouth closes
+        GST_DEBUG_OBJECT(self, "audio gap of %" G_GUINT64_FORMAT " samples", gap);
+        while (gap > 0) {
+          const size_t k = size_t(std::min<guint64>(gap, self->silence->size()));
+          s.rs->synth().push(self->silence->data(), k);
+          s.pushed += k;
+          gap -= k;
+        }
+      } else if (pos < gint64(s.pushed) - tol) {
+        const guint64 late = guint64(gint64(s.pushed) - pos);  // already covered (by silence, or overlap)
+        const size_t drop = size_t(std::min<guint64>(late, n));
+        x += drop;
+        n -= drop;
+      }
+    }
+  }
+  if (n > 0) {
+    s.rs->synth().push(x, n);
+    s.pushed += n;
+  }
+  gst_buffer_unmap(buf, &map);
+}
+
+static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolean timeout) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
+  GstBuffer *vb = gst_aggregator_pad_peek_buffer(self->vpad);
+  if (!vb) return gst_aggregator_pad_is_eos(self->vpad) ? GST_FLOW_EOS : GST_FLOW_OK;
+  if (!self->have_vinfo) {
+    gst_buffer_unref(vb);
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No caps on the video pad before its first buffer."), (nullptr));
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
+  const bool audio_eos = gst_aggregator_pad_is_eos(self->apad);
+  if (self->rate <= 0) {
+    if (!audio_eos && !timeout) {  // the audio's caps come with its first buffer
+      gst_buffer_unref(vb);
+      return GST_FLOW_OK;
+    }
+    self->rate = 48000;  // no audio at all: silence, at any rate
+  }
+  if (!make_stream(self)) {
+    gst_buffer_unref(vb);
+    return GST_FLOW_ERROR;
+  }
+  Stream &s = *self->stream;
+  Synthesizer &syn = s.rs->synth();
+  const GstClockTime rt = gst_segment_to_running_time(&self->vpad->segment, GST_FORMAT_TIME, GST_BUFFER_PTS(vb));
+  if (!GST_CLOCK_TIME_IS_VALID(s.t0)) s.t0 = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
+  // The synthesiser frame for this video frame.
+  const int fn = GST_VIDEO_INFO_FPS_N(&self->vinfo), fd = GST_VIDEO_INFO_FPS_D(&self->vinfo);
+  long target = syn.next_frame();
+  if (GST_CLOCK_TIME_IS_VALID(rt) && rt > s.t0)
+    target = std::max(target, long(gst_util_uint64_scale_round(rt - s.t0, guint64(fn), guint64(fd) * GST_SECOND)));
+  // Speech until that frame is ready.
+  while (syn.frames_ready() <= target - syn.next_frame()) {
+    GstBuffer *ab = gst_aggregator_pad_peek_buffer(self->apad);
+    if (ab) {
+      push_audio(self, ab);
+      gst_buffer_unref(ab);
+      gst_aggregator_pad_drop_buffer(self->apad);
+      continue;
+    }
+    if (!gst_aggregator_pad_is_eos(self->apad) && !timeout) {
+      gst_buffer_unref(vb);
+      return GST_FLOW_OK;  // wait for more audio
+    }
+    // Audio ended, or is late past the deadline: silence, one frame's worth.
+    const size_t k = size_t(gst_util_uint64_scale_ceil(guint64(self->rate), guint64(fd), guint64(fn)));
+    if (self->silence->size() < k) self->silence->resize(k, 0.0f);
+    syn.push(self->silence->data(), k);
+    s.pushed += k;
+  }
+  gst_buffer_unref(vb);
+  while (syn.next_frame() < target) syn.skip(nullptr);
+  GstBuffer *out = gst_aggregator_pad_pop_buffer(self->vpad);
+  out = gst_buffer_make_writable(out);
+  GstVideoFrame frame;
+  if (!gst_video_frame_map(&frame, &self->vinfo, out, GST_MAP_READWRITE)) {
+    gst_buffer_unref(out);
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map a video frame."), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  ResyncResult r;
+  try {
+    ImageView v{static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(&frame, 0)), GST_VIDEO_FRAME_WIDTH(&frame),
+                GST_VIDEO_FRAME_HEIGHT(&frame), size_t(GST_VIDEO_FRAME_PLANE_STRIDE(&frame, 0)), 3, false};
+    r = s.rs->process(v);
+  } catch (const std::exception &e) {
+    gst_video_frame_unmap(&frame);
+    gst_buffer_unref(out);
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Lip re-sync failed."), ("%s", e.what()));
+    return GST_FLOW_ERROR;
+  }
+  gst_video_frame_unmap(&frame);
+  GST_OBJECT_LOCK(self);
+  if (r.face) ++self->resynced;
+  else ++self->passed;
+  GST_OBJECT_UNLOCK(self);
+  if (!s.warned && s.rs->misfit()) {
+    s.warned = true;
+    GST_ELEMENT_WARNING(self, STREAM, WRONG_TYPE, ("The model does not fit this face: it is probably a model of someone else."),
+                        ("median fit error %.3f of the eye distance over the first faces, above %.2f; train a model "
+                         "on this person's footage (speechface-train)",
+                         double(s.rs->median_fit_error()), double(Resyncer::kMisfit)));
+  }
+  GstSegment *seg = &GST_AGGREGATOR_PAD(agg->srcpad)->segment;
+  if (GST_BUFFER_PTS_IS_VALID(out))
+    seg->position = GST_BUFFER_PTS(out) + (GST_BUFFER_DURATION_IS_VALID(out) ? GST_BUFFER_DURATION(out) : 0);
+  return gst_aggregator_finish_buffer(agg, out);
+}
+
+static GstClockTime gst_speechface_resync_get_next_time(GstAggregator *agg) {
+  return gst_aggregator_simple_get_next_time(agg);
+}
+
+static void gst_speechface_resync_set_property(GObject *object, guint prop_id, const GValue *value,
+                                               GParamSpec *pspec) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(object);
+  GST_OBJECT_LOCK(self);
+  switch (prop_id) {
+    case PROP_MODEL: g_free(self->model); self->model = g_value_dup_string(value); break;
+    case PROP_SMOOTHING: self->smoothing = g_value_get_int(value); break;
+    case PROP_REST_POSE: self->rest_pose = g_value_get_boolean(value); break;
+    case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
+    case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
+    case PROP_REDETECT_INTERVAL: self->redetect_interval = g_value_get_int(value); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, prop_id, pspec); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void gst_speechface_resync_get_property(GObject *object, guint prop_id, GValue *value, GParamSpec *pspec) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(object);
+  GST_OBJECT_LOCK(self);
+  switch (prop_id) {
+    case PROP_MODEL: g_value_set_string(value, self->model); break;
+    case PROP_SMOOTHING: g_value_set_int(value, self->smoothing); break;
+    case PROP_REST_POSE: g_value_set_boolean(value, self->rest_pose); break;
+    case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
+    case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
+    case PROP_REDETECT_INTERVAL: g_value_set_int(value, self->redetect_interval); break;
+    case PROP_SYNTHESIS_LATENCY: g_value_set_uint64(value, self->latency); break;
+    case PROP_FRAMES_RESYNCED: g_value_set_uint64(value, self->resynced); break;
+    case PROP_FRAMES_PASSED: g_value_set_uint64(value, self->passed); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, prop_id, pspec); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void gst_speechface_resync_finalize(GObject *object) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(object);
+  g_free(self->model);
+  drop_stream(self);
+  self->loaded.~shared_ptr();
+  delete self->silence;
+  G_OBJECT_CLASS(gst_speechface_resync_parent_class)->finalize(object);
+}
+
+static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
+  GObjectClass *gobject_class = G_OBJECT_CLASS(klass);
+  GstElementClass *element_class = GST_ELEMENT_CLASS(klass);
+  GstAggregatorClass *agg_class = GST_AGGREGATOR_CLASS(klass);
+  gobject_class->set_property = gst_speechface_resync_set_property;
+  gobject_class->get_property = gst_speechface_resync_get_property;
+  gobject_class->finalize = gst_speechface_resync_finalize;
+  const GParamFlags rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS);
+  const GParamFlags ro = GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS);
+  g_object_class_install_property(
+      gobject_class, PROP_MODEL,
+      g_param_spec_string("model", "Model",
+                          "Path of the speaker's model (*.sfm), trained on this person's footage (speechface-train); "
+                          "unset = $SPEECHFACE_MODEL or the installed default model",
+                          nullptr, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_SMOOTHING,
+      g_param_spec_int("smoothing", "Smoothing",
+                       "Local averaging window in frames (section 4.5; odd, 1 = off, 0 = the model's default)", 0, 25,
+                       DEFAULT_SMOOTHING, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_REST_POSE,
+      g_param_spec_boolean("rest-pose", "Rest pose",
+                           "Silent frames show the model's rest pose, lips together (off = the paper)",
+                           DEFAULT_REST_POSE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_GATE_DB,
+      g_param_spec_double("gate-db", "Silence gate",
+                          "Frames this many dB below the running speech peak are silence; -1 = the model's setting, "
+                          "0 = no gate (the paper)",
+                          -1.0, 120.0, DEFAULT_GATE_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_NOISE_MARGIN_DB,
+      g_param_spec_double("noise-margin-db", "Noise margin",
+                          "Frames within this many dB of the noise floor are silence; -1 = the model's setting", -1.0,
+                          60.0, DEFAULT_NOISE_MARGIN_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_REDETECT_INTERVAL,
+      g_param_spec_int("redetect-interval", "Re-detection interval",
+                       "Search the whole frame for the face at least every N frames (a local search between)", 1,
+                       1000, DEFAULT_REDETECT_INTERVAL, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_SYNTHESIS_LATENCY,
+      g_param_spec_uint64("synthesis-latency", "Synthesis latency",
+                          "How far the speech must run ahead of a video frame before it can be re-synced, ns "
+                          "(the element's reported latency)",
+                          0, G_MAXUINT64, 0, ro));
+  g_object_class_install_property(
+      gobject_class, PROP_FRAMES_RESYNCED,
+      g_param_spec_uint64("frames-resynced", "Frames re-synced", "Frames whose mouth was re-synced", 0, G_MAXUINT64,
+                          0, ro));
+  g_object_class_install_property(
+      gobject_class, PROP_FRAMES_PASSED,
+      g_param_spec_uint64("frames-passed", "Frames passed", "Frames without a face, passed through unchanged", 0,
+                          G_MAXUINT64, 0, ro));
+  gst_element_class_set_static_metadata(element_class, "Speech-driven lip re-sync", "Filter/Effect/Video",
+                                        "Re-syncs the mouth of a speaker's footage to new speech, leaving the rest "
+                                        "of each frame untouched",
+                                        "speechface developers");
+  gst_element_class_add_static_pad_template_with_gtype(element_class, &video_template, GST_TYPE_AGGREGATOR_PAD);
+  gst_element_class_add_static_pad_template_with_gtype(element_class, &audio_template, GST_TYPE_AGGREGATOR_PAD);
+  gst_element_class_add_static_pad_template_with_gtype(element_class, &src_template, GST_TYPE_AGGREGATOR_PAD);
+  agg_class->start = GST_DEBUG_FUNCPTR(gst_speechface_resync_start);
+  agg_class->stop = GST_DEBUG_FUNCPTR(gst_speechface_resync_stop);
+  agg_class->flush = GST_DEBUG_FUNCPTR(gst_speechface_resync_flush);
+  agg_class->sink_event = GST_DEBUG_FUNCPTR(gst_speechface_resync_sink_event);
+  agg_class->update_src_caps = GST_DEBUG_FUNCPTR(gst_speechface_resync_update_src_caps);
+  agg_class->aggregate = GST_DEBUG_FUNCPTR(gst_speechface_resync_aggregate);
+  agg_class->get_next_time = GST_DEBUG_FUNCPTR(gst_speechface_resync_get_next_time);
+}
+
+static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
+  GstElementClass *klass = GST_ELEMENT_GET_CLASS(self);
+  self->vpad = GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "video", "direction", GST_PAD_SINK,
+                                               "template", gst_element_class_get_pad_template(klass, "video"),
+                                               nullptr));
+  gst_element_add_pad(GST_ELEMENT(self), GST_PAD(self->vpad));
+  self->apad = GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "audio", "direction", GST_PAD_SINK,
+                                               "template", gst_element_class_get_pad_template(klass, "audio"),
+                                               nullptr));
+  gst_element_add_pad(GST_ELEMENT(self), GST_PAD(self->apad));
+  self->model = nullptr;
+  self->smoothing = DEFAULT_SMOOTHING;
+  self->rest_pose = DEFAULT_REST_POSE;
+  self->gate_db = DEFAULT_GATE_DB;
+  self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
+  self->redetect_interval = DEFAULT_REDETECT_INTERVAL;
+  self->resynced = self->passed = 0;
+  self->latency = 0;
+  new (&self->loaded) std::shared_ptr<const Model>();
+  self->have_vinfo = FALSE;
+  self->rate = 0;
+  self->stream = nullptr;
+  self->silence = new std::vector<float>(4800, 0.0f);
+}

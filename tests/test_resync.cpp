@@ -1,0 +1,226 @@
+// Lip re-sync (lib/speechface/resync): the virtual speaker's footage with its
+// head moving, re-synced by the default model (the same virtual person), has
+// exact truth: its own landmarks. Checked: the mouth follows the speech and
+// the head, only the mouth changes, faceless frames pass through, a gap in
+// the speech closes the mouth.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include <opencv2/imgproc.hpp>
+
+#include "check.h"
+#include "speechface/corpus/corpus.h"
+#include "speechface/eval/lipsync.h"
+#include "speechface/resync/resync.h"
+
+using namespace speechface;
+
+namespace {
+
+std::shared_ptr<const Model> model() {
+  static std::shared_ptr<const Model> m = load_model(std::getenv("SPEECHFACE_MODEL") ? std::getenv("SPEECHFACE_MODEL")
+                                                                                      : default_model_path());
+  return m;
+}
+
+// Footage of the virtual speaker (the default model's face, frame size and
+// eye distance) with a head that moves well beyond its usual sway: +-14 px
+// across, +-7 px up and down, +-0.08 rad, a few seconds a cycle.
+struct Footage {
+  corpus::Corpus c;
+  std::vector<std::vector<uint8_t>> frames;
+};
+
+Footage footage(const std::string &voice, std::vector<std::string> sentences, uint64_t seed) {
+  corpus::CorpusOptions o;
+  o.voice = voice;
+  o.sentences = std::move(sentences);
+  o.seed = seed;
+  Footage f{corpus::make_corpus(o), {}};
+  corpus::FaceRenderer r(o.width, o.height, o.eye_px, o.seed);
+  for (int n = 0; n < f.c.frames(); ++n) {
+    corpus::FaceState &s = f.c.states[size_t(n)];
+    s.tx += 14 * std::sin(2 * M_PI * n / 50.0);
+    s.ty += 7 * std::sin(2 * M_PI * n / 37.0);
+    s.rot += 0.08 * std::sin(2 * M_PI * n / 61.0);
+    f.c.shapes[size_t(n)] = corpus::face_landmarks(s, o.width, o.height, o.eye_px);
+    std::vector<uint8_t> rgb;
+    r.render(s, f.c.shapes[size_t(n)], rgb);
+    f.frames.push_back(std::move(rgb));
+  }
+  return f;
+}
+
+const Footage &own() {
+  static const Footage f = footage("en-us", {corpus::heldout_sentences()[0], corpus::heldout_sentences()[1]}, 11);
+  return f;
+}
+
+SynthOptions product() {
+  SynthOptions o;
+  o.mapping = Mapping::LeastSquares;
+  o.selection = Selection::Soft;
+  return o;
+}
+
+struct Out {
+  std::vector<ResyncResult> r;
+  std::vector<std::vector<float>> lm;   // output landmarks (empty without a face)
+  std::vector<std::vector<uint8_t>> frames;
+  float median_fit = 0;
+  bool misfit = false;
+};
+
+// Re-syncs `video` to `audio` frame by frame, the speech pushed in `chunk`s.
+Out resync(const std::vector<std::vector<uint8_t>> &video, int w, int h, const std::vector<float> &audio, int rate,
+           size_t chunk = 700) {
+  Resyncer rs(model(), product(), TrackerOptions{}, rate, 25, 1);
+  Out o;
+  size_t pushed = 0;
+  const std::vector<float> quiet(chunk, 0.0f);
+  for (const auto &in : video) {
+    while (rs.synth().frames_ready() <= 0) {
+      if (pushed < audio.size()) {
+        const size_t k = std::min(chunk, audio.size() - pushed);
+        rs.synth().push(audio.data() + pushed, k);
+        pushed += k;
+      } else {
+        rs.synth().push(quiet.data(), quiet.size());
+      }
+    }
+    std::vector<uint8_t> f = in;
+    FrameInfo info;
+    ImageView v{f.data(), w, h, size_t(w) * 3, 3, false};
+    o.r.push_back(rs.process(v, &info));
+    o.lm.push_back(o.r.back().face ? info.landmarks : std::vector<float>());
+    o.frames.push_back(std::move(f));
+  }
+  o.median_fit = rs.median_fit_error();
+  o.misfit = rs.misfit();
+  return o;
+}
+
+double eye_distance(const Eigen::VectorXd &s) { return std::hypot(s(72) - s(90), s(73) - s(91)); }
+
+}  // namespace
+
+TEST(own_speech_the_mouth_follows_speech_and_head_and_nothing_else_changes) {
+  const Footage &f = own();
+  const int W = f.c.options.width, H = f.c.options.height;
+  const Out o = resync(f.frames, W, H, f.c.audio, f.c.sample_rate);
+  CHECK(o.r.size() == f.frames.size());  // one output frame per input frame
+  int faces = 0;
+  std::vector<double> truth, synth;
+  std::vector<double> centre;
+  double head_range = 0, cx0 = 1e9, cx1 = -1e9;
+  long outside = 0;
+  for (size_t n = 0; n < o.r.size(); ++n) {
+    const Eigen::VectorXd &t = f.c.shapes[n];
+    cx0 = std::min(cx0, t(60));  // the nose tip (30) moves with the head
+    cx1 = std::max(cx1, t(60));
+    if (!o.r[n].face) continue;
+    ++faces;
+    truth.push_back(lipsync::openness(t.data()));
+    synth.push_back(lipsync::openness(o.lm[n].data()));
+    // The mouth follows the head: the re-synced mouth's centre (48-67) against the true one.
+    double sx = 0, sy = 0, tx = 0, ty = 0;
+    for (int p = 48; p < 68; ++p) {
+      sx += o.lm[n][2 * size_t(p)]; sy += o.lm[n][2 * size_t(p) + 1];
+      tx += t(2 * p); ty += t(2 * p + 1);
+    }
+    centre.push_back(std::hypot(sx - tx, sy - ty) / 20 / eye_distance(t));
+    // Only the mouth: every changed pixel lies within the drawn mouth patch.
+    const std::vector<int> &mp = model()->nodes[1].points;
+    std::vector<cv::Point> pts, hull;
+    for (int p : mp) pts.emplace_back(int(std::lround(o.lm[n][2 * size_t(p)])), int(std::lround(o.lm[n][2 * size_t(p) + 1])));
+    cv::convexHull(pts, hull);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const size_t i = (size_t(y) * W + x) * 3;
+        if (f.frames[n][i] == o.frames[n][i] && f.frames[n][i + 1] == o.frames[n][i + 1] &&
+            f.frames[n][i + 2] == o.frames[n][i + 2])
+          continue;
+        if (cv::pointPolygonTest(hull, cv::Point2f(float(x), float(y)), true) < -2.0) ++outside;
+      }
+  }
+  head_range = (cx1 - cx0) / eye_distance(f.c.shapes[0]);
+  std::sort(centre.begin(), centre.end());
+  const double med_centre = centre.empty() ? 1 : centre[centre.size() / 2];
+  const double p95_centre = centre.empty() ? 1 : centre[size_t(0.95 * double(centre.size() - 1))];
+  const double r = lipsync::pearson(truth, synth);
+  const double r_hp = lipsync::pearson(lipsync::highpass(truth), lipsync::highpass(synth));
+  std::printf("    %d of %zu frames re-synced; openness r %.3f (r_hp %.3f) against the true mouth; mouth centre off by "
+              "%.3f eye distances (median; 95th percentile %.3f; the head moved across %.3f); %ld pixels changed outside the patch; fit error %.4f\n",
+              faces, o.r.size(), r, r_hp, med_centre, p95_centre, head_range, outside, o.median_fit);
+  CHECK(faces >= int(0.95 * double(o.r.size())));
+  CHECK(r >= 0.6);                 // the target for own held-out speech (r0 >= 0.6)
+  CHECK(head_range > 0.25);        // the head really moved ...
+  CHECK(med_centre < 0.03);        // ... and the mouth went with it (the 3 %)
+  CHECK(p95_centre < 0.06);
+  CHECK(outside == 0);
+  // (The fit error is printed, not checked: the default model learned the
+  // virtual face from its exact landmarks, and dlib reads that face's eyes and
+  // jaw a few pixels off, so to the model the tracked face looks like another
+  // person's; models trained on tracked footage measure 0.005-0.010 on their
+  // own speaker, docs/quality.md.)
+}
+
+TEST(other_speech_drives_the_mouth) {
+  // Another voice and sentence: its own virtual-speaker rendition is the truth
+  // of how the mouth should move; the footage is own()'s.
+  const Footage &f = own();
+  corpus::CorpusOptions co;
+  co.voice = "en-us+f4";
+  co.sentences = {corpus::heldout_sentences()[2]};
+  co.seed = 5;
+  const corpus::Corpus other = corpus::make_corpus(co);
+  const size_t n = std::min(size_t(other.frames()), f.frames.size());
+  const std::vector<std::vector<uint8_t>> video(f.frames.begin(), f.frames.begin() + long(n));
+  const Out o = resync(video, f.c.options.width, f.c.options.height, other.audio, other.sample_rate, 1013);
+  std::vector<double> truth, synth;
+  for (size_t k = 0; k < n; ++k) {
+    truth.push_back(lipsync::openness(other.shapes[k].data()));
+    synth.push_back(o.r[k].face ? lipsync::openness(o.lm[k].data()) : NAN);
+  }
+  const double r = lipsync::pearson(truth, synth);
+  std::printf("    %zu frames: openness r %.3f against the other voice's true mouth\n", n, r);
+  CHECK(r >= 0.5);
+}
+
+TEST(frames_without_a_face_pass_through_unchanged) {
+  std::vector<std::vector<uint8_t>> grey(20, std::vector<uint8_t>(size_t(320) * 240 * 3));
+  for (size_t k = 0; k < grey.size(); ++k) std::fill(grey[k].begin(), grey[k].end(), uint8_t(40 + 5 * k));
+  const Out o = resync(grey, 320, 240, own().c.audio, own().c.sample_rate);
+  int faces = 0;
+  for (size_t k = 0; k < grey.size(); ++k) {
+    faces += o.r[k].face;
+    CHECK(o.frames[k] == grey[k]);
+  }
+  CHECK(faces == 0);
+}
+
+TEST(a_gap_in_the_speech_closes_the_mouth) {
+  const Footage &f = own();
+  // Silence over 1.2 s in the middle of the first sentence.
+  std::vector<float> audio = f.c.audio;
+  const int rate = f.c.sample_rate;
+  const size_t a = size_t(1.0 * rate), b = size_t(2.2 * rate);
+  std::fill(audio.begin() + long(a), audio.begin() + long(b), 0.0f);
+  const Out o = resync(f.frames, f.c.options.width, f.c.options.height, audio, rate);
+  int frames = 0, closed = 0;
+  double worst = 0;
+  for (int n = 30; n < 52; ++n) {  // 1.2-2.08 s: inside the gap, clear of smoothing
+    if (!o.r[size_t(n)].face) continue;
+    ++frames;
+    const double op = lipsync::openness(o.lm[size_t(n)].data());
+    worst = std::max(worst, op);
+    closed += op < 0.03;
+  }
+  std::printf("    %d of %d frames in the gap closed (widest %.3f)\n", closed, frames, worst);
+  CHECK(frames >= 20);
+  CHECK(closed == frames);
+}
+
+TEST_MAIN

@@ -1,0 +1,239 @@
+// speechfaceresync, the element: every input frame comes out with its own
+// timestamps whatever the audio's buffer sizes, gaps or absence; faceless
+// frames pass through untouched; errors name the problem; state cycles.
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "check.h"
+#include "speechface/corpus/corpus.h"
+
+using namespace speechface;
+
+static std::string g_model;
+
+namespace {
+
+struct Feed {
+  int w = 320, h = 320, rate = 0;
+  std::vector<std::vector<uint8_t>> frames;
+  std::vector<float> audio;
+};
+
+// The virtual speaker (the default model's own face) saying a held-out sentence.
+const Feed &feed() {
+  static const Feed f = [] {
+    corpus::CorpusOptions o;
+    o.sentences = {corpus::heldout_sentences()[0]};
+    o.seed = 3;
+    const corpus::Corpus c = corpus::make_corpus(o);
+    Feed f;
+    f.rate = c.sample_rate;
+    f.audio = c.audio;
+    corpus::FaceRenderer r(o.width, o.height, o.eye_px, o.seed);
+    for (int n = 0; n < c.frames(); ++n) {
+      std::vector<uint8_t> rgb;
+      r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
+      f.frames.push_back(std::move(rgb));
+    }
+    return f;
+  }();
+  return f;
+}
+
+struct Audio {
+  size_t chunk = 1000;          // samples a buffer; 0 = random sizes 1..9000
+  double gap_at = -1, gap_s = 0;  // leave out gap_s seconds from gap_at (a timestamp jump)
+  double stop_at = -1;          // EOS after this many seconds
+};
+
+struct Result {
+  std::vector<GstClockTime> pts, dur;
+  std::vector<std::vector<uint8_t>> frames;
+  guint64 resynced = 0, passed = 0, latency = 0;
+  std::string caps;
+};
+
+Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int w = 320, int h = 320) {
+  const Feed &f = feed();
+  GstHarness *hv = gst_harness_new_with_padnames("speechfaceresync", "video", "src");
+  g_object_set(hv->element, "model", g_model.c_str(), nullptr);
+  GstHarness *ha = gst_harness_new_with_element(hv->element, "audio", nullptr);
+  gst_harness_set_src_caps_str(
+      hv, ("video/x-raw,format=RGB,width=" + std::to_string(w) + ",height=" + std::to_string(h) + ",framerate=25/1").c_str());
+  gst_harness_set_src_caps_str(ha, ("audio/x-raw,format=F32LE,rate=" + std::to_string(f.rate) +
+                                    ",channels=1,layout=interleaved").c_str());
+  gst_harness_play(hv);
+  // The two streams from two threads, as two upstream branches would push.
+  std::thread audio([&] {
+    std::mt19937 rng(7);
+    const size_t stop = a.stop_at >= 0 ? size_t(a.stop_at * f.rate) : f.audio.size();
+    for (size_t i = 0; i < std::min(stop, f.audio.size());) {
+      const size_t n = std::min(a.chunk ? a.chunk : size_t(1 + rng() % 9000), f.audio.size() - i);
+      if (a.gap_at >= 0 && i >= size_t(a.gap_at * f.rate) && i < size_t((a.gap_at + a.gap_s) * f.rate)) {
+        i += n;
+        continue;
+      }
+      GstBuffer *b = gst_buffer_new_allocate(nullptr, n * sizeof(float), nullptr);
+      gst_buffer_fill(b, 0, f.audio.data() + i, n * sizeof(float));
+      GST_BUFFER_PTS(b) = gst_util_uint64_scale(i, GST_SECOND, guint64(f.rate));
+      GST_BUFFER_DURATION(b) = gst_util_uint64_scale(n, GST_SECOND, guint64(f.rate));
+      if (gst_harness_push(ha, b) != GST_FLOW_OK) break;
+      i += n;
+    }
+    gst_harness_push_event(ha, gst_event_new_eos());
+  });
+  for (size_t n = 0; n < frames.size(); ++n) {
+    GstBuffer *b = gst_buffer_new_allocate(nullptr, frames[n].size(), nullptr);
+    gst_buffer_fill(b, 0, frames[n].data(), frames[n].size());
+    GST_BUFFER_PTS(b) = n * GST_SECOND / 25;
+    GST_BUFFER_DURATION(b) = GST_SECOND / 25;
+    if (gst_harness_push(hv, b) != GST_FLOW_OK) break;
+  }
+  gst_harness_push_event(hv, gst_event_new_eos());
+  audio.join();
+  Result r;
+  for (size_t n = 0; n < frames.size(); ++n) {
+    GstBuffer *b = gst_harness_pull(hv);  // waits (up to a minute) for the frame
+    if (!b) break;
+    r.pts.push_back(GST_BUFFER_PTS(b));
+    r.dur.push_back(GST_BUFFER_DURATION(b));
+    GstMapInfo m;
+    gst_buffer_map(b, &m, GST_MAP_READ);
+    r.frames.emplace_back(m.data, m.data + m.size);
+    gst_buffer_unmap(b, &m);
+    gst_buffer_unref(b);
+  }
+  CHECK(gst_harness_try_pull(hv) == nullptr);  // nothing beyond the input's frames
+  GstCaps *caps = gst_pad_get_current_caps(hv->sinkpad);
+  if (caps) {
+    gchar *s = gst_caps_to_string(caps);
+    r.caps = s;
+    g_free(s);
+    gst_caps_unref(caps);
+  }
+  g_object_get(hv->element, "frames-resynced", &r.resynced, "frames-passed", &r.passed, "synthesis-latency",
+               &r.latency, nullptr);
+  gst_harness_teardown(ha);
+  gst_harness_teardown(hv);
+  return r;
+}
+
+bool same_timing(const Result &r, size_t n) {
+  if (r.pts.size() != n) return false;
+  for (size_t k = 0; k < n; ++k)
+    if (r.pts[k] != k * GST_SECOND / 25 || r.dur[k] != GST_SECOND / 25) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST(every_frame_out_with_its_timestamps_whatever_the_audio_buffers) {
+  const Feed &f = feed();
+  for (size_t chunk : {size_t(160), size_t(1013), size_t(7919), size_t(0)}) {
+    const Result r = run(f.frames, Audio{chunk});
+    std::printf("    audio in %zu-sample buffers: %zu of %zu frames out, %llu re-synced, %llu passed through\n", chunk,
+                r.pts.size(), f.frames.size(), (unsigned long long)r.resynced, (unsigned long long)r.passed);
+    CHECK(same_timing(r, f.frames.size()));
+    CHECK(r.resynced >= guint64(0.9 * double(f.frames.size())));
+    CHECK(r.resynced + r.passed == f.frames.size());
+    CHECK(r.caps.find("width=(int)320") != std::string::npos && r.caps.find("framerate=(fraction)25/1") != std::string::npos);
+    // The mouth changed, so some frames differ from the input.
+    size_t differ = 0;
+    for (size_t k = 0; k < r.frames.size(); ++k) differ += r.frames[k] != f.frames[k];
+    CHECK(differ > f.frames.size() / 2);
+  }
+}
+
+TEST(frames_without_a_face_pass_through_untouched) {
+  std::vector<std::vector<uint8_t>> grey(30, std::vector<uint8_t>(size_t(320) * 240 * 3));
+  for (size_t k = 0; k < grey.size(); ++k) std::fill(grey[k].begin(), grey[k].end(), uint8_t(30 + 4 * k));
+  const Result r = run(grey, Audio{}, 320, 240);
+  CHECK(same_timing(r, grey.size()));
+  CHECK(r.passed == grey.size() && r.resynced == 0);
+  bool identical = r.frames.size() == grey.size();
+  for (size_t k = 0; identical && k < grey.size(); ++k) identical = r.frames[k] == grey[k];
+  CHECK(identical);
+}
+
+TEST(gaps_early_ends_and_no_audio_never_stall_the_video) {
+  const Feed &f = feed();
+  Audio gap;
+  gap.gap_at = 0.8;
+  gap.gap_s = 1.0;
+  CHECK(same_timing(run(f.frames, gap), f.frames.size()));
+  Audio early;
+  early.stop_at = 1.0;  // the speech ends long before the video
+  CHECK(same_timing(run(f.frames, early), f.frames.size()));
+  Audio none;
+  none.stop_at = 0;  // EOS before any audio
+  const Result r = run(f.frames, none);
+  CHECK(same_timing(r, f.frames.size()));
+  CHECK(r.resynced >= guint64(0.9 * double(f.frames.size())));
+}
+
+TEST(latency_is_the_synthesis_latency) {
+  const Result r = run(std::vector<std::vector<uint8_t>>(feed().frames.begin(), feed().frames.begin() + 5), Audio{});
+  std::printf("    synthesis latency %.1f ms\n", double(r.latency) / 1e6);
+  CHECK(r.latency > 20 * GST_MSECOND && r.latency < 100 * GST_MSECOND);  // the limit: 100 ms
+}
+
+static std::string error_of(const std::string &desc) {
+  GError *err = nullptr;
+  GstElement *pipe = gst_parse_launch(desc.c_str(), &err);
+  if (!pipe) {
+    std::string m = err ? err->message : "?";
+    g_clear_error(&err);
+    return "parse: " + m;
+  }
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  GstBus *bus = gst_element_get_bus(pipe);
+  GstMessage *msg = gst_bus_timed_pop_filtered(bus, 30 * GST_SECOND, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
+  std::string out = "timeout";
+  if (msg && GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
+    GError *e = nullptr;
+    gchar *dbg = nullptr;
+    gst_message_parse_error(msg, &e, &dbg);
+    out = std::string(e->message) + " | " + (dbg ? dbg : "");
+    g_clear_error(&e);
+    g_free(dbg);
+  } else if (msg) {
+    out = "eos";
+  }
+  if (msg) gst_message_unref(msg);
+  gst_object_unref(bus);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  return out;
+}
+
+TEST(a_bad_model_posts_an_error_naming_the_file) {
+  const std::string e = error_of(
+      "videotestsrc num-buffers=3 ! video/x-raw,format=RGB,width=64,height=64 ! speechfaceresync name=r "
+      "model=/nonexistent/m.sfm ! fakesink audiotestsrc num-buffers=3 ! audio/x-raw,format=F32LE,channels=1 ! r.audio");
+  std::printf("    %s\n", e.c_str());
+  CHECK(e.find("/nonexistent/m.sfm") != std::string::npos);
+}
+
+TEST(state_cycles) {
+  const std::string desc = "videotestsrc num-buffers=8 ! video/x-raw,format=RGB,width=96,height=64,framerate=25/1 ! "
+                           "speechfaceresync name=r model=" + g_model + " ! fakesink audiotestsrc num-buffers=6 "
+                           "samplesperbuffer=1600 ! audio/x-raw,format=F32LE,channels=1,rate=16000 ! r.audio";
+  int eos = 0;
+  for (int k = 0; k < 20; ++k) eos += error_of(desc) == "eos";
+  CHECK(eos == 20);
+}
+
+int main(int argc, char **argv) {
+  gst_init(&argc, &argv);
+  const char *m = std::getenv("SPEECHFACE_MODEL");
+  if (!m) { std::printf("SPEECHFACE_MODEL must name the model to test with\n"); return 1; }
+  g_model = m;
+  return check::run_all();
+}

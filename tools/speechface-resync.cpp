@@ -1,0 +1,324 @@
+// speechface-resync: lip re-sync. The speaker's own video comes back with
+// only the mouth changed, following new speech.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "cli.h"
+#include "footage.h"
+#include "media.h"
+#include "progress.h"
+#include "speechface/error.h"
+#include "speechface/eval/lipsync.h"
+#include "speechface/geometry/landmark_io.h"
+#include "speechface/resync/resync.h"
+#include "synth_args.h"
+
+static std::string usage() {
+  return std::string(
+             "usage: speechface-resync --video IN --audio NEW [--model M.sfm] -o OUT.mp4 [options]\n"
+             "\n"
+             "Lip re-sync: gives back the video IN with only the mouth changed, following the\n"
+             "speech in NEW (any speaker, any language; WAV or anything GStreamer decodes),\n"
+             "and NEW muxed in. Every other pixel, the head's motion, blinks and background\n"
+             "are IN's own. The output has IN's frames, one for one: speech shorter than the\n"
+             "video leaves the mouth closed at the end, longer speech is cut.\n"
+             "\n"
+             "  --video IN         the speaker's footage\n"
+             "  --audio NEW        the new speech\n"
+             "  --model M.sfm      a model of this speaker (speechface-train). Without it, one is\n"
+             "                     trained on IN first (its own face and speech; best with 30 s or more)\n"
+             "  --save-model M     with no --model: keep the model trained on IN\n"
+             "  -o OUT.mp4         H.264 MP4 with NEW muxed in\n"
+             "  --landmarks F.csv  the output's landmarks: the tracked face with the re-synced mouth\n"
+             "  --stats            measure the re-sync and print the figures (docs/quality.md): PSNR over\n"
+             "                     the mouth against IN (the truth when NEW is IN's own speech), pixels\n"
+             "                     changed outside the mouth, the seam's gradient ratio, the mouth\n"
+             "                     corners against IN's, the mouth's openness (tracked on the output)\n"
+             "                     against IN's and against --truth's, and the speed\n"
+             "  --truth V          with --stats: a video whose real mouth the re-synced one should follow\n"
+             "                     (the video NEW was taken from)\n") +
+         kSynthUsage + "  --quiet            no progress bar\n";
+}
+
+namespace {
+
+using namespace speechface;
+
+// Seam and region measures of one frame: the mouth patch is the region the
+// re-sync drew (the convex hull of the placed mouth points).
+struct FrameStats {
+  double se = 0;             // squared error inside the patch, summed over channels
+  long inside = 0;           // patch pixels
+  long changed_outside = 0;  // pixels changed outside the patch (dilated by 1 px)
+  double grad_out = 0, grad_in = 0;  // mean gradient magnitude on the patch border: output, input
+};
+
+FrameStats frame_stats(const cv::Mat &in, const cv::Mat &out, const std::vector<float> &lm,
+                       const std::vector<int> &mouth_points) {
+  FrameStats fs;
+  std::vector<cv::Point> pts, hull;
+  for (int p : mouth_points) pts.emplace_back(int(std::lround(lm[2 * size_t(p)])), int(std::lround(lm[2 * size_t(p) + 1])));
+  cv::convexHull(pts, hull);
+  cv::Mat mask(in.size(), CV_8U, cv::Scalar(0));
+  cv::fillConvexPoly(mask, hull, cv::Scalar(255));
+  cv::Mat grown;
+  cv::dilate(mask, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  cv::Mat diff;
+  cv::absdiff(in, out, diff);
+  for (int y = 0; y < in.rows; ++y) {
+    const uint8_t *d = diff.ptr<uint8_t>(y), *m = mask.ptr<uint8_t>(y), *g = grown.ptr<uint8_t>(y);
+    for (int x = 0; x < in.cols; ++x) {
+      const int e = d[3 * x] + d[3 * x + 1] + d[3 * x + 2];
+      if (m[x]) {
+        fs.se += double(d[3 * x]) * d[3 * x] + double(d[3 * x + 1]) * d[3 * x + 1] + double(d[3 * x + 2]) * d[3 * x + 2];
+        ++fs.inside;
+      } else if (!g[x] && e) {
+        ++fs.changed_outside;
+      }
+    }
+  }
+  // The blend boundary: a 5-pixel band along the hull's edge.
+  cv::Mat inner, band;
+  cv::erode(mask, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  cv::subtract(grown, inner, band);
+  auto grad = [&](const cv::Mat &rgb) {
+    cv::Mat grey, gx, gy, mag;
+    cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+    cv::Sobel(grey, gx, CV_32F, 1, 0);
+    cv::Sobel(grey, gy, CV_32F, 0, 1);
+    cv::magnitude(gx, gy, mag);
+    return cv::mean(mag, band)[0];
+  };
+  fs.grad_out = grad(out);
+  fs.grad_in = grad(in);
+  return fs;
+}
+
+double median(std::vector<double> v) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+  static const std::string u = usage();
+  std::set<std::string> opts = {"--video", "--audio", "--model", "--save-model", "-o", "--landmarks", "--truth"};
+  opts.insert(kSynthOptions.begin(), kSynthOptions.end());
+  std::set<std::string> flags = {"--quiet", "--stats"};
+  flags.insert(kSynthFlags.begin(), kSynthFlags.end());
+  cli::Args args(argc, argv, opts, flags, u.c_str());
+  const std::string video = args.require("--video"), speech = args.require("--audio");
+  if (!args.has("-o") && !args.has("--landmarks") && !args.flag("--stats"))
+    args.fail("nothing to write: give -o OUT.mp4, --landmarks OUT.csv or --stats");
+  if (args.has("--save-model") && args.has("--model")) args.fail("--save-model keeps a model trained on IN; --model gives one");
+  if (args.has("--truth") && !args.flag("--stats")) args.fail("--truth is for --stats");
+  const SynthOptions so = synth_options(args);
+  const bool quiet = args.flag("--quiet"), stats = args.flag("--stats");
+  try {
+    cv::VideoCapture cap(video);
+    if (!cap.isOpened()) throw Error(video + ": cannot open video");
+    const int W = int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), H = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
+    const double fps = cap.get(cv::CAP_PROP_FPS);
+    if (!(fps > 0 && fps < 1000)) throw Error(video + ": unknown frame rate");
+    if (W < 16 || H < 16) throw Error(video + ": the video has no usable frames");
+    int fps_n = 25, fps_d = 1;
+    fps_fraction(fps, fps_n, fps_d);
+    // The speech first: an unreadable NEW fails before any training.
+    constexpr int kRate = 48000;
+    std::vector<float> audio = media::decode_audio(speech, kRate);
+    std::shared_ptr<const Model> model;
+    if (args.has("--model")) {
+      model = load_model(args.get("--model"));
+    } else {
+      if (!quiet) std::printf("no --model: training one on %s first\n", video.c_str());
+      FootageOptions fo;
+      fo.videos = {video};
+      fo.quiet = quiet;
+      Footage footage(fo);
+      TrainOptions to;
+      to.fps_n = footage.fps_n;
+      to.fps_d = footage.fps_d;
+      Progress tbar(quiet);
+      to.progress = [&tbar](const std::string &st, double f) { tbar(st, f); };
+      TrainSummary summary;
+      auto m = std::make_shared<Model>(train_model(footage.seqs, to, &summary, nullptr));
+      if (!quiet) std::printf("%s", summary.to_string().c_str());
+      if (args.has("--save-model")) {
+        save_model(*m, args.get("--save-model"));
+        if (!quiet) std::printf("wrote %s\n", args.get("--save-model").c_str());
+      }
+      model = m;
+    }
+    if (model->frame_width != W || model->frame_height != H)
+      if (!quiet)
+        std::printf("note: the model was trained on %dx%d frames, the video is %dx%d\n", model->frame_width,
+                    model->frame_height, W, H);
+    // Frame count: the container's, checked by decoding (a count of 0 or a
+    // wrong one is common); the speech is cut or padded with silence to it.
+    long frames = long(cap.get(cv::CAP_PROP_FRAME_COUNT));
+    Resyncer rs(model, so, TrackerOptions{}, kRate, fps_n, fps_d);
+    std::unique_ptr<FaceTracker> out_tracker, truth_tracker;
+    std::unique_ptr<cv::VideoCapture> truth_cap;
+    if (stats) {
+      out_tracker = std::make_unique<FaceTracker>();
+      if (args.has("--truth")) {
+        truth_cap = std::make_unique<cv::VideoCapture>(args.get("--truth"));
+        if (!truth_cap->isOpened()) throw Error(args.get("--truth") + ": cannot open video");
+        truth_tracker = std::make_unique<FaceTracker>();
+      }
+    }
+    std::vector<float> mux = audio;
+    const double samples_per_frame = double(kRate) * fps_d / fps_n;
+    if (frames > 0) mux.resize(size_t(std::lround(frames * samples_per_frame)), 0.0f);
+    std::unique_ptr<media::Mp4Writer> mp4;
+    if (args.has("-o")) mp4 = std::make_unique<media::Mp4Writer>(args.get("-o"), W, H, fps_n, fps_d, mux, kRate);
+    LandmarkTrack track;
+    track.n_points = 68;
+    Progress bar(quiet);
+    size_t pushed = 0;
+    long n = 0, faces = 0;
+    double process_s = 0;
+    std::vector<double> open_out, open_placed, open_truth, corner_err, psnr_frames, seam_ratio;
+    long changed_outside = 0;
+    cv::Mat bgr, rgb, before;
+    const std::vector<int> &mouth_points = model->nodes[1].points;
+    for (;; ++n) {
+      if (!cap.read(bgr)) break;
+      if (bgr.cols != W || bgr.rows != H || bgr.type() != CV_8UC3)
+        throw Error(video + ": frame " + std::to_string(n) + " changes size or format");
+      cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+      if (stats) rgb.copyTo(before);
+      // Speech up to this frame's time plus the latency (silence past NEW's end).
+      const auto t0 = std::chrono::steady_clock::now();
+      while (rs.synth().frames_ready() <= 0) {
+        const size_t chunk = size_t(samples_per_frame) + 1;
+        if (pushed < audio.size()) {
+          const size_t k = std::min(chunk, audio.size() - pushed);
+          rs.synth().push(audio.data() + pushed, k);
+          pushed += k;
+        } else {
+          static const std::vector<float> quiet_chunk(4096, 0.0f);
+          rs.synth().push(quiet_chunk.data(), std::min(chunk, quiet_chunk.size()));
+        }
+      }
+      FrameInfo info;
+      ImageView view{rgb.data, W, H, size_t(rgb.step), 3, false};
+      const ResyncResult r = rs.process(view, &info);
+      process_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (r.face) ++faces;
+      if (mp4) mp4->push(rgb.data);
+      track.times.push_back(double(n) * fps_d / fps_n);
+      Eigen::VectorXd s;
+      if (r.face) {
+        s.resize(136);
+        for (int k = 0; k < 136; ++k) s(k) = info.landmarks[size_t(k)];
+      }
+      track.shapes.push_back(s);
+      if (stats) {
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        const FitResult fo = out_tracker->track(rgb.data, W, H, size_t(rgb.step));
+        open_out.push_back(fo.status == FitStatus::Ok ? lipsync::openness(fo.shape.data()) : nan);
+        open_placed.push_back(r.face ? double(r.openness) : nan);
+        if (r.face && fo.status == FitStatus::Ok) {
+          // The mouth corners (48, 54) found on the output against those found on the input.
+          const std::vector<float> &ti = rs.tracked();
+          const double eye = std::hypot(ti[72] - ti[90], ti[73] - ti[91]);
+          double e = 0;
+          for (int p : {48, 54}) e = std::max(e, std::hypot(fo.shape(2 * p) - ti[2 * size_t(p)], fo.shape(2 * p + 1) - ti[2 * size_t(p) + 1]));
+          corner_err.push_back(e / eye);
+        }
+        if (r.face) {
+          FrameStats fs = frame_stats(before, rgb, info.landmarks, mouth_points);
+          if (fs.inside > 0) {
+            const double mse = fs.se / (3.0 * fs.inside);
+            psnr_frames.push_back(mse > 0 ? 10 * std::log10(255.0 * 255.0 / mse) : 99.0);
+          }
+          changed_outside += fs.changed_outside;
+          if (fs.grad_in > 0) seam_ratio.push_back(fs.grad_out / fs.grad_in);
+        }
+        if (truth_tracker) {
+          cv::Mat tb, tr;
+          double ot = nan;
+          if (truth_cap->read(tb)) {
+            cv::cvtColor(tb, tr, cv::COLOR_BGR2RGB);
+            const FitResult ft = truth_tracker->track(tr.data, tr.cols, tr.rows, size_t(tr.step));
+            if (ft.status == FitStatus::Ok) ot = lipsync::openness(ft.shape.data());
+          }
+          open_truth.push_back(ot);
+        }
+      }
+      if (frames > 0) bar("re-syncing", double(n) / double(frames));
+    }
+    if (n == 0) throw Error(video + ": the video has no frames");
+    bar("re-syncing", 1.0);
+    if (frames != n && mp4) {
+      // The container's count was wrong: the muxed speech was cut or padded to
+      // it. Rare; say so rather than hide it.
+      if (!quiet) std::printf("note: %s has %ld frames, its header said %ld\n", video.c_str(), n, frames);
+    }
+    if (mp4) mp4->finish();
+    if (args.has("--landmarks")) write_landmarks_csv(args.get("--landmarks"), track);
+    if (!quiet) {
+      std::printf("%ld frames (%dx%d, %d/%d fps): the mouth re-synced in %ld, %ld without a face passed through\n", n,
+                  W, H, fps_n, fps_d, faces, n - faces);
+      std::printf("speech: %.2f s for %.2f s of video%s\n", double(audio.size()) / kRate, double(n) * fps_d / fps_n,
+                  double(audio.size()) / kRate > double(n) * fps_d / fps_n + 0.05 ? " (cut at the video's end)" : "");
+    }
+    if (rs.misfit())
+      std::fprintf(stderr,
+                   "warning: the model does not fit this face (median fit error %.3f of the eye distance, above "
+                   "%.2f): it is probably a model of someone else. Train one on this person's footage "
+                   "(speechface-train), or leave out --model to train on this video.\n",
+                   rs.median_fit_error(), Resyncer::kMisfit);
+    if (stats) {
+      auto mean = [](const std::vector<double> &v) {
+        double s = 0;
+        int c = 0;
+        for (double x : v) if (!std::isnan(x)) { s += x; ++c; }
+        return c ? s / c : std::numeric_limits<double>::quiet_NaN();
+      };
+      std::printf("stats:\n");
+      std::printf("  speed                       %.1f frames/s (tracking and re-sync, one thread; decode/encode not counted)\n",
+                  double(n) / process_s);
+      std::printf("  latency                     %.1f ms (the synthesiser's; the tracker adds none)\n",
+                  rs.synth().latency_seconds() * 1000);
+      std::printf("  fit error                   %.4f (median, of the eye distance)\n", rs.median_fit_error());
+      std::printf("  PSNR over the mouth vs IN   %.2f dB (median over frames; mean %.2f)\n", median(psnr_frames),
+                  mean(psnr_frames));
+      std::printf("  pixels changed outside      %ld (over %ld frames)\n", changed_outside, n);
+      std::printf("  seam gradient ratio         %.3f (median; output over input on the patch border)\n",
+                  median(seam_ratio));
+      std::vector<double> ce = corner_err;
+      std::sort(ce.begin(), ce.end());
+      std::printf("  mouth corners vs IN's       median %.4f, 95th percentile %.4f of the eye distance (found on output and input)\n",
+                  median(corner_err), ce.empty() ? 0.0 : ce[size_t(0.95 * double(ce.size() - 1))]);
+      std::printf("  found on output vs placed   r %.3f (does the picture show the mouth the model meant?)\n",
+                  lipsync::pearson(open_placed, open_out));
+      if (!open_truth.empty()) {
+        const double r0 = lipsync::pearson(open_truth, open_out);
+        const double hp = lipsync::pearson(lipsync::highpass(open_truth), lipsync::highpass(open_out));
+        const lipsync::Lag lag = lipsync::best_lag(open_truth, open_out);
+        std::printf("  openness vs --truth         r0 %.3f, r0_hp %.3f, best lag %+d (r %.3f); found on the output\n", r0,
+                    hp, lag.lag, lag.r);
+        std::printf("                              r0 %.3f, r0_hp %.3f: the re-synced mouth's own landmarks\n",
+                    lipsync::pearson(open_truth, open_placed),
+                    lipsync::pearson(lipsync::highpass(open_truth), lipsync::highpass(open_placed)));
+        std::printf("  openness s.d. over truth's  %.3f (found on the output)\n",
+                    lipsync::stddev(open_out) / lipsync::stddev(open_truth));
+      }
+    }
+  } catch (const std::exception &e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
