@@ -124,6 +124,10 @@ struct _GstSpeechface {
   gboolean intensity_match;
   gdouble gate_db, noise_margin_db;
   gint smoothing_applied;
+  /* The synthesiser's latency, published under the object lock whenever the
+   * streaming thread makes or changes the synthesiser: the latency property
+   * and query read it from any thread, never the synthesiser itself. */
+  GstClockTime latency;
   State *state;
 };
 
@@ -165,6 +169,17 @@ static GstFlowReturn gst_speechface_chain(GstPad *pad, GstObject *parent, GstBuf
 static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEvent *event);
 static gboolean gst_speechface_src_event(GstPad *pad, GstObject *parent, GstEvent *event);
 static gboolean gst_speechface_src_query(GstPad *pad, GstObject *parent, GstQuery *query);
+
+/* Streaming thread: after the synthesiser was made or its smoothing changed. */
+static void publish_latency(GstSpeechface *self) {
+  const State *st = self->state;
+  const GstClockTime l = st && st->syn ? gst_util_uint64_scale(guint64(st->syn->latency_samples()), GST_SECOND,
+                                                               guint64(GST_AUDIO_INFO_RATE(&st->ainfo)))
+                                       : 0;
+  GST_OBJECT_LOCK(self);
+  self->latency = l;
+  GST_OBJECT_UNLOCK(self);
+}
 
 static void reset_stream(GstSpeechface *self) {
   State *st = self->state;
@@ -211,6 +226,9 @@ static GstStateChangeReturn gst_speechface_change_state(GstElement *element, Gst
   GstStateChangeReturn ret = GST_ELEMENT_CLASS(gst_speechface_parent_class)->change_state(element, transition);
   if (ret == GST_STATE_CHANGE_FAILURE) return ret;
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY && self->state) {
+    GST_OBJECT_LOCK(self);
+    self->latency = 0;
+    GST_OBJECT_UNLOCK(self);
     self->state->syn.reset();
     if (self->state->pool) {
       gst_buffer_pool_set_active(self->state->pool, FALSE);
@@ -263,14 +281,7 @@ static void gst_speechface_get_property(GObject *object, guint id, GValue *value
       g_value_set_string(value, self->state && self->state->model
                                     ? to_string(self->state->model->speech.features.norm) : nullptr);
       break;
-    case PROP_LATENCY: {
-      guint64 lat = 0;
-      if (self->state && self->state->syn)
-        lat = guint64(gst_util_uint64_scale(guint64(self->state->syn->latency_samples()), GST_SECOND,
-                                            guint64(GST_AUDIO_INFO_RATE(&self->state->ainfo))));
-      g_value_set_uint64(value, lat);
-      break;
-    }
+    case PROP_LATENCY: g_value_set_uint64(value, self->latency); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -393,6 +404,7 @@ static void gst_speechface_init(GstSpeechface *self) {
   self->gate_db = DEFAULT_GATE_DB;
   self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
   self->smoothing_applied = -1;
+  self->latency = 0;
   self->state = nullptr;
 }
 
@@ -503,6 +515,7 @@ static gboolean negotiate_output(GstSpeechface *self) {
   }
   st->vinfo = vi;
   st->rgb.assign(f == GST_VIDEO_FORMAT_I420 ? size_t(o.width) * o.height * 3 : 0, 0);
+  publish_latency(self);
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT ", latency %.1f ms", peer, 1e3 * st->syn->latency_seconds());
   gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(peer));
   ok = ok && setup_pool(self, peer);
@@ -586,6 +599,7 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
   if (want_smoothing != self->smoothing_applied) {
     syn.set_smoothing(want_smoothing);
     self->smoothing_applied = want_smoothing;
+    publish_latency(self);
     // A wider window is more latency: let the pipeline re-query it.
     gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
   }
@@ -810,10 +824,9 @@ static gboolean gst_speechface_src_query(GstPad *pad, GstObject *parent, GstQuer
     gboolean live;
     GstClockTime min, max;
     gst_query_parse_latency(query, &live, &min, &max);
-    GstClockTime ours = 0;
-    if (self->state && self->state->syn)
-      ours = gst_util_uint64_scale(guint64(self->state->syn->latency_samples()), GST_SECOND,
-                                   guint64(GST_AUDIO_INFO_RATE(&self->state->ainfo)));
+    GST_OBJECT_LOCK(self);
+    const GstClockTime ours = self->latency;
+    GST_OBJECT_UNLOCK(self);
     min += ours;
     if (GST_CLOCK_TIME_IS_VALID(max)) max += ours;
     gst_query_set_latency(query, live, min, max);
