@@ -97,6 +97,7 @@ struct _GstSpeechfaceResync {
   GstClockTime latency;
   /* streaming thread */
   std::shared_ptr<const Model> loaded;
+  std::shared_ptr<const void> predictor;  // the tracker's landmark model, loaded in start()
   GstVideoInfo vinfo;
   gboolean have_vinfo;
   gint rate;
@@ -180,6 +181,14 @@ static gboolean gst_speechface_resync_start(GstAggregator *agg) {
                       ("%s", e.what()));
     return FALSE;
   }
+  try {
+    // The tracker's landmark model now, not on the first frame (1-2 s).
+    self->predictor = FaceTracker::preload();
+  } catch (const std::exception &e) {
+    GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load the face tracker's landmark model."),
+                      ("%s", e.what()));
+    return FALSE;
+  }
   self->have_vinfo = FALSE;
   self->rate = 0;
   return TRUE;
@@ -189,6 +198,7 @@ static gboolean gst_speechface_resync_stop(GstAggregator *agg) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
   drop_stream(self);
   self->loaded.reset();
+  self->predictor.reset();
   return TRUE;
 }
 
@@ -423,6 +433,7 @@ static void gst_speechface_resync_finalize(GObject *object) {
   g_free(self->model);
   drop_stream(self);
   self->loaded.~shared_ptr();
+  self->predictor.~shared_ptr();
   delete self->silence;
   G_OBJECT_CLASS(gst_speechface_resync_parent_class)->finalize(object);
 }
@@ -517,6 +528,7 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   self->resynced = self->passed = 0;
   self->latency = 0;
   new (&self->loaded) std::shared_ptr<const Model>();
+  new (&self->predictor) std::shared_ptr<const void>();
   self->have_vinfo = FALSE;
   self->rate = 0;
   self->stream = nullptr;

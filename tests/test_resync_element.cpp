@@ -221,6 +221,16 @@ TEST(a_bad_model_posts_an_error_naming_the_file) {
   CHECK(e.find("/nonexistent/m.sfm") != std::string::npos);
 }
 
+TEST(a_missing_landmark_model_posts_an_error_naming_it) {
+  setenv("SPEECHFACE_SHAPE_PREDICTOR", "/nonexistent/predictor.dat", 1);
+  const std::string e = error_of(
+      "videotestsrc num-buffers=3 ! video/x-raw,format=RGB,width=64,height=64 ! speechfaceresync name=r model=" +
+      g_model + " ! fakesink audiotestsrc num-buffers=3 ! audio/x-raw,format=F32LE,channels=1 ! r.audio");
+  unsetenv("SPEECHFACE_SHAPE_PREDICTOR");
+  std::printf("    %s\n", e.c_str());
+  CHECK(e.find("landmark model") != std::string::npos && e.find("/nonexistent/predictor.dat") != std::string::npos);
+}
+
 TEST(state_cycles) {
   const std::string desc = "videotestsrc num-buffers=8 ! video/x-raw,format=RGB,width=96,height=64,framerate=25/1 ! "
                            "speechfaceresync name=r model=" + g_model + " ! fakesink audiotestsrc num-buffers=6 "

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <map>
+#include <mutex>
 #include <sstream>
 
 #include <dlib/image_processing.h>
@@ -57,6 +59,27 @@ std::string predictor_path(const TrackerOptions &o) {
   return "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
 }
 
+// The shape predictor (about 100 MB, 1-2 s to read) is immutable once loaded:
+// trackers share one per file while any holds it.
+std::shared_ptr<const dlib::shape_predictor> shared_predictor(const std::string &path) {
+  static std::mutex mutex;
+  static std::map<std::string, std::weak_ptr<const dlib::shape_predictor>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (auto p = cache[path].lock()) return p;
+  auto p = std::make_shared<dlib::shape_predictor>();
+  try {
+    dlib::deserialize(path) >> *p;
+  } catch (const std::exception &e) {
+    throw Error(path + ": cannot load the 68-point landmark model (" + std::string(e.what()).substr(0, 200) +
+                "); install Debian's libdlib-data or set SPEECHFACE_SHAPE_PREDICTOR");
+  }
+  if (p->num_parts() != 68)
+    throw Error(path + ": the shape predictor has " + std::to_string(p->num_parts()) +
+                " points, not the 68 of the iBUG layout");
+  cache[path] = p;
+  return p;
+}
+
 double dist(const Eigen::VectorXd &s, int a, int b) {
   return std::hypot(s(2 * a) - s(2 * b), s(2 * a + 1) - s(2 * b + 1));
 }
@@ -81,7 +104,7 @@ FitStatus plausible(const Eigen::VectorXd &s, double min_eye) {
 struct FaceTracker::Impl {
   TrackerOptions opt;
   dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
-  dlib::shape_predictor predictor;
+  std::shared_ptr<const dlib::shape_predictor> predictor;
   dlib::array2d<unsigned char> full, small;
   cv::Mat grey, small_mat;
   Eigen::VectorXd prev;  // the last fitted shape (accepted or the reference after a jump)
@@ -101,7 +124,7 @@ struct FaceTracker::Impl {
   }
 
   Eigen::VectorXd fit(const dlib::rectangle &r) {
-    const dlib::full_object_detection d = predictor(full, r);
+    const dlib::full_object_detection d = (*predictor)(full, r);
     Eigen::VectorXd s(2 * kPoints);
     for (int i = 0; i < kPoints; ++i) {
       s(2 * i) = double(d.part(unsigned(i)).x());
@@ -175,16 +198,11 @@ struct FaceTracker::Impl {
 
 FaceTracker::FaceTracker(const TrackerOptions &opt) : impl_(std::make_unique<Impl>()) {
   impl_->opt = opt;
-  const std::string path = predictor_path(opt);
-  try {
-    dlib::deserialize(path) >> impl_->predictor;
-  } catch (const std::exception &e) {
-    throw Error(path + ": cannot load the 68-point landmark model (" + std::string(e.what()).substr(0, 200) +
-                "); install Debian's libdlib-data or set SPEECHFACE_SHAPE_PREDICTOR");
-  }
-  if (impl_->predictor.num_parts() != kPoints)
-    throw Error(path + ": the shape predictor has " + std::to_string(impl_->predictor.num_parts()) +
-                " points, not the 68 of the iBUG layout");
+  impl_->predictor = shared_predictor(predictor_path(opt));
+}
+
+std::shared_ptr<const void> FaceTracker::preload(const TrackerOptions &opt) {
+  return shared_predictor(predictor_path(opt));
 }
 
 FaceTracker::~FaceTracker() = default;

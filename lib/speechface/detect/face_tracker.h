@@ -69,6 +69,9 @@ public:
   // One frame, RGB8 with the given row stride. Frames are taken to follow
   // each other; reset() before an unrelated frame.
   FitResult track(const uint8_t *rgb, int width, int height, size_t stride);
+  // Loads the shape predictor ahead of time (1-2 s): trackers made while the
+  // handle is held share it and start at once. Throws Error like the constructor.
+  static std::shared_ptr<const void> preload(const TrackerOptions &opt = {});
   void reset();
   const TrackerStats &stats() const { return stats_; }
 
