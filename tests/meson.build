@@ -12,6 +12,9 @@ if espeak_dep.found()
   # right, from a small seed model (docs/reliability.md has the long runs).
   fuzz_seed = custom_target('fuzz-seed-model', input : 'fuzz_seed.recipe', output : 'fuzz-seed.sfm',
     command : [make_model, '@INPUT@', '-o', '@OUTPUT@'])
+  # The text parsers (landmark CSV, .pts, recipes) under a token-aware mutator.
+  test('fuzz-text-smoke', executable('fuzz-text', 'fuzz_text.cpp', dependencies : [corpus_dep]),
+    args : ['3000'], suite : 'unit', timeout : 300)
   test('fuzz-model-smoke', executable('fuzz-model', 'fuzz_model.cpp', dependencies : [speechface_dep]),
     args : [fuzz_seed, '1000'], depends : [fuzz_seed], suite : 'unit', timeout : 300)
 endif

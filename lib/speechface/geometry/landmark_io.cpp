@@ -55,7 +55,8 @@ LandmarkTrack read_landmarks_csv(const std::string &path) {
     double frame, time;
     if (!parse_double(c[0], frame) || !parse_double(c[1], time) || !std::isfinite(time))
       throw Error(path + ": line " + std::to_string(lineno) + ": bad frame number or time");
-    if (int(frame) != int(t.shapes.size()))
+    // (frame is compared as a double: a huge one must not be converted to int)
+    if (!(frame == double(t.shapes.size())))
       throw Error(path + ": line " + std::to_string(lineno) + ": frame " + c[0] + " out of order (expected " +
                   std::to_string(t.shapes.size()) + ")");
     Eigen::VectorXd s(2 * t.n_points);
@@ -68,6 +69,8 @@ LandmarkTrack read_landmarks_csv(const std::string &path) {
         throw Error(path + ": line " + std::to_string(lineno) + ": bad coordinate '" + cell + "'");
       s(i) = v;
     }
+    if (!t.times.empty() && time < t.times.back())
+      throw Error(path + ": line " + std::to_string(lineno) + ": time " + c[1] + " s is before the previous frame's");
     t.times.push_back(time);
     t.shapes.push_back(face ? s : Eigen::VectorXd());
   }
