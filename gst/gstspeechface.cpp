@@ -29,6 +29,7 @@
 #include <gst/video/gstvideopool.h>
 
 #include "gstspeechfacemeta.h"
+#include "frame_meta.h"
 #include "model_cache.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
@@ -652,14 +653,7 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
     GST_BUFFER_OFFSET(out) = n;
     GST_BUFFER_OFFSET_END(out) = n + 1;
     if (n == 0) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_DISCONT);
-    if (GstSpeechfaceMeta *meta = gst_buffer_add_speechface_meta(out)) {
-      meta->frame = n;
-      meta->n_points = guint(std::min<size_t>(GST_SPEECHFACE_META_MAX_POINTS, st->info.landmarks.size() / 2));
-      std::copy_n(st->info.landmarks.begin(), 2 * meta->n_points, meta->landmarks);
-      meta->n_nodes = guint(std::min<size_t>(GST_SPEECHFACE_META_MAX_NODES, st->info.cluster.size()));
-      std::copy_n(st->info.cluster.begin(), meta->n_nodes, meta->cluster);
-      meta->openness = st->info.openness;
-    }
+    attach_frame_meta(out, n, st->info);
     ++st->pushed;
     fr = gst_pad_push(self->srcpad, out);
     if (fr != GST_FLOW_OK) return fr;

@@ -3,8 +3,9 @@ gstaudio_dep = dependency('gstreamer-audio-1.0', version : '>= 1.20')
 plugins_install_dir = get_option('libdir') / 'gstreamer-1.0'
 gstbase_dep = dependency('gstreamer-base-1.0', version : '>= 1.20')
 gstspeechface = shared_library('gstspeechface',
-  'plugin.cpp', 'gstspeechface.cpp', 'gstspeechfacemeta.cpp', 'model_cache.cpp',
-  dependencies : [speechface_dep, gst_dep, gstvideo_dep, gstaudio_dep],
+  'plugin.cpp', 'gstspeechface.cpp', 'gstspeechfacemeta.cpp', 'model_cache.cpp', 'gstspeechfacepair.cpp',
+  'channel.cpp', 'frame_meta.cpp',
+  dependencies : [speechface_dep, gst_dep, gstvideo_dep, gstaudio_dep, gstbase_dep],
   install : true,
   install_dir : plugins_install_dir)
 if dlib_dep.found()

@@ -2,8 +2,14 @@
 #include <gst/gst.h>
 
 #include "gstspeechface.h"
+#include "gstspeechfacepair.h"
 
-static gboolean plugin_init(GstPlugin *plugin) { return GST_ELEMENT_REGISTER(speechface, plugin); }
+static gboolean plugin_init(GstPlugin *plugin) {
+  gboolean ok = GST_ELEMENT_REGISTER(speechface, plugin);
+  ok = GST_ELEMENT_REGISTER(speechfacesink, plugin) && ok;
+  ok = GST_ELEMENT_REGISTER(speechfacesrc, plugin) && ok;
+  return ok;
+}
 
 #define PACKAGE "speechface"
 GST_PLUGIN_DEFINE(GST_VERSION_MAJOR, GST_VERSION_MINOR, speechface,

@@ -81,6 +81,11 @@ if gst_dep.found()
       dependencies : [corpus_dep, gst_dep, gstvideo_dep])
     test('pipelines', test_pipelines, env : element_env, depends : [gstspeechface, default_model],
       suite : 'element', timeout : 300, is_parallel : false)
+    gstapp_test_dep = dependency('gstreamer-app-1.0', version : '>= 1.20')
+    test('pair', executable('test-pair', 'test_pair.cpp', '../gst/gstspeechfacemeta.cpp',
+        dependencies : [corpus_dep, gst_dep, gstvideo_dep, gstapp_test_dep]),
+      env : element_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 300,
+      is_parallel : false)
     if dlib_dep.found()
       test('resync-element', executable('test-resync-element', 'test_resync_element.cpp',
           dependencies : [corpus_dep, gst_dep, gstcheck_dep]),

@@ -18,12 +18,12 @@ block() {  # the pipeline after <!-- pipeline: $1 -->, continuation lines joined
 }
 pass=0; fail=0
 check() { if "$@"; then pass=$((pass+1)); else fail=$((fail+1)); echo "FAIL: $*"; fi; }
-for name in offline live resync; do
+for name in offline live pair resync; do
   cmd=$(block "$name")
   if [ -z "$cmd" ]; then echo "README has no pipeline '$name'"; fail=$((fail+1)); continue; fi
   [ -n "${DISPLAY:-}${WAYLAND_DISPLAY:-}" ] || cmd=${cmd//autovideosink/fakesink}
   echo "+ $cmd"
-  if [ "$name" = live ]; then
+  if [ "$name" = live ] || [ "$name" = pair ]; then
     # Wait for the pipeline to be PLAYING (gst-launch says so) before the 4 s
     # start: on a loaded machine, or with a fresh registry of many plugins,
     # gst_init alone can take seconds, and a SIGINT before gst-launch has its

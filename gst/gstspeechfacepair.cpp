@@ -1,0 +1,548 @@
+/* speechface: speechfacesink and speechfacesrc (docs/element.md).
+ *
+ * The sink writes the speech into a named channel (gst/channel.h), stamped
+ * with absolute clock time (running time + base time). The source is a live
+ * GstPushSrc: frame n belongs to running time n / fps; it waits on the clock
+ * until the speech for that frame is due (its time plus the synthesis
+ * latency plus half the jitter buffer), reads that span from the channel
+ * (silence where there is none: the rest face, the mouth closed), renders,
+ * and reports latency = synthesis latency + buffer-time. So the video keeps
+ * its rate whatever the audio does: late audio is dropped, missing audio is
+ * silence, bursts within buffer-time are absorbed.
+ */
+#include "gstspeechfacepair.h"
+
+#include <gst/video/video.h>
+
+#include <algorithm>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "channel.h"
+#include "gstspeechfacemeta.h"
+#include "frame_meta.h"
+#include "model_cache.h"
+#include "speechface/error.h"
+#include "speechface/synth/synthesizer.h"
+
+GST_DEBUG_CATEGORY_STATIC(gst_speechface_pair_debug);
+#define GST_CAT_DEFAULT gst_speechface_pair_debug
+
+using namespace speechface;
+
+#define DEFAULT_CHANNEL "default"
+#define DEFAULT_BUFFER_TIME (40 * GST_MSECOND)
+#define DEFAULT_CAPACITY (2 * GST_SECOND)
+
+/* ---------------------------------------------------------------- sink */
+
+enum { SINK_PROP_0, SINK_PROP_CHANNEL, SINK_PROP_CAPACITY };
+
+static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
+    "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
+    GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) 16000, channels = (int) 1, "
+                    "layout = (string) interleaved"));
+
+struct _GstSpeechfaceSink {
+  GstBaseSink parent;
+  gchar *channel_name;
+  GstClockTime capacity;
+  std::shared_ptr<AudioChannel> *channel;
+  GstClockTime next;  // absolute time after the last sample written
+};
+
+G_DEFINE_TYPE_WITH_CODE(GstSpeechfaceSink, gst_speechface_sink, GST_TYPE_BASE_SINK,
+                        GST_DEBUG_CATEGORY_INIT(gst_speechface_pair_debug, "speechfacepair", 0,
+                                                "speechface sink/source pair"));
+GST_ELEMENT_REGISTER_DEFINE(speechfacesink, "speechfacesink", GST_RANK_NONE, GST_TYPE_SPEECHFACE_SINK);
+
+static gboolean sink_start(GstBaseSink *bs) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(bs);
+  GST_OBJECT_LOCK(self);
+  const std::string name = self->channel_name ? self->channel_name : DEFAULT_CHANNEL;
+  const GstClockTime cap = self->capacity;
+  GST_OBJECT_UNLOCK(self);
+  auto ch = audio_channel(name);
+  if (!ch->attach_writer()) {
+    GST_ELEMENT_ERROR(self, RESOURCE, BUSY, ("Channel \"%s\" already has a speechfacesink.", name.c_str()),
+                      ("one sink feeds one channel; give each sink its own channel name"));
+    return FALSE;
+  }
+  ch->set_capacity(cap);
+  *self->channel = ch;
+  self->next = GST_CLOCK_TIME_NONE;
+  return TRUE;
+}
+
+static gboolean sink_stop(GstBaseSink *bs) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(bs);
+  if (*self->channel) (*self->channel)->detach_writer();
+  self->channel->reset();
+  return TRUE;
+}
+
+static GstFlowReturn sink_render(GstBaseSink *bs, GstBuffer *buf) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(bs);
+  GstClockTime t = GST_CLOCK_TIME_NONE;
+  if (GST_BUFFER_PTS_IS_VALID(buf)) {
+    const GstClockTime rt = gst_segment_to_running_time(&bs->segment, GST_FORMAT_TIME, GST_BUFFER_PTS(buf));
+    if (GST_CLOCK_TIME_IS_VALID(rt)) t = rt + gst_element_get_base_time(GST_ELEMENT(self));
+  }
+  if (!GST_CLOCK_TIME_IS_VALID(t)) t = self->next;  // no timestamp: right after the last buffer
+  if (!GST_CLOCK_TIME_IS_VALID(t)) return GST_FLOW_OK;
+  GstMapInfo map;
+  if (!gst_buffer_map(buf, &map, GST_MAP_READ)) {
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an audio buffer."), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  const size_t n = map.size / sizeof(float);
+  // NaN and infinities never reach the channel (the synthesiser sanitises too).
+  const float *x = reinterpret_cast<const float *>(map.data);
+  (*self->channel)->write(t, x, n);
+  gst_buffer_unmap(buf, &map);
+  self->next = t + gst_util_uint64_scale(n, GST_SECOND, kChannelRate);
+  return GST_FLOW_OK;
+}
+
+static void sink_set_property(GObject *o, guint id, const GValue *v, GParamSpec *p) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(o);
+  GST_OBJECT_LOCK(self);
+  if (id == SINK_PROP_CHANNEL) { g_free(self->channel_name); self->channel_name = g_value_dup_string(v); }
+  else if (id == SINK_PROP_CAPACITY) self->capacity = g_value_get_uint64(v);
+  else G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p);
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void sink_get_property(GObject *o, guint id, GValue *v, GParamSpec *p) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(o);
+  GST_OBJECT_LOCK(self);
+  if (id == SINK_PROP_CHANNEL) g_value_set_string(v, self->channel_name);
+  else if (id == SINK_PROP_CAPACITY) g_value_set_uint64(v, self->capacity);
+  else G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p);
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void sink_finalize(GObject *o) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(o);
+  g_free(self->channel_name);
+  delete self->channel;
+  G_OBJECT_CLASS(gst_speechface_sink_parent_class)->finalize(o);
+}
+
+static void gst_speechface_sink_class_init(GstSpeechfaceSinkClass *klass) {
+  GObjectClass *gc = G_OBJECT_CLASS(klass);
+  GstElementClass *ec = GST_ELEMENT_CLASS(klass);
+  GstBaseSinkClass *bc = GST_BASE_SINK_CLASS(klass);
+  gc->set_property = sink_set_property;
+  gc->get_property = sink_get_property;
+  gc->finalize = sink_finalize;
+  const GParamFlags rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
+  g_object_class_install_property(
+      gc, SINK_PROP_CHANNEL,
+      g_param_spec_string("channel", "Channel", "Name of the channel the speech goes into (one sink per channel)",
+                          DEFAULT_CHANNEL, rw));
+  g_object_class_install_property(
+      gc, SINK_PROP_CAPACITY,
+      g_param_spec_uint64("capacity", "Capacity",
+                          "The most audio the channel keeps, ns: older speech is dropped first (memory stays bounded)",
+                          GST_SECOND / 10, 60 * GST_SECOND, DEFAULT_CAPACITY, rw));
+  gst_element_class_set_static_metadata(ec, "Speech-driven face: speech sink", "Sink/Audio",
+                                        "Sends speech to the speechfacesrc elements of its channel",
+                                        "speechface developers");
+  gst_element_class_add_static_pad_template(ec, &sink_template);
+  bc->start = GST_DEBUG_FUNCPTR(sink_start);
+  bc->stop = GST_DEBUG_FUNCPTR(sink_stop);
+  bc->render = GST_DEBUG_FUNCPTR(sink_render);
+}
+
+static void gst_speechface_sink_init(GstSpeechfaceSink *self) {
+  self->channel_name = g_strdup(DEFAULT_CHANNEL);
+  self->capacity = DEFAULT_CAPACITY;
+  self->channel = new std::shared_ptr<AudioChannel>();
+  self->next = GST_CLOCK_TIME_NONE;
+  gst_base_sink_set_sync(GST_BASE_SINK(self), TRUE);  // a file source is paced in real time
+}
+
+/* ---------------------------------------------------------------- source */
+
+enum {
+  SRC_PROP_0,
+  SRC_PROP_CHANNEL,
+  SRC_PROP_MODEL,
+  SRC_PROP_SMOOTHING,
+  SRC_PROP_REST_POSE,
+  SRC_PROP_GATE_DB,
+  SRC_PROP_NOISE_MARGIN_DB,
+  SRC_PROP_BLINK_SEED,
+  SRC_PROP_BUFFER_TIME,
+  SRC_PROP_IS_LIVE,
+  SRC_PROP_LATENCY,
+};
+
+#define SRC_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA }"
+static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
+    "src", GST_PAD_SRC, GST_PAD_ALWAYS,
+    GST_STATIC_CAPS("video/x-raw, format = (string) " SRC_FORMATS ", width = (int) [ 16, 8192 ], "
+                    "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ], "
+                    "pixel-aspect-ratio = (fraction) 1/1"));
+
+namespace {
+struct SrcState {
+  std::shared_ptr<const Model> model;
+  std::shared_ptr<AudioChannel> channel;
+  std::unique_ptr<Synthesizer> syn;
+  GstVideoInfo vinfo;
+  guint64 n = 0;             // next frame
+  guint64 pushed = 0;        // samples given to the synthesiser (sample 0 = running time 0)
+  std::vector<float> chunk;  // scratch
+  FrameInfo info;
+};
+}  // namespace
+
+struct _GstSpeechfaceSrc {
+  GstPushSrc parent;
+  /* settings (object lock) */
+  gchar *channel_name, *model;
+  gint smoothing;
+  gboolean rest_pose;
+  gdouble gate_db, noise_margin_db;
+  guint64 blink_seed;
+  GstClockTime buffer_time;
+  GstClockTime latency;  // published by the streaming thread
+  GstClockID wait;       // the clock wait in progress (unscheduled on unlock)
+  gboolean flushing;
+  SrcState *st;
+};
+
+G_DEFINE_TYPE(GstSpeechfaceSrc, gst_speechface_src, GST_TYPE_PUSH_SRC);
+GST_ELEMENT_REGISTER_DEFINE(speechfacesrc, "speechfacesrc", GST_RANK_NONE, GST_TYPE_SPEECHFACE_SRC);
+
+static gboolean src_start(GstBaseSrc *bs) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  GST_OBJECT_LOCK(self);
+  std::string path = self->model ? self->model : "";
+  const std::string name = self->channel_name ? self->channel_name : DEFAULT_CHANNEL;
+  self->flushing = FALSE;
+  GST_OBJECT_UNLOCK(self);
+  if (path.empty()) path = default_model_path();
+  auto *st = new SrcState;
+  try {
+    st->model = shared_model(path);
+  } catch (const std::exception &e) {
+    delete st;
+    GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load speechface model \"%s\".", path.c_str()),
+                      ("%s", e.what()));
+    return FALSE;
+  }
+  st->channel = audio_channel(name);
+  self->st = st;
+  return TRUE;
+}
+
+static gboolean src_stop(GstBaseSrc *bs) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  delete self->st;
+  self->st = nullptr;
+  GST_OBJECT_LOCK(self);
+  self->latency = 0;
+  GST_OBJECT_UNLOCK(self);
+  return TRUE;
+}
+
+static GstCaps *src_fixate(GstBaseSrc *bs, GstCaps *caps) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  caps = gst_caps_make_writable(caps);
+  GstStructure *s = gst_caps_get_structure(caps, 0);
+  const int w = self->st ? self->st->model->frame_width : 320, h = self->st ? self->st->model->frame_height : 320;
+  const int fn = self->st ? self->st->model->fps_n : 25, fd = self->st ? self->st->model->fps_d : 1;
+  gst_structure_fixate_field_nearest_int(s, "width", w);
+  gst_structure_fixate_field_nearest_int(s, "height", h);
+  gst_structure_fixate_field_nearest_fraction(s, "framerate", fn, fd);
+  gst_structure_fixate_field_string(s, "format", "RGB");
+  return GST_BASE_SRC_CLASS(gst_speechface_src_parent_class)->fixate(bs, caps);
+}
+
+static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  SrcState *st = self->st;
+  if (!st) return FALSE;
+  GstVideoInfo vi;
+  if (!gst_video_info_from_caps(&vi, caps) || GST_VIDEO_INFO_FPS_N(&vi) <= 0) return FALSE;
+  SynthOptions o;
+  o.mapping = Mapping::LeastSquares;
+  o.selection = Selection::Soft;
+  GST_OBJECT_LOCK(self);
+  o.smoothing = self->smoothing;
+  o.rest_pose = self->rest_pose;
+  o.gate_db = self->gate_db;
+  o.noise_margin_db = self->noise_margin_db;
+  o.blink_seed = self->blink_seed;
+  const GstClockTime buffer_time = self->buffer_time;
+  GST_OBJECT_UNLOCK(self);
+  o.width = GST_VIDEO_INFO_WIDTH(&vi);
+  o.height = GST_VIDEO_INFO_HEIGHT(&vi);
+  const GstVideoFormat f = GST_VIDEO_INFO_FORMAT(&vi);
+  o.channels = (f == GST_VIDEO_FORMAT_RGB || f == GST_VIDEO_FORMAT_BGR) ? 3 : 4;
+  o.bgr = f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_BGRx || f == GST_VIDEO_FORMAT_BGRA;
+  try {
+    st->syn = std::make_unique<Synthesizer>(st->model, o, kChannelRate, GST_VIDEO_INFO_FPS_N(&vi),
+                                            GST_VIDEO_INFO_FPS_D(&vi));
+  } catch (const std::exception &e) {
+    GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Cannot synthesise for these caps."), ("%s", e.what()));
+    return FALSE;
+  }
+  st->vinfo = vi;
+  st->n = st->pushed = 0;
+  gst_base_src_set_blocksize(bs, guint(GST_VIDEO_INFO_SIZE(&vi)));
+  const GstClockTime l = GstClockTime(st->syn->latency_seconds() * GST_SECOND) + buffer_time;
+  GST_OBJECT_LOCK(self);
+  self->latency = l;
+  GST_OBJECT_UNLOCK(self);
+  gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+  return TRUE;
+}
+
+static gboolean src_query(GstBaseSrc *bs, GstQuery *q) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  if (GST_QUERY_TYPE(q) == GST_QUERY_LATENCY) {
+    GST_OBJECT_LOCK(self);
+    const GstClockTime l = self->latency;
+    GST_OBJECT_UNLOCK(self);
+    // Frames are made on demand: downstream may buffer as much as it likes.
+    gst_query_set_latency(q, gst_base_src_is_live(bs), l, GST_CLOCK_TIME_NONE);
+    return TRUE;
+  }
+  return GST_BASE_SRC_CLASS(gst_speechface_src_parent_class)->query(bs, q);
+}
+
+static gboolean src_unlock(GstBaseSrc *bs) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  GST_OBJECT_LOCK(self);
+  self->flushing = TRUE;
+  if (self->wait) gst_clock_id_unschedule(self->wait);
+  GST_OBJECT_UNLOCK(self);
+  return TRUE;
+}
+
+static gboolean src_unlock_stop(GstBaseSrc *bs) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  GST_OBJECT_LOCK(self);
+  self->flushing = FALSE;
+  GST_OBJECT_UNLOCK(self);
+  return TRUE;
+}
+
+/* Live: waits on the clock until absolute time t. FALSE when unlocked (flushing). */
+static gboolean wait_until(GstSpeechfaceSrc *self, GstClockTime t) {
+  GstClock *clock = gst_element_get_clock(GST_ELEMENT(self));
+  if (!clock) return TRUE;
+  GST_OBJECT_LOCK(self);
+  if (self->flushing) {
+    GST_OBJECT_UNLOCK(self);
+    gst_object_unref(clock);
+    return FALSE;
+  }
+  self->wait = gst_clock_new_single_shot_id(clock, t);
+  GST_OBJECT_UNLOCK(self);
+  const GstClockReturn r = gst_clock_id_wait(self->wait, nullptr);
+  GST_OBJECT_LOCK(self);
+  gst_clock_id_unref(self->wait);
+  self->wait = nullptr;
+  GST_OBJECT_UNLOCK(self);
+  gst_object_unref(clock);
+  return r != GST_CLOCK_UNSCHEDULED;
+}
+
+static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(ps);
+  GstBaseSrc *bs = GST_BASE_SRC(ps);
+  SrcState *st = self->st;
+  if (!st || !st->syn) return GST_FLOW_NOT_NEGOTIATED;
+  Synthesizer &syn = *st->syn;
+  const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
+  const GstClockTime pts = gst_util_uint64_scale(st->n, GST_SECOND * guint64(fd), guint64(fn));
+  const GstClockTime next = gst_util_uint64_scale(st->n + 1, GST_SECOND * guint64(fd), guint64(fn));
+  const GstClockTime base = gst_element_get_base_time(GST_ELEMENT(self));
+  GST_OBJECT_LOCK(self);
+  const GstClockTime buffer_time = self->buffer_time;
+  GST_OBJECT_UNLOCK(self);
+  const guint64 lat_samples = guint64(syn.latency_samples());
+  if (gst_base_src_is_live(bs)) {
+    // The speech for this frame is due at pts + synthesis latency; half the
+    // jitter buffer is waited for stragglers, the other half is for rendering.
+    const GstClockTime due = base + pts + gst_util_uint64_scale(lat_samples, GST_SECOND, kChannelRate) + buffer_time / 2;
+    if (!wait_until(self, due)) return GST_FLOW_FLUSHING;
+  }
+  // Speech up to what frame n needs, from the channel (silence where there is none).
+  const guint64 need = gst_util_uint64_scale_ceil(st->n, guint64(kChannelRate) * guint64(fd), guint64(fn)) +
+                       lat_samples + 1;
+  while (syn.frames_ready() <= 0) {
+    const size_t k = size_t(std::max<guint64>(1, std::min<guint64>(need > st->pushed ? need - st->pushed : 1, 4096)));
+    if (st->chunk.size() < k) st->chunk.resize(k);
+    const GstClockTime t = base + gst_util_uint64_scale(st->pushed, GST_SECOND, kChannelRate);
+    st->channel->read(t, st->chunk.data(), k);
+    syn.push(st->chunk.data(), k);
+    st->pushed += k;
+  }
+  GstVideoFrame vf;
+  if (!gst_video_frame_map(&vf, &st->vinfo, buf, GST_MAP_WRITE)) {
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an output buffer."), (nullptr));
+    return GST_FLOW_ERROR;
+  }
+  try {
+    const SynthOptions &o = syn.options();
+    ImageView v{static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(&vf, 0)), syn.width(), syn.height(),
+                size_t(GST_VIDEO_FRAME_PLANE_STRIDE(&vf, 0)), o.channels, o.bgr};
+    syn.render(v, &st->info);
+  } catch (const std::exception &e) {
+    gst_video_frame_unmap(&vf);
+    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Synthesis failed."), ("%s", e.what()));
+    return GST_FLOW_ERROR;
+  }
+  gst_video_frame_unmap(&vf);
+  GST_BUFFER_PTS(buf) = pts;
+  GST_BUFFER_DTS(buf) = GST_CLOCK_TIME_NONE;
+  GST_BUFFER_DURATION(buf) = next - pts;
+  GST_BUFFER_OFFSET(buf) = st->n;
+  GST_BUFFER_OFFSET_END(buf) = st->n + 1;
+  attach_frame_meta(buf, st->n, st->info);
+  ++st->n;
+  return GST_FLOW_OK;
+}
+
+static void src_set_property(GObject *o, guint id, const GValue *v, GParamSpec *p) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(o);
+  if (id == SRC_PROP_IS_LIVE) {
+    gst_base_src_set_live(GST_BASE_SRC(self), g_value_get_boolean(v));
+    return;
+  }
+  GST_OBJECT_LOCK(self);
+  switch (id) {
+    case SRC_PROP_CHANNEL: g_free(self->channel_name); self->channel_name = g_value_dup_string(v); break;
+    case SRC_PROP_MODEL: g_free(self->model); self->model = g_value_dup_string(v); break;
+    case SRC_PROP_SMOOTHING: self->smoothing = g_value_get_int(v); break;
+    case SRC_PROP_REST_POSE: self->rest_pose = g_value_get_boolean(v); break;
+    case SRC_PROP_GATE_DB: self->gate_db = g_value_get_double(v); break;
+    case SRC_PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(v); break;
+    case SRC_PROP_BLINK_SEED: self->blink_seed = g_value_get_uint64(v); break;
+    case SRC_PROP_BUFFER_TIME: self->buffer_time = g_value_get_uint64(v); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void src_get_property(GObject *o, guint id, GValue *v, GParamSpec *p) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(o);
+  if (id == SRC_PROP_IS_LIVE) {
+    g_value_set_boolean(v, gst_base_src_is_live(GST_BASE_SRC(self)));
+    return;
+  }
+  GST_OBJECT_LOCK(self);
+  switch (id) {
+    case SRC_PROP_CHANNEL: g_value_set_string(v, self->channel_name); break;
+    case SRC_PROP_MODEL: g_value_set_string(v, self->model); break;
+    case SRC_PROP_SMOOTHING: g_value_set_int(v, self->smoothing); break;
+    case SRC_PROP_REST_POSE: g_value_set_boolean(v, self->rest_pose); break;
+    case SRC_PROP_GATE_DB: g_value_set_double(v, self->gate_db); break;
+    case SRC_PROP_NOISE_MARGIN_DB: g_value_set_double(v, self->noise_margin_db); break;
+    case SRC_PROP_BLINK_SEED: g_value_set_uint64(v, self->blink_seed); break;
+    case SRC_PROP_BUFFER_TIME: g_value_set_uint64(v, self->buffer_time); break;
+    case SRC_PROP_LATENCY: g_value_set_uint64(v, self->latency); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p); break;
+  }
+  GST_OBJECT_UNLOCK(self);
+}
+
+static void src_finalize(GObject *o) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(o);
+  g_free(self->channel_name);
+  g_free(self->model);
+  delete self->st;
+  G_OBJECT_CLASS(gst_speechface_src_parent_class)->finalize(o);
+}
+
+static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
+  GObjectClass *gc = G_OBJECT_CLASS(klass);
+  GstElementClass *ec = GST_ELEMENT_CLASS(klass);
+  GstBaseSrcClass *bc = GST_BASE_SRC_CLASS(klass);
+  GstPushSrcClass *pc = GST_PUSH_SRC_CLASS(klass);
+  gc->set_property = src_set_property;
+  gc->get_property = src_get_property;
+  gc->finalize = src_finalize;
+  const GParamFlags rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
+  g_object_class_install_property(
+      gc, SRC_PROP_CHANNEL,
+      g_param_spec_string("channel", "Channel",
+                          "Name of the channel the speech comes from (several sources may read one channel)",
+                          DEFAULT_CHANNEL, rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_MODEL,
+      g_param_spec_string("model", "Model",
+                          "Path of the speaker model (*.sfm); unset = $SPEECHFACE_MODEL or the installed default model",
+                          nullptr, rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_SMOOTHING,
+      g_param_spec_int("smoothing", "Smoothing", "Local averaging window in frames (odd; 1 = off, 0 = the model's)", 0,
+                       25, 0, rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_REST_POSE,
+      g_param_spec_boolean("rest-pose", "Rest pose", "Silent frames show the model's rest pose, lips together", TRUE,
+                           rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_GATE_DB,
+      g_param_spec_double("gate-db", "Silence gate", "As on speechface; -1 = the model's setting", -1.0, 120.0, -1.0,
+                          rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_NOISE_MARGIN_DB,
+      g_param_spec_double("noise-margin-db", "Noise margin", "As on speechface; -1 = the model's setting", -1.0, 60.0,
+                          -1.0, rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_BLINK_SEED,
+      g_param_spec_uint64("blink-seed", "Blink seed", "Seed of the blink times", 0, G_MAXUINT64, 1, rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_BUFFER_TIME,
+      g_param_spec_uint64("buffer-time", "Buffer time",
+                          "Jitter buffer, ns: speech up to half of it late is still used, the other half is "
+                          "rendering time; part of the reported latency",
+                          0, 2 * GST_SECOND, DEFAULT_BUFFER_TIME, rw));
+  g_object_class_install_property(
+      gc, SRC_PROP_IS_LIVE,
+      g_param_spec_boolean("is-live", "Is live",
+                           "Produce frames on the clock at the frame rate (false: as fast as downstream takes them)",
+                           TRUE, GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gc, SRC_PROP_LATENCY,
+      g_param_spec_uint64("latency", "Latency", "Speech-to-picture latency reported, ns (known once caps are set)", 0,
+                          G_MAXUINT64, 0, GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
+  gst_element_class_set_static_metadata(ec, "Speech-driven face: video source", "Source/Video",
+                                        "Live video of a trained speaker's face, driven by the speech of its "
+                                        "channel; keeps its frame rate when the speech stops",
+                                        "speechface developers");
+  gst_element_class_add_static_pad_template(ec, &src_template);
+  bc->start = GST_DEBUG_FUNCPTR(src_start);
+  bc->stop = GST_DEBUG_FUNCPTR(src_stop);
+  bc->fixate = GST_DEBUG_FUNCPTR(src_fixate);
+  bc->set_caps = GST_DEBUG_FUNCPTR(src_set_caps);
+  bc->query = GST_DEBUG_FUNCPTR(src_query);
+  bc->unlock = GST_DEBUG_FUNCPTR(src_unlock);
+  bc->unlock_stop = GST_DEBUG_FUNCPTR(src_unlock_stop);
+  pc->fill = GST_DEBUG_FUNCPTR(src_fill);
+}
+
+static void gst_speechface_src_init(GstSpeechfaceSrc *self) {
+  self->channel_name = g_strdup(DEFAULT_CHANNEL);
+  self->model = nullptr;
+  self->smoothing = 0;
+  self->rest_pose = TRUE;
+  self->gate_db = -1.0;
+  self->noise_margin_db = -1.0;
+  self->blink_seed = 1;
+  self->buffer_time = DEFAULT_BUFFER_TIME;
+  self->latency = 0;
+  self->wait = nullptr;
+  self->flushing = FALSE;
+  self->st = nullptr;
+  gst_base_src_set_live(GST_BASE_SRC(self), TRUE);
+  gst_base_src_set_format(GST_BASE_SRC(self), GST_FORMAT_TIME);
+}

@@ -1,0 +1,265 @@
+// speechfacesink + speechfacesrc: the source keeps its frame rate on the
+// clock whatever the audio does; the mouth follows the speech and closes when
+// it stops; channels are separate; latency is reported; errors are clear.
+#include <gst/app/gstappsink.h>
+#include <gst/app/gstappsrc.h>
+#include <gst/gst.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../gst/gstspeechfacemeta.h"
+#include "check.h"
+#include "speechface/corpus/corpus.h"
+
+using namespace speechface;
+
+static std::string g_model;
+
+namespace {
+
+const std::vector<float> &speech16k() {
+  static const std::vector<float> a = [] {
+    corpus::CorpusOptions o;
+    o.sentences = {corpus::heldout_sentences()[0]};
+    const corpus::Corpus c = corpus::make_corpus(o);
+    // Resample to the channel's 16 kHz by linear interpolation (the element
+    // takes 16 kHz; audioresample would do this in a pipeline).
+    std::vector<float> out(size_t(double(c.audio.size()) * 16000 / c.sample_rate));
+    for (size_t i = 0; i < out.size(); ++i) {
+      const double x = double(i) * c.sample_rate / 16000;
+      const size_t k = std::min(size_t(x), c.audio.size() - 2);
+      const double f = x - double(k);
+      out[i] = float((1 - f) * c.audio[k] + f * c.audio[k + 1]);
+    }
+    return out;
+  }();
+  return a;
+}
+
+struct Frames {
+  std::vector<GstClockTime> pts;
+  std::vector<float> openness;
+  double seconds = 0;  // wall time from PLAYING to the last frame
+};
+
+GstElement *launch(const std::string &desc) {
+  GError *err = nullptr;
+  GstElement *p = gst_parse_launch(desc.c_str(), &err);
+  if (!p) {
+    std::printf("    cannot build '%s': %s\n", desc.c_str(), err ? err->message : "?");
+    g_clear_error(&err);
+  }
+  return p;
+}
+
+// Pulls `n` frames from the appsink named "out".
+Frames pull(GstElement *pipe, int n) {
+  Frames f;
+  GstElement *sink = gst_bin_get_by_name(GST_BIN(pipe), "out");
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < n; ++k) {
+    GstSample *s = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 10 * GST_SECOND);
+    if (!s) break;
+    GstBuffer *b = gst_sample_get_buffer(s);
+    f.pts.push_back(GST_BUFFER_PTS(b));
+    const GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+    f.openness.push_back(m ? m->openness : -1.0f);
+    gst_sample_unref(s);
+  }
+  f.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  gst_object_unref(sink);
+  return f;
+}
+
+bool exact_times(const Frames &f, size_t n) {
+  if (f.pts.size() != n) return false;
+  for (size_t k = 0; k < n; ++k)
+    if (f.pts[k] != k * GST_SECOND / 25) return false;
+  return true;
+}
+
+// Pushes speech16k() into an appsrc in real time (0.1 s buffers, stamped on
+// arrival) for `seconds`, then stops: no EOS, the speech just ends.
+void feed(GstElement *appsrc, double seconds) {
+  const std::vector<float> &a = speech16k();
+  const size_t chunk = 1600;
+  const size_t total = std::min(a.size(), size_t(seconds * 16000));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i + chunk <= total; i += chunk) {
+    std::this_thread::sleep_until(t0 + std::chrono::microseconds(i * 1000000 / 16000));
+    GstBuffer *b = gst_buffer_new_allocate(nullptr, chunk * sizeof(float), nullptr);
+    gst_buffer_fill(b, 0, a.data() + i, chunk * sizeof(float));
+    if (gst_app_src_push_buffer(GST_APP_SRC(appsrc), b) != GST_FLOW_OK) break;
+  }
+}
+
+const char *kAudioCaps = "audio/x-raw,format=F32LE,rate=16000,channels=1,layout=interleaved";
+
+}  // namespace
+
+TEST(frames_come_at_the_frame_rate_with_exact_timestamps) {
+  GstElement *p = launch("audiotestsrc is-live=true num-buffers=40 samplesperbuffer=1600 ! " + std::string(kAudioCaps) +
+                         " ! speechfacesink channel=rate speechfacesrc channel=rate num-buffers=50 model=" + g_model +
+                         " ! appsink name=out sync=true max-buffers=200");
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  const Frames f = pull(p, 50);
+  std::printf("    %zu frames in %.2f s\n", f.pts.size(), f.seconds);
+  CHECK(exact_times(f, 50));
+  CHECK(f.seconds > 1.7);  // on the clock, not in a burst (50 frames = 2 s)
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+}
+
+TEST(speech_that_stops_leaves_the_video_running_with_the_mouth_closed) {
+  // Two pipelines, as in a broadcast chain: the speech into the channel for
+  // 2.5 s, then nothing; the face for 6 s.
+  GstElement *a = launch("appsrc name=in is-live=true do-timestamp=true format=time caps=" + std::string(kAudioCaps) +
+                         " ! speechfacesink channel=stops");
+  GstElement *v = launch("speechfacesrc channel=stops num-buffers=150 model=" + g_model +
+                         " ! appsink name=out sync=true max-buffers=400");
+  gst_element_set_state(a, GST_STATE_PLAYING);
+  gst_element_set_state(v, GST_STATE_PLAYING);
+  GstElement *in = gst_bin_get_by_name(GST_BIN(a), "in");
+  std::thread t([&] { feed(in, 2.5); });
+  const Frames f = pull(v, 150);
+  t.join();
+  float speech_max = 0, after_max = 0;
+  for (size_t k = 0; k < f.openness.size(); ++k) {
+    if (k < 62) speech_max = std::max(speech_max, f.openness[k]);
+    if (k >= 85) after_max = std::max(after_max, f.openness[k]);  // 0.9 s after the speech stopped
+  }
+  std::printf("    %zu frames in %.2f s; widest mouth while speaking %.3f, after the speech stopped %.3f\n",
+              f.pts.size(), f.seconds, speech_max, after_max);
+  CHECK(exact_times(f, 150));
+  CHECK(f.seconds > 5.5);
+  CHECK(speech_max > 0.05);  // the speech reached the face
+  CHECK(after_max < 0.03);   // and when it stopped the mouth closed
+  gst_object_unref(in);
+  gst_element_set_state(v, GST_STATE_NULL);
+  gst_element_set_state(a, GST_STATE_NULL);
+  gst_object_unref(v);
+  gst_object_unref(a);
+}
+
+TEST(channels_are_separate) {
+  GstElement *a = launch("appsrc name=in is-live=true do-timestamp=true format=time caps=" + std::string(kAudioCaps) +
+                         " ! speechfacesink channel=one");
+  GstElement *v = launch("speechfacesrc channel=one num-buffers=50 model=" + g_model +
+                         " ! appsink name=out sync=true max-buffers=200");
+  GstElement *w = launch("speechfacesrc channel=two num-buffers=50 model=" + g_model +
+                         " ! appsink name=out sync=true max-buffers=200");
+  for (GstElement *e : {a, v, w}) gst_element_set_state(e, GST_STATE_PLAYING);
+  GstElement *in = gst_bin_get_by_name(GST_BIN(a), "in");
+  std::thread t([&] { feed(in, 2.0); });
+  std::thread u;
+  Frames fw;
+  u = std::thread([&] { fw = pull(w, 50); });
+  const Frames fv = pull(v, 50);
+  u.join();
+  t.join();
+  float vmax = 0, wmax = 0;
+  for (float o : fv.openness) vmax = std::max(vmax, o);
+  for (float o : fw.openness) wmax = std::max(wmax, o);
+  std::printf("    channel one (speech): widest mouth %.3f; channel two (no sink): %.3f\n", vmax, wmax);
+  CHECK(exact_times(fv, 50) && exact_times(fw, 50));
+  CHECK(vmax > 0.05);
+  CHECK(wmax < 0.03);
+  gst_object_unref(in);
+  for (GstElement *e : {a, v, w}) {
+    gst_element_set_state(e, GST_STATE_NULL);
+    gst_object_unref(e);
+  }
+}
+
+TEST(latency_is_reported_and_within_100_ms) {
+  GstElement *v = launch("speechfacesrc name=speechfacesrc0 channel=lat num-buffers=5 model=" + g_model +
+                         " ! appsink name=out sync=true");
+  gst_element_set_state(v, GST_STATE_PLAYING);
+  pull(v, 5);
+  GstQuery *q = gst_query_new_latency();
+  const gboolean ok = gst_element_query(v, q);
+  gboolean live = FALSE;
+  GstClockTime min = 0, max = 0;
+  gst_query_parse_latency(q, &live, &min, &max);
+  gst_query_unref(q);
+  GstElement *src = gst_bin_get_by_name(GST_BIN(v), "speechfacesrc0");
+  guint64 ours = 0;
+  if (src) {
+    g_object_get(src, "latency", &ours, nullptr);
+    gst_object_unref(src);
+  }
+  std::printf("    the source's latency %.1f ms; the pipeline's (with the sink's processing deadline) %.1f ms, live %d\n",
+              double(ours) / 1e6, double(min) / 1e6, live);
+  CHECK(ok && live);
+  CHECK(ours > 40 * GST_MSECOND && ours <= 100 * GST_MSECOND);  // speech to picture, the limit
+  CHECK(min >= ours);                                           // and the pipeline accounts for it
+  gst_element_set_state(v, GST_STATE_NULL);
+  gst_object_unref(v);
+}
+
+static std::string first_error(GstElement *p) {
+  GstBus *bus = gst_element_get_bus(p);
+  GstMessage *m = gst_bus_timed_pop_filtered(bus, 10 * GST_SECOND, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
+  std::string out = "none";
+  if (m && GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
+    GError *e = nullptr;
+    gchar *d = nullptr;
+    gst_message_parse_error(m, &e, &d);
+    out = std::string(e->message) + " | " + (d ? d : "");
+    g_clear_error(&e);
+    g_free(d);
+  } else if (m) {
+    out = "eos";
+  }
+  if (m) gst_message_unref(m);
+  gst_object_unref(bus);
+  return out;
+}
+
+TEST(errors_name_the_problem) {
+  GstElement *p = launch("speechfacesrc model=/nonexistent/m.sfm num-buffers=3 ! fakesink");
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  std::string e = first_error(p);
+  std::printf("    %s\n", e.c_str());
+  CHECK(e.find("/nonexistent/m.sfm") != std::string::npos);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+  p = launch("audiotestsrc is-live=true num-buffers=5 ! " + std::string(kAudioCaps) +
+             " ! speechfacesink channel=dup audiotestsrc is-live=true num-buffers=5 ! " + kAudioCaps +
+             " ! speechfacesink channel=dup");
+  gst_element_set_state(p, GST_STATE_PLAYING);
+  e = first_error(p);
+  std::printf("    %s\n", e.c_str());
+  CHECK(e.find("already has a speechfacesink") != std::string::npos);
+  gst_element_set_state(p, GST_STATE_NULL);
+  gst_object_unref(p);
+}
+
+TEST(state_cycles) {
+  int eos = 0;
+  const int cycles = 100;
+  for (int k = 0; k < cycles; ++k) {
+    GstElement *p = launch("audiotestsrc is-live=true num-buffers=2 samplesperbuffer=1600 ! " + std::string(kAudioCaps) +
+                           " ! speechfacesink channel=cyc speechfacesrc channel=cyc is-live=false num-buffers=3 model=" +
+                           g_model + " ! fakesink");
+    gst_element_set_state(p, GST_STATE_PLAYING);
+    eos += first_error(p) == "eos";
+    gst_element_set_state(p, GST_STATE_NULL);
+    gst_object_unref(p);
+  }
+  std::printf("    %d of %d cycles reached EOS\n", eos, cycles);
+  CHECK(eos == cycles);
+}
+
+int main(int argc, char **argv) {
+  gst_init(&argc, &argv);
+  const char *m = std::getenv("SPEECHFACE_MODEL");
+  if (!m) { std::printf("SPEECHFACE_MODEL must name the model to test with\n"); return 1; }
+  g_model = m;
+  return check::run_all();
+}
