@@ -82,10 +82,10 @@ if gst_dep.found()
     test('pipelines', test_pipelines, env : element_env, depends : [gstspeechface, default_model],
       suite : 'element', timeout : 300, is_parallel : false)
     gstapp_test_dep = dependency('gstreamer-app-1.0', version : '>= 1.20')
-    test('pair', executable('test-pair', 'test_pair.cpp', '../gst/gstspeechfacemeta.cpp',
-        dependencies : [corpus_dep, gst_dep, gstvideo_dep, gstapp_test_dep]),
-      env : element_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 300,
-      is_parallel : false)
+    test_pair = executable('test-pair', 'test_pair.cpp', '../gst/gstspeechfacemeta.cpp',
+        dependencies : [corpus_dep, gst_dep, gstvideo_dep, gstapp_test_dep])
+    test('pair', test_pair, env : element_env, depends : [gstspeechface, default_model], suite : 'element',
+      timeout : 300, is_parallel : false)
     if dlib_dep.found()
       test('resync-element', executable('test-resync-element', 'test_resync_element.cpp',
           dependencies : [corpus_dep, gst_dep, gstcheck_dep]),
@@ -117,6 +117,18 @@ if gst_dep.found()
       args : ['--leak-check=full', '--errors-for-leak-kinds=definite', '--error-exitcode=1', '--num-callers=30']
              + supp_args + [test_element],
       env : memcheck_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 900)
+    # The pair: its state changes, errors and live run under memcheck too.
+    pair_memcheck_env = memcheck_env
+    pair_memcheck_env.set('CHECK_ONLY', 'errors_name_the_problem,latency_is_reported_and_within_100_ms,'
+                          + 'frames_come_at_the_frame_rate_with_exact_timestamps,state_cycles')
+    pair_memcheck_env.set('PAIR_CYCLES', '5')
+    if espeak_dep.found()
+      test('pair-memcheck', valgrind,
+        args : ['--leak-check=full', '--errors-for-leak-kinds=definite', '--error-exitcode=1', '--num-callers=30']
+               + supp_args + [test_pair],
+        env : pair_memcheck_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 900,
+        is_parallel : false)
+    endif
     # ... and the proof that they hide no leak of ours: a planted leak is caught.
     leak_canary = executable('leak-canary', 'leak_canary.cpp', dependencies : [gst_dep, gstcheck_dep])
     test('memcheck-catches-planted-leak', find_program('bash'),

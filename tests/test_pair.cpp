@@ -242,7 +242,8 @@ TEST(errors_name_the_problem) {
 
 TEST(state_cycles) {
   int eos = 0;
-  const int cycles = 100;
+  // PAIR_CYCLES: fewer under valgrind (the suite's memcheck run).
+  const int cycles = std::getenv("PAIR_CYCLES") ? std::atoi(std::getenv("PAIR_CYCLES")) : 100;
   for (int k = 0; k < cycles; ++k) {
     GstElement *p = launch("audiotestsrc is-live=true num-buffers=2 samplesperbuffer=1600 ! " + std::string(kAudioCaps) +
                            " ! speechfacesink channel=cyc speechfacesrc channel=cyc is-live=false num-buffers=3 model=" +
