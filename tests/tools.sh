@@ -222,6 +222,14 @@ PY
   expect "resync trains on the footage when no model is given" 0 "no --model: training one" -- $RS --video "$T/ev1.mkv" \
     --audio "$T/ev2/audio.wav" -o "$T/rs2.mp4" --save-model "$T/rs2.sfm"
   [ -s "$T/rs2.sfm" ] && ok "resync kept the model it trained" || bad "resync kept the model it trained"
+  # Variable frame rate: every frame kept, each at its own time (the speech follows the timestamps).
+  expect "resync of variable-frame-rate footage" 0 "the mouth re-synced in" -- $RS --video "$T/vfr.mp4" \
+    --audio "$T/short/audio.wav" --model $M -o "$T/rs-vfr.mp4" --landmarks "$T/rs-vfr.csv"
+  fin=$(vframes "$T/vfr.mp4"); fout=$(vframes "$T/rs-vfr.mp4")
+  gap=$(awk -F, 'NR > 2 { d = $2 - p; if (d > m) m = d } NR > 1 { p = $2 } END { print m + 0 }' "$T/rs-vfr.csv")
+  [ "$fin" = "$fout" ] && awk -v g="$gap" 'BEGIN { exit !(g > 0.06) }' \
+    && ok "variable frame rate: $fout of $fin frames, their own times kept (largest gap $gap s)" \
+    || bad "variable frame rate: $fout of $fin frames, largest gap $gap s"
   expect "resync of faceless footage passes it through" 0 "re-synced in 0, 40 without a face passed through" -- $RS \
     --video "$T/noface.avi" --audio "$T/short/audio.wav" --model $M -o "$T/rs3.mp4"
 fi

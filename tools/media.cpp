@@ -1,5 +1,7 @@
 #include "media.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include <gst/app/gstappsink.h>
@@ -169,12 +171,16 @@ Mp4Writer::~Mp4Writer() {
 }
 
 void Mp4Writer::push(const uint8_t *rgb) {
+  push(rgb, double(impl_->n) * impl_->fps_d / impl_->fps_n);
+}
+
+void Mp4Writer::push(const uint8_t *rgb, double t_s) {
   Impl &m = *impl_;
   const size_t size = size_t(m.w) * m.h * 3;
   GstBuffer *b = gst_buffer_new_allocate(nullptr, size, nullptr);
   gst_buffer_fill(b, 0, rgb, size);
-  GST_BUFFER_PTS(b) = gst_util_uint64_scale(m.n, GST_SECOND * guint64(m.fps_d), guint64(m.fps_n));
-  GST_BUFFER_DURATION(b) = gst_util_uint64_scale(m.n + 1, GST_SECOND * guint64(m.fps_d), guint64(m.fps_n)) - GST_BUFFER_PTS(b);
+  GST_BUFFER_PTS(b) = GstClockTime(std::llround(std::max(0.0, t_s) * GST_SECOND));
+  GST_BUFFER_DURATION(b) = gst_util_uint64_scale(1, GST_SECOND * guint64(m.fps_d), guint64(m.fps_n));
   ++m.n;
   if (gst_app_src_push_buffer(GST_APP_SRC(m.vsrc), b) != GST_FLOW_OK) {
     const std::string e = bus_error(m.pipe, 0, nullptr);

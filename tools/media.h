@@ -23,7 +23,8 @@ public:
   Mp4Writer(const std::string &path, int width, int height, int fps_n, int fps_d, const std::vector<float> &audio,
             int audio_rate);
   ~Mp4Writer();
-  void push(const uint8_t *rgb);  // width * height * 3
+  void push(const uint8_t *rgb);  // width * height * 3, the next frame at the nominal rate
+  void push(const uint8_t *rgb, double t_s);  // ... at time t_s (variable frame rate)
   void finish();                  // waits until the file is complete; throws Error on failure
 
 private:

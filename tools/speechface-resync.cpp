@@ -186,6 +186,7 @@ int main(int argc, char **argv) {
     Progress bar(quiet);
     size_t pushed = 0;
     long n = 0, faces = 0;
+    double t0 = 0, last_t = 0;
     double process_s = 0;
     std::vector<double> open_out, open_placed, open_truth, corner_err, psnr_frames, seam_ratio;
     long changed_outside = 0;
@@ -197,9 +198,17 @@ int main(int argc, char **argv) {
         throw Error(video + ": frame " + std::to_string(n) + " changes size or format");
       cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
       if (stats) rgb.copyTo(before);
+      // The frame's own time (variable-frame-rate footage keeps its timing);
+      // a time that does not advance is taken as one nominal frame later.
+      double t = cap.get(cv::CAP_PROP_POS_MSEC) / 1000.0;
+      if (n == 0) t0 = t;
+      t -= t0;
+      if (n > 0 && !(t > last_t)) t = last_t + double(fps_d) / fps_n;
+      last_t = t;
+      const long target = std::max(rs.synth().next_frame(), long(std::lround(t * fps_n / fps_d)));
       // Speech up to this frame's time plus the latency (silence past NEW's end).
       const auto t0 = std::chrono::steady_clock::now();
-      while (rs.synth().frames_ready() <= 0) {
+      while (rs.synth().frames_ready() <= target - rs.synth().next_frame()) {
         const size_t chunk = size_t(samples_per_frame) + 1;
         if (pushed < audio.size()) {
           const size_t k = std::min(chunk, audio.size() - pushed);
@@ -210,13 +219,14 @@ int main(int argc, char **argv) {
           rs.synth().push(quiet_chunk.data(), std::min(chunk, quiet_chunk.size()));
         }
       }
+      while (rs.synth().next_frame() < target) rs.synth().skip(nullptr);
       FrameInfo info;
       ImageView view{rgb.data, W, H, size_t(rgb.step), 3, false};
       const ResyncResult r = rs.process(view, &info);
       process_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (r.face) ++faces;
-      if (mp4) mp4->push(rgb.data);
-      track.times.push_back(double(n) * fps_d / fps_n);
+      if (mp4) mp4->push(rgb.data, t);
+      track.times.push_back(t);
       Eigen::VectorXd s;
       if (r.face) {
         s.resize(136);
