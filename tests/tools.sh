@@ -200,6 +200,17 @@ sys.exit(0 if ok else 1)
 PY
   grep -q "<svg" "$T/evrep/index.html" && ok "eval report has its plots" || bad "eval report has its plots"
   [ "$(ls "$T/evcache" | wc -l)" = 2 ] && ok "eval cached both true mouths" || bad "eval cached both true mouths"
+  # Bad footage: audio only; an MP4 cut in half (its index is at the end: it cannot be opened).
+  expect "audio-only file as footage" 1 "audio.wav: cannot open video" -- $TR --video "$T/short/audio.wav" -o "$T/m9.sfm"
+  gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoconvert ! x264enc \
+    ! mp4mux ! filesink location="$T/full.mp4" >/dev/null 2>&1
+  python3 - "$T/full.mp4" "$T/half.mp4" <<'PY'
+import sys
+d = open(sys.argv[1], "rb").read()
+open(sys.argv[2], "wb").write(d[: len(d) // 2])
+PY
+  expect "footage cut in half" 1 "half.mp4: cannot open video" -- $TR --video "$T/half.mp4" \
+    --audio "$T/short/audio.wav" -o "$T/m10.sfm"
   expect "video with no face" 1 "No face was found" -- $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" -o "$T/m5.sfm"
   # speechface-resync: the virtual speaker's footage (the default model's face)
   # re-synced to other speech, frame for frame; trained on the footage itself

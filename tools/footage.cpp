@@ -155,10 +155,14 @@ Footage::Footage(const FootageOptions &o) {
           why += "The face is too small: film closer, at least 20 pixels between the outer eye corners.";
         else if (st.ok == 0 && st.no_face == st.frames)
           why += "No face was found: the speaker should face the camera, well lit, the whole face in view.";
+        else if (st.frames < kMinTrainingFrames)
+          why += "The video is too short: " + std::to_string(st.frames) + " frames, and training needs at least " +
+                 std::to_string(kMinTrainingFrames) + " (about 30 s of the speaker talking for a good model).";
         else
           why += "Too few frames have a usable face: the speaker should face the camera, well lit, "
                  "the whole face in view and not covered.";
-        throw Error(videos[i] + ": " + why + " (Or give the landmarks with --landmarks.)");
+        if (st.frames >= kMinTrainingFrames) why += " (Or give the landmarks with --landmarks.)";
+        throw Error(videos[i] + ": " + why);
       }
 #endif
     }
