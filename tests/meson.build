@@ -117,10 +117,10 @@ if gst_dep.found()
       args : ['--leak-check=full', '--errors-for-leak-kinds=definite', '--error-exitcode=1', '--num-callers=30']
              + supp_args + [test_element],
       env : memcheck_env, depends : [gstspeechface, default_model], suite : 'element', timeout : 900)
-    # The pair: its state changes, errors and live run under memcheck too.
+    # The pair: its state changes, errors and a live run under memcheck too
+    # (not the real-time checks: valgrind cannot keep up with the clock).
     pair_memcheck_env = memcheck_env
-    pair_memcheck_env.set('CHECK_ONLY', 'errors_name_the_problem,latency_is_reported_and_within_100_ms,'
-                          + 'frames_come_at_the_frame_rate_with_exact_timestamps,state_cycles')
+    pair_memcheck_env.set('CHECK_ONLY', 'errors_name_the_problem,latency_is_reported_and_within_100_ms,state_cycles')
     pair_memcheck_env.set('PAIR_CYCLES', '5')
     if espeak_dep.found()
       test('pair-memcheck', valgrind,

@@ -44,7 +44,7 @@ const std::vector<float> &speech16k() {
 struct Frames {
   std::vector<GstClockTime> pts;
   std::vector<float> openness;
-  double seconds = 0;  // wall time from PLAYING to the last frame
+  double seconds = 0;  // wall time from the first frame's arrival to the last's
 };
 
 GstElement *launch(const std::string &desc) {
@@ -61,10 +61,11 @@ GstElement *launch(const std::string &desc) {
 Frames pull(GstElement *pipe, int n) {
   Frames f;
   GstElement *sink = gst_bin_get_by_name(GST_BIN(pipe), "out");
-  const auto t0 = std::chrono::steady_clock::now();
+  auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < n; ++k) {
     GstSample *s = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 10 * GST_SECOND);
     if (!s) break;
+    if (k == 0) t0 = std::chrono::steady_clock::now();
     GstBuffer *b = gst_sample_get_buffer(s);
     f.pts.push_back(GST_BUFFER_PTS(b));
     const GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
@@ -110,7 +111,7 @@ TEST(frames_come_at_the_frame_rate_with_exact_timestamps) {
   const Frames f = pull(p, 50);
   std::printf("    %zu frames in %.2f s\n", f.pts.size(), f.seconds);
   CHECK(exact_times(f, 50));
-  CHECK(f.seconds > 1.7);  // on the clock, not in a burst (50 frames = 2 s)
+  CHECK(f.seconds > 1.7);  // on the clock, not in a burst (49 frame periods after the first = 1.96 s)
   gst_element_set_state(p, GST_STATE_NULL);
   gst_object_unref(p);
 }
@@ -136,7 +137,7 @@ TEST(speech_that_stops_leaves_the_video_running_with_the_mouth_closed) {
   std::printf("    %zu frames in %.2f s; widest mouth while speaking %.3f, after the speech stopped %.3f\n",
               f.pts.size(), f.seconds, speech_max, after_max);
   CHECK(exact_times(f, 150));
-  CHECK(f.seconds > 5.5);
+  CHECK(f.seconds > 5.4);  // 149 frame periods = 5.96 s
   CHECK(speech_max > 0.05);  // the speech reached the face
   CHECK(after_max < 0.03);   // and when it stopped the mouth closed
   gst_object_unref(in);
