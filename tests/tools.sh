@@ -216,8 +216,11 @@ PY
   # re-synced to other speech, frame for frame; trained on the footage itself
   # when no model is given; faceless frames pass through.
   RS=$B/tools/speechface-resync
-  vframes() {  # video frames of a file: buffers out of the demuxer's video pad
-    gst-launch-1.0 -v filesrc location="$1" ! parsebin ! fakesink sync=false silent=false 2>&1 | grep -c "last-message = chain"
+  vframes() {  # video frames of an AVI or MP4: buffers out of its demuxer's video pad (no parser needed)
+    local demux=qtdemux
+    case "$1" in *.avi) demux=avidemux ;; esac
+    gst-launch-1.0 -v filesrc location="$1" ! $demux name=d d.video_0 ! fakesink sync=false silent=false 2>&1 |
+      grep -c "last-message = chain"
   }
   expect "resync without arguments shows usage" 2 "usage: speechface-resync" -- $RS
   expect "resync with a model and --save-model" 2 "save-model keeps a model" -- $RS --video a --audio b --model $M \
