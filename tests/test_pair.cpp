@@ -14,6 +14,7 @@
 
 #include "../gst/gstspeechfacemeta.h"
 #include "check.h"
+#include "gst_bus.h"
 #include "speechface/corpus/corpus.h"
 
 using namespace speechface;
@@ -203,24 +204,7 @@ TEST(latency_is_reported_and_within_100_ms) {
   gst_object_unref(v);
 }
 
-static std::string first_error(GstElement *p) {
-  GstBus *bus = gst_element_get_bus(p);
-  GstMessage *m = gst_bus_timed_pop_filtered(bus, 10 * GST_SECOND, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
-  std::string out = "none";
-  if (m && GST_MESSAGE_TYPE(m) == GST_MESSAGE_ERROR) {
-    GError *e = nullptr;
-    gchar *d = nullptr;
-    gst_message_parse_error(m, &e, &d);
-    out = std::string(e->message) + " | " + (d ? d : "");
-    g_clear_error(&e);
-    g_free(d);
-  } else if (m) {
-    out = "eos";
-  }
-  if (m) gst_message_unref(m);
-  gst_object_unref(bus);
-  return out;
-}
+static std::string first_error(GstElement *p) { return bus_outcome(p, 10 * GST_SECOND); }
 
 TEST(errors_name_the_problem) {
   GstElement *p = launch("speechfacesrc model=/nonexistent/m.sfm num-buffers=3 ! fakesink");

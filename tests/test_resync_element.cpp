@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "check.h"
+#include "gst_bus.h"
 #include "speechface/corpus/corpus.h"
 
 using namespace speechface;
@@ -193,21 +194,7 @@ static std::string error_of(const std::string &desc) {
     return "parse: " + m;
   }
   gst_element_set_state(pipe, GST_STATE_PLAYING);
-  GstBus *bus = gst_element_get_bus(pipe);
-  GstMessage *msg = gst_bus_timed_pop_filtered(bus, 30 * GST_SECOND, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
-  std::string out = "timeout";
-  if (msg && GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
-    GError *e = nullptr;
-    gchar *dbg = nullptr;
-    gst_message_parse_error(msg, &e, &dbg);
-    out = std::string(e->message) + " | " + (dbg ? dbg : "");
-    g_clear_error(&e);
-    g_free(dbg);
-  } else if (msg) {
-    out = "eos";
-  }
-  if (msg) gst_message_unref(msg);
-  gst_object_unref(bus);
+  const std::string out = bus_outcome(pipe);
   gst_element_set_state(pipe, GST_STATE_NULL);
   gst_object_unref(pipe);
   return out;

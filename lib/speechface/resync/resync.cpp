@@ -26,20 +26,10 @@ Resyncer::Resyncer(std::shared_ptr<const Model> model, const SynthOptions &synth
 }
 
 ResyncResult Resyncer::process(const ImageView &frame, FrameInfo *info) {
-  if (frame.channels != 3) throw Error("resync: frames must be RGB or BGR, 3 bytes a pixel");
+  if (frame.channels != 3) throw Error("resync: frames must be RGB, 3 bytes a pixel");
   ResyncResult r;
-  FitResult fit;
-  if (frame.bgr) {
-    // The tracker reads RGB; BGR goes through a copy (rare: the element takes RGB).
-    std::vector<uint8_t> rgb(size_t(frame.width) * frame.height * 3);
-    for (int y = 0; y < frame.height; ++y)
-      for (int x = 0; x < frame.width; ++x)
-        for (int k = 0; k < 3; ++k)
-          rgb[(size_t(y) * frame.width + x) * 3 + size_t(k)] = frame.data[size_t(y) * frame.stride + size_t(x) * 3 + size_t(2 - k)];
-    fit = tracker_.track(rgb.data(), frame.width, frame.height, size_t(frame.width) * 3);
-  } else {
-    fit = tracker_.track(frame.data, frame.width, frame.height, frame.stride);
-  }
+  if (frame.bgr) throw Error("resync: frames must be RGB (the tracker reads RGB)");
+  const FitResult fit = tracker_.track(frame.data, frame.width, frame.height, frame.stride);
   r.status = fit.status;
   FrameInfo &fi = info ? *info : info_;
   if (fit.status != FitStatus::Ok) {

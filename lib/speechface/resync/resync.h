@@ -32,7 +32,7 @@ public:
            int sample_rate, int fps_n, int fps_d);
 
   Synthesizer &synth() { return *syn_; }
-  // Re-syncs the next frame in place: RGB (3 channels, frame.bgr honoured).
+  // Re-syncs the next frame in place: RGB, 3 channels (the tracker reads RGB).
   // Requires synth().frames_ready() > 0.
   ResyncResult process(const ImageView &frame, FrameInfo *info = nullptr);
   // Once 25 faces have been seen: true when the tracked face is not one the

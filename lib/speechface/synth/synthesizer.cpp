@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "speechface/error.h"
+#include "speechface/eval/lipsync.h"
 
 namespace speechface {
 
@@ -28,6 +29,8 @@ constexpr double kBlinkClose = 0.08, kBlinkHold = 0.04, kBlinkOpen = 0.17;
 constexpr double kBlinkMinGap = 0.8, kBlinkMeanExtra = 2.7, kBlinkMaxGap = 10.0;
 // Where the lids meet: a quarter of the way from the lower lid to the upper.
 constexpr float kLidMeet = 0.25f;
+// An eye outline's lid pairs (positions in its 6 points): upper 1 over lower 5, upper 2 over lower 4.
+constexpr std::pair<int, int> kLidPairs[2] = {{1, 5}, {2, 4}};
 // The warp closes the lids only this far; the rest of the closure is painted
 // into the eye's texture (lid skin and a lash line), so the skin between lid
 // and brow is not stretched over the brow.
@@ -523,7 +526,7 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
       // put them (the warp closes kWarpClose of the way; the texture the rest).
       const float f = (1.0f - blink_) / (1.0f - kWarpClose * blink_);
       for (const EyeRef &e : eyes_)
-        for (auto pr : {std::pair<int, int>{1, 5}, std::pair<int, int>{2, 4}}) {
+        for (auto pr : kLidPairs) {
           float *up = &info->landmarks[2 * size_t(e.pts[size_t(pr.first)])];
           float *lo = &info->landmarks[2 * size_t(e.pts[size_t(pr.second)])];
           for (int c = 0; c < 2; ++c) {
@@ -536,17 +539,15 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
     info->cluster.resize(nodes_.size());
     for (size_t ni = 0; ni < nodes_.size(); ++ni) info->cluster[ni] = nodes_[ni].ring_cluster[size_t(n % nodes_[ni].cap)];
     const LandmarkScheme &sch = m.scheme();
-    float gap = 0;
-    for (auto &pr : sch.inner_lip_pairs) gap += std::abs(img_shape_[2 * pr.second + 1] - img_shape_[2 * pr.first + 1]);
+    info->openness = float(lipsync::openness(img_shape_.data(), sch));
     const float ex = img_shape_[2 * sch.eye_outer_left] - img_shape_[2 * sch.eye_outer_right];
     const float ey = img_shape_[2 * sch.eye_outer_left + 1] - img_shape_[2 * sch.eye_outer_right + 1];
     const float eye = std::sqrt(ex * ex + ey * ey);
-    info->openness = gap / float(sch.inner_lip_pairs.size()) / eye;
     float lids = 0;
     int pairs = 0;
     for (const auto *e : {&sch.left_eye, &sch.right_eye}) {
       if (e->size() != 6) continue;
-      for (auto pr : {std::pair<int, int>{1, 5}, std::pair<int, int>{2, 4}}) {
+      for (auto pr : kLidPairs) {
         const int u = (*e)[size_t(pr.first)], l = (*e)[size_t(pr.second)];
         const std::vector<float> &q = info->landmarks;
         lids += std::hypot(q[2 * size_t(u)] - q[2 * size_t(l)], q[2 * size_t(u) + 1] - q[2 * size_t(l) + 1]);
@@ -590,7 +591,7 @@ void Synthesizer::place_eyes(long n) {
       s[2 * e.pts[size_t(k)] + 1] = y0 + u * ay + v * ax;
     }
     if (blink_ > 0)
-      for (auto pr : {std::pair<int, int>{1, 5}, std::pair<int, int>{2, 4}}) {
+      for (auto pr : kLidPairs) {
         float *up = &s[2 * e.pts[size_t(pr.first)]], *lo = &s[2 * e.pts[size_t(pr.second)]];
         for (int c = 0; c < 2; ++c) {
           const float meet = lo[c] + kLidMeet * (up[c] - lo[c]);
@@ -782,10 +783,8 @@ void Synthesizer::render_into(const ImageView &frame, const float *face, FrameIn
       info->landmarks[2 * size_t(node.points[k]) + 1] = st.pts[2 * k + 1];
     }
   if (info) {
-    float gap = 0;
-    const std::vector<float> &q = info->landmarks;
-    for (auto &pr : sch.inner_lip_pairs) gap += std::abs(q[2 * size_t(pr.second) + 1] - q[2 * size_t(pr.first) + 1]);
-    info->openness = eye > 0 ? float(gap / sch.inner_lip_pairs.size() / eye) : 0.0f;
+    const double o = lipsync::openness(info->landmarks.data(), sch);
+    info->openness = std::isfinite(o) ? float(o) : 0.0f;
   }
 }
 
