@@ -41,6 +41,7 @@ static std::string usage() {
              "  --json OUT.json    every figure, per clip and averaged ('-' = stdout)\n"
              "  --report DIR       DIR/index.html: per-clip plots of true and synthesised openness\n"
              "  --cache DIR        keep the true mouths found in DIR, keyed by file, size and time\n"
+             "  --size WxH         render the synthesised face at this size (default: the model's frame size)\n"
              "  --no-pixels        measure the model's own landmarks only (faster; not what a viewer sees)\n"
              "  --closed X         openness below X counts as a closed mouth (default 0.03)\n"
              "  --against B.sfm    also evaluate model B (same synthesis options) and print B minus the\n"
@@ -271,6 +272,12 @@ static std::string json_fig(const Figures &f) {
          json_num(f.closed) + ", \"sd_ratio\": " + json_num(f.sd_ratio) + "}";
 }
 
+static std::string json_series(const std::vector<double> &v) {
+  std::string o = "[";
+  for (size_t i = 0; i < v.size(); ++i) o += (i ? "," : "") + json_num(v[i]);
+  return o + "]";
+}
+
 static std::string svg_plot(const ClipResult &r, bool pixels) {
   const Series &s = r.s;
   const int W = 900, H = 220, pad = 30;
@@ -313,12 +320,18 @@ static std::string svg_plot(const ClipResult &r, bool pixels) {
 int main(int argc, char **argv) {
   static const std::string u = usage();
   std::set<std::string> opts = {"--model", "--clip", "--clips", "--json", "--report", "--cache", "--closed",
-                                "--against"};
+                                "--against", "--size"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
   std::set<std::string> flags = {"--quiet", "--no-pixels"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
   cli::Args args(argc, argv, opts, flags, u.c_str());
-  const SynthOptions so = synth_options(args);
+  SynthOptions so = synth_options(args);
+  if (args.has("--size")) {
+    int w = 0, h = 0;
+    if (std::sscanf(args.get("--size").c_str(), "%dx%d", &w, &h) != 2 || w < 64 || h < 64 || w > 4096 || h > 4096)
+      args.fail("--size must be WxH with sides in [64, 4096]");
+    so.width = w; so.height = h;
+  }
   const bool pixels = !args.flag("--no-pixels");
   const double closed_below = args.get_double("--closed", 0.03, 0.0, 1.0);
   try {
@@ -465,7 +478,12 @@ int main(int argc, char **argv) {
              ", \"pixels\": " + (pixels ? json_fig(r.px) : "null") + ", \"landmarks\": " + json_fig(r.lm) +
              ", \"energy\": " + json_fig(r.energy) + ", \"true_closed_in_silence\": " +
              json_num(r.truth_self.closed) + ", \"chance_r0\": " + json_num(chance_r0[i]) +
-             ", \"chance_r0_hp\": " + json_num(chance_hp[i]) + "}" + (i + 1 < rs.size() ? ",\n" : "\n");
+             ", \"chance_r0_hp\": " + json_num(chance_hp[i]) + ",\n     \"series\": {\"fps\": " +
+             json_num(r.s.fps) + ", \"truth\": " + json_series(r.s.truth) +
+             (pixels ? ", \"pixels\": " + json_series(r.s.px) : std::string()) +
+             ", \"landmarks\": " + json_series(r.s.lm) + ", \"energy\": " + json_series(r.s.energy) +
+             ", \"pause\": " + json_series(std::vector<double>(r.s.pause.begin(), r.s.pause.end())) + "}}" +
+             (i + 1 < rs.size() ? ",\n" : "\n");
       }
       j += "  ],\n  \"speaker_means\": {\n" + json_means + "\n  }\n}\n";
       const std::string out = args.get("--json");
