@@ -32,6 +32,47 @@ TEST(save_load_is_bit_exact) {
   std::remove(path.c_str());
 }
 
+// The file without one section: count, total length and CRC made consistent.
+static std::vector<uint8_t> without_section(const std::vector<uint8_t> &in, const char *tag) {
+  auto u32 = [&](size_t at) { uint32_t v = 0; for (int i = 0; i < 4; ++i) v |= uint32_t(in[at + size_t(i)]) << (8 * i); return v; };
+  auto u64 = [&](size_t at) { uint64_t v = 0; for (int i = 0; i < 8; ++i) v |= uint64_t(in[at + size_t(i)]) << (8 * i); return v; };
+  std::vector<uint8_t> out(in.begin(), in.begin() + 24);
+  const uint32_t n = u32(20);
+  size_t at = 24;
+  uint32_t kept = 0;
+  for (uint32_t k = 0; k < n; ++k) {
+    const uint64_t len = u64(at + 4);
+    if (std::string(in.begin() + long(at), in.begin() + long(at) + 4) != tag) {
+      out.insert(out.end(), in.begin() + long(at), in.begin() + long(at + 12 + len));
+      ++kept;
+    }
+    at += 12 + size_t(len);
+  }
+  out.resize(out.size() + 4);
+  for (int i = 0; i < 4; ++i) out[20 + size_t(i)] = uint8_t(kept >> (8 * i));
+  for (int i = 0; i < 8; ++i) out[12 + size_t(i)] = uint8_t(uint64_t(out.size()) >> (8 * i));
+  set_crc(out);
+  return out;
+}
+
+TEST(the_speech_hold_is_kept_and_older_models_have_none) {
+  Model m = make_tiny_model();
+  m.speech.features.speech_margin_db = 12.5;
+  m.speech.features.speech_hold_s = 0.4;
+  const std::vector<uint8_t> a = serialize_model(m);
+  const auto loaded = load_model_from_memory(a, "hold.sfm");
+  CHECK(loaded->speech.features.speech_margin_db == 12.5);
+  CHECK(loaded->speech.features.speech_hold_s == 0.4);
+  // A model written before the GATE section: the hold is off.
+  const std::vector<uint8_t> old = without_section(a, "GATE");
+  CHECK(old.size() + 12 + 16 == a.size());
+  const auto older = load_model_from_memory(old, "old.sfm");
+  CHECK(older->speech.features.speech_hold_s == 0.0);
+  // Out-of-range values are refused by name.
+  m.speech.features.speech_hold_s = 11;
+  CHECK_THROWS_WITH(load_model_from_memory(serialize_model(m), "bad.sfm"), "speech_hold_s");
+}
+
 TEST(training_is_deterministic) {
   const Model again = make_tiny_model();
   CHECK(serialize_model(again) == serialize_model(*tiny_model()));

@@ -90,6 +90,57 @@ TEST(speech_cmvn_statistics_ignore_pauses) {
   }
 }
 
+// The speech hold (FeatureOptions::speech_hold_s): over a noise floor, frames
+// under speech_margin_db above it are silence once the last louder frame is
+// more than the hold ago; the quiet frames right after speech are kept.
+TEST(speech_hold_gates_noisy_pauses_but_not_quiet_frames_next_to_speech) {
+  const float db = float(std::log(10.0) / 10);
+  const float noise = -15.0f;  // a room-noise floor, far above digital silence (ln 1e-10)
+  auto frame = [&](float over_db) {
+    std::vector<float> v(kDim, 0.0f);
+    v[0] = noise + over_db * db;
+    return v;
+  };
+  // 1 s of noise, 1 s of speech (25 dB over it), 3 quiet frames (8 dB: over
+  // the 4 dB noise margin, under the 15 dB speech margin), 0.76 s of the same
+  // 8 dB breath noise (short enough for the 2 s floor window to keep the
+  // room noise as the floor), then speech again.
+  std::vector<std::vector<float>> frames;
+  for (int n = 0; n < 25; ++n) frames.push_back(frame(0));
+  for (int n = 0; n < 25; ++n) frames.push_back(frame(25));
+  for (int n = 0; n < 22; ++n) frames.push_back(frame(8));
+  for (int n = 0; n < 10; ++n) frames.push_back(frame(25));
+  for (double hold : {0.0, 0.24}) {
+    FeatureOptions f;
+    f.norm = FeatureNorm::None;
+    f.gate_db = 35;
+    f.level_norm = true;
+    f.noise_margin_db = 4;
+    f.speech_margin_db = 15;
+    f.speech_hold_s = hold;
+    VecF mean = VecF::Zero(kDim), sd = VecF::Ones(kDim);
+    SpeechPipeline sp(f, mean, sd, noise + 25 * db, kFps, nullptr);
+    std::vector<float> a(size_t(sp.input_dim()));
+    std::vector<bool> gated;
+    for (auto &fr : frames) {
+      sp.push(fr.data());
+      while (sp.ready() > 0) gated.push_back(sp.pull(a.data(), nullptr));
+    }
+    CHECK(gated.size() == frames.size());
+    int noise_gated = 0, speech_gated = 0, near_gated = 0, breath_gated = 0;
+    for (int n = 3; n < 25; ++n) noise_gated += gated[size_t(n)];
+    for (int n = 25; n < 50; ++n) speech_gated += gated[size_t(n)];
+    for (int n = 50; n < 56; ++n) near_gated += gated[size_t(n)];  // within 0.24 s of the speech
+    for (int n = 57; n < 72; ++n) breath_gated += gated[size_t(n)];
+    for (int n = 72; n < 82; ++n) speech_gated += gated[size_t(n)];
+    CHECK(noise_gated == 22);  // the floor itself is silence either way
+    CHECK(speech_gated == 0);
+    CHECK(near_gated == 0);
+    if (hold > 0) CHECK(breath_gated == 15);
+    else CHECK(breath_gated == 0);
+  }
+}
+
 TEST(normalisation_names_round_trip) {
   for (FeatureNorm n : {FeatureNorm::None, FeatureNorm::Cmvn, FeatureNorm::SpeechCmvn})
     CHECK(feature_norm_from_string(to_string(n)) == n);

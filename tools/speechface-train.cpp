@@ -44,6 +44,8 @@ static const char *kUsage =
     "  --context K        MFCC frames stacked each side (default 0, the paper)\n"
     "  --smoothing N      default synthesis smoothing window in frames (default 3)\n"
     "  --gate-db D        frames more than D dB below the running speech peak count as silence (default 35; 0 = off)\n"
+    "  --speech-hold-s S  over a noise floor, frames under 15 dB above it that come S seconds after the\n"
+    "                     last louder one count as silence (default 0 = off; docs/quality.md)\n"
     "  --no-level-norm    keep absolute speech levels (the paper) instead of measuring them against the running peak\n"
     "  --photometric P    texture normalisation: meanvar (default) or none\n"
     "  --seed N           k-means seed (default 1)\n"
@@ -52,7 +54,7 @@ static const char *kUsage =
 int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
-                  "--photometric", "--seed", "--gate-db", "--save-landmarks", "--report",
+                  "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--save-landmarks", "--report",
                   "--landmark-smoothing"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
@@ -75,6 +77,7 @@ int main(int argc, char **argv) {
   opt.seed = uint64_t(args.get_int("--seed", 1, 0, 1 << 30));
   opt.features.context = args.get_int("--context", 0, 0, 10);
   opt.features.gate_db = args.get_double("--gate-db", 35.0, 0.0, 120.0);
+  opt.features.speech_hold_s = args.get_double("--speech-hold-s", opt.features.speech_hold_s, 0.0, 10.0);
   opt.features.level_norm = !args.flag("--no-level-norm");
   const bool quiet = args.flag("--quiet");
   try {

@@ -21,6 +21,8 @@ inline const char *kSynthUsage =
     "  --no-rest          silent frames go through the clusters (the paper) instead of the rest pose\n"
     "  --gate-db DB       silence gate below the speech peak (default: the model's; 0 = off)\n"
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
+    "  --speech-hold-s S  over a noise floor, quiet frames this long after the last loud one are\n"
+    "                     silence (default: the model's; 0 = off)\n"
     "  --eyes E           blink (default: open eyes with natural, seeded blinks), open (no blinks) or\n"
     "                     speech (the paper: the face's clusters move the lids with the speech)\n"
     "  --blink-seed N     blink timing seed (default 1): the same seed gives the same blinks\n"
@@ -28,7 +30,8 @@ inline const char *kSynthUsage =
     "                     pose, eyes driven by speech\n";
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
-                                                     "--gate-db", "--noise-margin-db", "--eyes", "--blink-seed"};
+                                                     "--gate-db", "--noise-margin-db", "--speech-hold-s", "--eyes",
+                                                     "--blink-seed"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
 inline speechface::SynthOptions synth_options(const cli::Args &a) {
@@ -68,6 +71,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   o.blink_seed = uint64_t(a.get_int("--blink-seed", 1, 0, 2147483647));
   o.gate_db = a.get_double("--gate-db", -1.0, -1.0, 120.0);
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);
+  o.speech_hold_s = a.get_double("--speech-hold-s", -1.0, -1.0, 10.0);
   return o;
 }
 

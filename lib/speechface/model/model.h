@@ -65,6 +65,17 @@ struct FeatureOptions {
   // virtual speaker's -50 dBFS noise test.
   double noise_margin_db = 4.0;
   double noise_window_s = 2.0;
+  // ... and, over such a floor, frames below speech_margin_db above it that
+  // come more than speech_hold_s after the last frame above it: breaths, room
+  // noise and reverberation in a pause, which the narrow noise margin lets
+  // through, but not the quiet consonants next to a vowel. Off (0) by
+  // default: with 15 dB and 0.24 s the model's mouth closed in 95 % of the
+  // tuning part's pauses instead of 84 %, r0 and r0_hp unchanged, but on the
+  // held-out part r0 fell by 0.07 and r0_hp by 0.11: in continuous speech the
+  // 2 s floor window holds quiet speech, not noise, and the hold gated speech
+  // (docs/quality.md). Models written before it have none.
+  double speech_margin_db = 15.0;
+  double speech_hold_s = 0.0;
   std::string to_string() const;
 };
 

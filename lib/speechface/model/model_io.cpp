@@ -178,6 +178,11 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     w.pca(m.speech.pca);
     secs.emplace_back("SPCH", std::move(w));
   }
+  {
+    Writer w;
+    w.f64(m.speech.features.speech_margin_db); w.f64(m.speech.features.speech_hold_s);
+    secs.emplace_back("GATE", std::move(w));
+  }
   for (const NodeModel &n : m.nodes) {
     Writer w;
     w.str(n.name); w.i32(n.parent); w.ivec(n.points);
@@ -277,6 +282,8 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
   const uint32_t count = bytes[20] | (uint32_t(bytes[21]) << 8) | (uint32_t(bytes[22]) << 16) | (uint32_t(bytes[23]) << 24);
   if (count > 64) r.fail("claims " + std::to_string(count) + " sections");
   bool have_head = false, have_spch = false, have_plat = false;
+  // GATE is optional: models written before it have no speech hold.
+  double speech_margin_db = FeatureOptions().speech_margin_db, speech_hold_s = 0.0;
   for (uint32_t si = 0; si < count; ++si) {
     char tag[5] = {0, 0, 0, 0, 0};
     r.section("");
@@ -343,6 +350,8 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
       m->plate.rgb.resize(sz);
       s.raw(m->plate.rgb.data(), sz, "plate pixels");
       have_plat = true;
+    } else if (t == "GATE") {
+      speech_margin_db = s.f64(); speech_hold_s = s.f64();
     } else if (t == "REST") {
       const uint32_t k = s.u32("node count");
       if (k != m->nodes.size()) s.fail("rest poses for " + std::to_string(k) + " nodes, the model has " + std::to_string(m->nodes.size()));
@@ -359,6 +368,8 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
   if (!have_head) throw Error(name + ": missing section 'HEAD'");
   if (!have_spch) throw Error(name + ": missing section 'SPCH'");
   if (!have_plat) throw Error(name + ": missing section 'PLAT'");
+  m->speech.features.speech_margin_db = speech_margin_db;
+  m->speech.features.speech_hold_s = speech_hold_s;
   try {
     m->prepare();
   } catch (const Error &e) {

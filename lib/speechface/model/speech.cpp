@@ -20,6 +20,8 @@ SpeechPipeline::SpeechPipeline(const FeatureOptions &f, const VecF &feat_mean, c
   gate_ = float(f.gate_db) * nat_per_db;
   silence_c0_ = float(std::log(f.mfcc.energy_floor));
   noise_margin_ = float(f.noise_margin_db) * nat_per_db;
+  speech_margin_ = float(f.speech_margin_db) * nat_per_db;
+  hold_frames_ = long(std::lround(f.speech_hold_s * fps));
   recent_c0_.assign(size_t(std::max(1.0, std::round(f.noise_window_s * fps))), 0.0f);
   raw_c0_.assign(size_t(std::max(1.0, std::round(kNoiseSmoothS * fps))), 0.0f);
   g_.resize(size_t(fd_));
@@ -59,8 +61,11 @@ void SpeechPipeline::push(const float *f) {
     const long have = std::min<long>(n_c0_, long(recent_c0_.size()));
     for (long i = 0; i < have; ++i) floor_c0 = std::min(floor_c0, recent_c0_[size_t(i)]);
     std::copy(f, f + fd_, g_.begin());
-    quiet = f[0] < level_ - gate_ || (have >= 3 && f[0] < floor_c0 + noise_margin_ &&
-                                                 floor_c0 > silence_c0_ + 1.0f);
+    const bool noisy = have >= 3 && floor_c0 > silence_c0_ + 1.0f;  // a floor above digital silence
+    if (!noisy || f[0] >= floor_c0 + speech_margin_) since_speech_ = 0;
+    else ++since_speech_;
+    quiet = f[0] < level_ - gate_ || (noisy && f[0] < floor_c0 + noise_margin_) ||
+            (noisy && hold_frames_ > 0 && since_speech_ > hold_frames_);
     if (opt_.gate_db > 0 && quiet) {
       // Below the gate: the features of digital silence (c0 at the floor, a flat spectrum).
       std::fill(g_.begin(), g_.end(), 0.0f);
@@ -130,6 +135,7 @@ bool SpeechPipeline::pull(float *a, float *s) {
 void SpeechPipeline::reset() {
   level_ = level0_;
   n_c0_ = 0;
+  since_speech_ = 0;
   mean_ = mean0_;
   var_ = var0_;
   pushed_ = pulled_ = 0;

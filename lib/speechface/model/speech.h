@@ -43,7 +43,9 @@ private:
   VecF mean0_, var0_;
   VecF mean_, var_;
   float alpha_;
-  float level0_, level_, decay_, gate_, silence_c0_, noise_margin_;
+  float level0_, level_, decay_, gate_, silence_c0_, noise_margin_, speech_margin_;
+  long hold_frames_;        // speech_hold_s in frames; 0 = no hold rule
+  long since_speech_ = 0;   // frames since the last one speech_margin_db over the floor
   std::vector<float> recent_c0_;  // the last floor_window frames' smoothed c0 (a ring): the noise floor is their minimum
   std::vector<float> raw_c0_;     // the last few frames' c0 (a ring), averaged into recent_c0_
   long n_c0_ = 0;

@@ -57,6 +57,7 @@ std::string SynthOptions::to_string() const {
   if (eyes == Eyes::Blink) o << " blink_seed=" << blink_seed;
   if (gate_db >= 0) o << " gate_db=" << gate_db;
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
+  if (speech_hold_s >= 0) o << " speech_hold_s=" << speech_hold_s;
   return o.str();
 }
 
@@ -103,11 +104,12 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   set_smoothing(opt_.smoothing);
   const double fps = double(fps_n_) / fps_d_;
   ff_ = std::make_unique<FrameFeatures>(m.speech.features.mfcc, rate_, fps_n_, fps_d_);
-  if (!(opt_.gate_db <= 120) || !(opt_.noise_margin_db <= 60))
-    throw Error("gate_db must be <= 120 and noise_margin_db <= 60");
+  if (!(opt_.gate_db <= 120) || !(opt_.noise_margin_db <= 60) || !(opt_.speech_hold_s <= 10))
+    throw Error("gate_db must be <= 120, noise_margin_db <= 60 and speech_hold_s <= 10");
   FeatureOptions features = m.speech.features;
   if (opt_.gate_db >= 0) features.gate_db = opt_.gate_db;
   if (opt_.noise_margin_db >= 0) features.noise_margin_db = opt_.noise_margin_db;
+  if (opt_.speech_hold_s >= 0) features.speech_hold_s = opt_.speech_hold_s;
   sp_ = std::make_unique<SpeechPipeline>(features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));

@@ -54,6 +54,9 @@ struct SynthOptions {
   // gate off altogether (the paper).
   double gate_db = -1.0;
   double noise_margin_db = -1.0;
+  // Over a noise floor, frames below the model's speech margin that come this
+  // long (seconds) after the last frame above it are silence; 0 = off.
+  double speech_hold_s = -1.0;
   Eyes eyes = Eyes::Blink;
   uint64_t blink_seed = 1;        // Eyes::Blink: the same seed gives the same blinks
   int width = 0, height = 0;      // output size; 0 = the model's frame size. Another aspect
