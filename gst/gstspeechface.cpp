@@ -525,13 +525,30 @@ static gboolean negotiate_output(GstSpeechface *self) {
   return ok;
 }
 
+static GstFlowReturn push_ready(GstSpeechface *self);
+
 static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
   State *st = self->state;
   if (!st) return FALSE;
   GstAudioInfo ai;
   if (!gst_audio_info_from_caps(&ai, caps)) return FALSE;
+  if (st->syn && gst_audio_info_is_equal(&ai, &st->ainfo)) return TRUE;  // the same caps again
+  // New audio caps mid-stream (another rate or channel count): the frames of
+  // the audio so far go out, and a new synthesiser starts where that audio
+  // ends, so the video's timestamps go on instead of starting over.
+  GstClockTime t = GST_CLOCK_TIME_NONE;
+  if (st->syn && GST_CLOCK_TIME_IS_VALID(st->base_ts)) {
+    t = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(GST_AUDIO_INFO_RATE(&st->ainfo)));
+    st->syn->finish();
+    push_ready(self);
+  }
   st->ainfo = ai;
-  return negotiate_output(self);
+  if (!negotiate_output(self)) return FALSE;
+  if (GST_CLOCK_TIME_IS_VALID(t)) {
+    st->base_ts = t;
+    st->samples_in = 0;
+  }
+  return TRUE;
 }
 
 /* Downstream asked to renegotiate (RECONFIGURE): keep the output if it still
@@ -676,6 +693,30 @@ static GstFlowReturn push_silence(GstSpeechface *self, guint64 n) {
   return GST_FLOW_OK;
 }
 
+/* Longest hole in the audio (a discontinuity or a gap) filled with silence.
+ * A longer one is a timestamp jump, not a pause: filling it would render
+ * hours of frames at full speed, so the stream restarts at the new time. */
+static const GstClockTime kMaxSilenceFill = 10 * GST_SECOND;
+
+/* The audio resumes at time `to`, later than what came so far. */
+static GstFlowReturn resume_at(GstSpeechface *self, GstClockTime to) {
+  State *st = self->state;
+  const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
+  const GstClockTime have = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(rate));
+  if (to <= have) return GST_FLOW_OK;
+  if (to - have <= kMaxSilenceFill)
+    return push_silence(self, gst_util_uint64_scale(to - have, guint64(rate), GST_SECOND));
+  GST_ELEMENT_WARNING(self, STREAM, FAILED, ("The audio timestamps jumped forward."),
+                      ("%.1f s ahead of the audio so far (more than %.0f s): the stream restarts at the new time "
+                       "instead of filling the hole with silence",
+                       double(to - have) / GST_SECOND, double(kMaxSilenceFill) / GST_SECOND));
+  st->syn->finish();
+  const GstFlowReturn r = push_ready(self);
+  reset_stream(self);
+  st->base_ts = to;
+  return r;
+}
+
 static GstFlowReturn gst_speechface_chain(GstPad *, GstObject *parent, GstBuffer *buf) {
   GstSpeechface *self = GST_SPEECHFACE(parent);
   State *st = self->state;
@@ -692,9 +733,8 @@ static GstFlowReturn gst_speechface_chain(GstPad *, GstObject *parent, GstBuffer
   if (GST_BUFFER_IS_DISCONT(buf) && GST_BUFFER_PTS_IS_VALID(buf) && st->samples_in > 0) {
     const GstClockTime expected = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(rate));
     if (GST_BUFFER_PTS(buf) > expected + GST_SECOND / 50) {
-      const guint64 hole = gst_util_uint64_scale(GST_BUFFER_PTS(buf) - expected, guint64(rate), GST_SECOND);
-      GST_DEBUG_OBJECT(self, "discontinuity: %" G_GUINT64_FORMAT " samples of silence", hole);
-      ret = push_silence(self, hole);
+      GST_DEBUG_OBJECT(self, "discontinuity: %" GST_TIME_FORMAT " of silence", GST_TIME_ARGS(GST_BUFFER_PTS(buf) - expected));
+      ret = resume_at(self, GST_BUFFER_PTS(buf));
       if (ret != GST_FLOW_OK) { gst_buffer_unref(buf); return ret; }
     }
   }
@@ -756,6 +796,12 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
         GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("Only TIME segments are supported."), (nullptr));
         return FALSE;
       }
+      if (seg->rate < 0) {  // speech played backwards drives no mouth; the frame timing assumes forward time
+        gst_event_unref(event);
+        GST_ELEMENT_ERROR(self, STREAM, FORMAT, ("Reverse playback is not supported."),
+                          ("the segment's rate is %g", seg->rate));
+        return FALSE;
+      }
       // A new segment starts a new stream for the synthesiser; drain the old one first.
       if (st->syn && st->syn->next_frame() + st->syn->frames_ready() > 0) {
         st->syn->finish();
@@ -770,11 +816,8 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
       GstClockTime ts, dur;
       gst_event_parse_gap(event, &ts, &dur);
       if (!GST_CLOCK_TIME_IS_VALID(st->base_ts)) st->base_ts = ts;
-      if (GST_CLOCK_TIME_IS_VALID(ts) && GST_CLOCK_TIME_IS_VALID(dur)) {
-        const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
-        const GstClockTime have = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(rate));
-        if (ts + dur > have) push_silence(self, gst_util_uint64_scale(ts + dur - have, guint64(rate), GST_SECOND));
-      }
+      if (GST_CLOCK_TIME_IS_VALID(ts) && GST_CLOCK_TIME_IS_VALID(dur) && ts <= G_MAXUINT64 - dur)
+        resume_at(self, ts + dur);
       gst_event_unref(event);
       return TRUE;
     }

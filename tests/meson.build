@@ -76,6 +76,11 @@ if gst_dep.found()
   element_env.set('SPEECHFACE_MODEL', default_model.full_path())
   test('element', test_element, env : element_env, depends : [gstspeechface, default_model],
     suite : 'element', timeout : 300)
+  # Hostile streams into the sink pad (tests/fuzz_stream.cpp); the long run of
+  # 10 000 streams is in docs/reliability.md.
+  fuzz_stream = executable('fuzz-stream', 'fuzz_stream.cpp', dependencies : [gst_dep, gstcheck_dep, gstvideo_dep])
+  test('fuzz-stream-smoke', fuzz_stream, args : ['100'], env : element_env, depends : [gstspeechface, default_model],
+    suite : 'element', timeout : 600)
   if espeak_dep.found()
     test_pipelines = executable('test-pipelines', 'test_pipelines.cpp', '../gst/gstspeechfacemeta.cpp',
       dependencies : [corpus_dep, gst_dep, gstvideo_dep])

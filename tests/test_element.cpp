@@ -242,6 +242,69 @@ TEST(gaps_and_discontinuities_give_a_closed_mouth) {
   gst_harness_teardown(h);
 }
 
+// A timestamp jump (here an hour ahead) is not a pause: the stream restarts at
+// the new time with a warning instead of rendering an hour of silence.
+TEST(a_timestamp_jump_restarts_the_stream_instead_of_filling_it) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  gst_harness_push(h, audio_buffer(0, 8000, 16000));  // 0.5 s
+  GstBuffer *b = audio_buffer(16000L * 3600, 8000, 16000);  // an hour later
+  GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+  CHECK(gst_harness_push(h, b) == GST_FLOW_OK);
+  gst_harness_push_event(h, gst_event_new_eos());
+  guint before = 0, after = 0;
+  bool timing = true;
+  while (GstBuffer *o = gst_harness_try_pull(h)) {
+    const GstClockTime t = GST_BUFFER_PTS(o);
+    if (t < GST_SECOND) {
+      if (t != gst_util_uint64_scale(before, GST_SECOND, 25)) timing = false;
+      ++before;
+    } else {
+      if (t != 3600 * GST_SECOND + gst_util_uint64_scale(after, GST_SECOND, 25)) timing = false;
+      if (after == 0 && !GST_BUFFER_IS_DISCONT(o)) timing = false;
+      ++after;
+    }
+    gst_buffer_unref(o);
+  }
+  CHECK(before == 13 && after == 13);  // 0.5 s each (the first stream's last frame included)
+  CHECK(timing);
+  GstMessage *w = gst_bus_pop_filtered(bus, GST_MESSAGE_WARNING);
+  CHECK(w != nullptr);
+  if (w) {
+    GError *err = nullptr;
+    gst_message_parse_warning(w, &err, nullptr);
+    CHECK(std::string(err->message).find("jumped") != std::string::npos);
+    g_clear_error(&err);
+    gst_message_unref(w);
+  }
+  gst_element_set_bus(h->element, nullptr);
+  gst_object_unref(bus);
+  gst_harness_teardown(h);
+}
+
+// New audio caps mid-stream (another rate): the video's timestamps go on.
+TEST(an_audio_rate_change_mid_stream_keeps_the_timeline) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  gst_harness_push(h, audio_buffer(0, 16000, 16000));  // 1 s at 16 kHz
+  gst_harness_set_src_caps_str(h, "audio/x-raw,format=F32LE,rate=48000,channels=1,layout=interleaved");
+  gst_harness_push(h, audio_buffer(48000, 48000, 48000));  // 1 s at 48 kHz, from 1 s
+  gst_harness_push_event(h, gst_event_new_eos());
+  guint n = 0;
+  GstClockTime last = 0;
+  bool forward = true;
+  while (GstBuffer *o = gst_harness_try_pull(h)) {
+    if (n > 0 && GST_BUFFER_PTS(o) <= last) forward = false;
+    last = GST_BUFFER_PTS(o);
+    gst_buffer_unref(o);
+    ++n;
+  }
+  CHECK(forward);
+  CHECK(n >= 49 && n <= 51);  // 2 s at 25 fps
+  CHECK(last >= 1900 * GST_MSECOND && last <= 2000 * GST_MSECOND);
+  gst_harness_teardown(h);
+}
+
 static GstPadProbeReturn propose_pool(GstPad *, GstPadProbeInfo *info, gpointer pool) {
   GstQuery *q = GST_PAD_PROBE_INFO_QUERY(info);
   if (GST_QUERY_TYPE(q) != GST_QUERY_ALLOCATION) return GST_PAD_PROBE_OK;
@@ -407,6 +470,29 @@ TEST(bad_models_post_an_error_naming_the_file) {
   m = error_for(cut);
   CHECK(m.find(cut) != std::string::npos && m.find("truncated") != std::string::npos);
   std::remove(cut.c_str());
+}
+
+TEST(reverse_playback_is_refused_with_an_error) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  seg.rate = -1.0;
+  seg.stop = 10 * GST_SECOND;
+  gst_harness_push_event(h, gst_event_new_segment(&seg));  // sticky: stored whatever the element says
+  GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  CHECK(m != nullptr);
+  if (m) {
+    GError *err = nullptr;
+    gst_message_parse_error(m, &err, nullptr);
+    CHECK(std::string(err->message).find("Reverse playback") != std::string::npos);
+    g_clear_error(&err);
+    gst_message_unref(m);
+  }
+  gst_element_set_bus(h->element, nullptr);
+  gst_object_unref(bus);
+  gst_harness_teardown(h);
 }
 
 TEST(two_instances_in_parallel_share_the_model) {

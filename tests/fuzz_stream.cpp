@@ -1,0 +1,320 @@
+// Hostile audio streams into the speechface element's sink pad (issue 8).
+//
+// Each stream, from its own seed: random caps within the sink template
+// (format, any rate in 8-384 kHz, mono or stereo) and random downstream caps
+// within the source template; then a random run of buffers of random sizes
+// (empty, a single byte, not a whole number of samples, up to 0.5 s),
+// timestamps that go on, jump, go backwards or are missing, DISCONT flags,
+// samples that are NaN, +-Inf, denormal, +-1e30, clipped or silent, flushes at
+// random points, new segments, gaps, caps changes mid-stream, EOS with no
+// data, and data after EOS.
+//
+// What must hold for every stream:
+//  - no crash, no hang (a watchdog aborts a stream that takes over 60 s), no
+//    sanitizer report (build with -Dsanitize=true);
+//  - every push returns a flow GStreamer defines for it (OK, FLUSHING, EOS,
+//    NOT_NEGOTIATED, ERROR), and an ERROR comes with an error message on the
+//    bus that names the problem;
+//  - every video buffer out has exactly the size of the negotiated caps and a
+//    valid timestamp; within one segment, timestamps never go backwards.
+//
+// usage: fuzz-stream STREAMS [FIRST_SEED]   (SPEECHFACE_MODEL names the model)
+#include <gst/audio/audio.h>
+#include <gst/check/gstharness.h>
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+#include <csignal>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <random>
+#include <string>
+#include <unistd.h>
+#include <vector>
+
+namespace {
+
+volatile sig_atomic_t g_seed = 0;
+
+void on_alarm(int) {
+  char msg[96];
+  const int n = std::snprintf(msg, sizeof msg, "fuzz-stream: stream with seed %ld hung (over 60 s)\n", long(g_seed));
+  if (write(2, msg, size_t(n)) < 0) {}
+  _exit(3);
+}
+
+struct Failure {
+  long seed;
+  std::string what;
+};
+std::vector<Failure> g_failures;
+std::map<std::string, long> g_errors;  // error message text -> streams
+
+void fail(long seed, const std::string &what) {
+  if (g_failures.size() < 50) g_failures.push_back({seed, what});
+}
+
+const char *kVideoFormats[] = {"RGB", "BGR", "RGBx", "BGRx", "RGBA", "BGRA", "I420"};
+const int kRates[] = {8000, 11025, 16000, 22050, 24000, 32000, 44100, 48000, 88200, 96000, 192000, 384000, 8001, 44099};
+
+std::string audio_caps(std::mt19937_64 &rng, const char **fmt, int *rate, int *channels) {
+  *fmt = rng() % 2 ? "F32LE" : "S16LE";
+  *rate = rng() % 4 == 0 ? 8000 + int(rng() % 376001) : kRates[rng() % (sizeof kRates / sizeof *kRates)];
+  *channels = 1 + int(rng() % 2);
+  return "audio/x-raw,format=" + std::string(*fmt) + ",rate=" + std::to_string(*rate) +
+         ",channels=" + std::to_string(*channels) + ",layout=interleaved";
+}
+
+std::string video_caps(std::mt19937_64 &rng) {
+  switch (rng() % 4) {
+  case 0: return "video/x-raw";  // anything: the element picks
+  case 1: return std::string("video/x-raw,format=") + kVideoFormats[rng() % 7];
+  default: {
+    const int w = 16 + int(rng() % 200), h = 16 + int(rng() % 200), fps = 1 + int(rng() % 120);
+    return std::string("video/x-raw,format=") + kVideoFormats[rng() % 7] + ",width=" + std::to_string(w) +
+           ",height=" + std::to_string(h) + ",framerate=" + std::to_string(fps) + "/1,pixel-aspect-ratio=1/1";
+  }
+  }
+}
+
+float hostile_sample(std::mt19937_64 &rng, int kind, long i, int rate) {
+  switch (kind) {
+  case 0: return float(0.3 * std::sin(2 * M_PI * 200.0 * double(i) / rate));
+  case 1: return 0.0f;
+  case 2: return std::numeric_limits<float>::quiet_NaN();
+  case 3: return rng() % 2 ? std::numeric_limits<float>::infinity() : -std::numeric_limits<float>::infinity();
+  case 4: return std::numeric_limits<float>::denorm_min() * float(1 + rng() % 100);
+  case 5: return rng() % 2 ? 1e30f : -1e30f;
+  case 6: return i % 2 ? 1.0f : -1.0f;  // clipped square wave
+  default: {  // a mixture
+    const int k = int(rng() % 7);
+    return hostile_sample(rng, k, i, rate);
+  }
+  }
+}
+
+GstBuffer *hostile_buffer(std::mt19937_64 &rng, const char *fmt, int rate, int channels, long *pos) {
+  const int bps = (std::strcmp(fmt, "F32LE") == 0 ? 4 : 2) * channels;
+  size_t bytes;
+  switch (rng() % 8) {
+  case 0: bytes = 0; break;
+  case 1: bytes = 1 + rng() % 7; break;  // less than one frame, or not a whole number of them
+  case 2: bytes = size_t(bps) * (1 + rng() % size_t(rate / 2 + 1)) + rng() % size_t(bps); break;
+  default: bytes = size_t(bps) * (1 + rng() % size_t(rate / 10 + 1)); break;
+  }
+  GstBuffer *b = gst_buffer_new_allocate(nullptr, bytes, nullptr);
+  GstMapInfo mi;
+  gst_buffer_map(b, &mi, GST_MAP_WRITE);
+  const int kind = int(rng() % 8);
+  const long frames = long(bytes) / bps;
+  if (std::strcmp(fmt, "F32LE") == 0) {
+    for (size_t k = 0; k + 4 <= bytes; k += 4) {
+      const float v = hostile_sample(rng, kind, *pos + long(k) / bps, rate);
+      std::memcpy(mi.data + k, &v, 4);
+    }
+  } else {
+    for (size_t k = 0; k + 2 <= bytes; k += 2) {
+      const float v = hostile_sample(rng, kind == 2 || kind == 3 ? 6 : kind, *pos + long(k) / bps, rate);
+      const int16_t s = int16_t(std::isfinite(v) ? std::max(-32768.0f, std::min(32767.0f, v * 32767.0f)) : 0);
+      std::memcpy(mi.data + k, &s, 2);
+    }
+  }
+  for (size_t k = size_t(frames) * size_t(bps); k < bytes; ++k) mi.data[k] = uint8_t(rng());
+  gst_buffer_unmap(b, &mi);
+  const GstClockTime t = gst_util_uint64_scale(guint64(std::max(0L, *pos)), GST_SECOND, guint64(rate));
+  switch (rng() % 10) {
+  case 0: GST_BUFFER_PTS(b) = GST_CLOCK_TIME_NONE; break;
+  case 1: GST_BUFFER_PTS(b) = t > GST_SECOND ? t - GST_SECOND / 2 : 0; break;  // backwards
+  case 2: GST_BUFFER_PTS(b) = t + GST_SECOND * (rng() % 3); break;             // a jump
+  case 3: GST_BUFFER_PTS(b) = rng() % 2 ? 0 : G_MAXUINT64 / 4; break;          // far off
+  default: GST_BUFFER_PTS(b) = t; break;
+  }
+  if (rng() % 2) GST_BUFFER_DURATION(b) = gst_util_uint64_scale(guint64(frames), GST_SECOND, guint64(rate));
+  if (rng() % 6 == 0) GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+  *pos += frames;
+  return b;
+}
+
+// What the element sends downstream, checked in streaming order by a probe
+// on its source pad: each buffer against the caps event before it, and
+// timestamps within each segment.
+struct Watch {
+  long seed = 0;
+  bool have_caps = false;
+  GstVideoInfo vi;
+  GstClockTime last_pts = GST_CLOCK_TIME_NONE;
+  long frames = 0;
+};
+
+GstPadProbeReturn watch_probe(GstPad *, GstPadProbeInfo *info, gpointer data) {
+  Watch *w = static_cast<Watch *>(data);
+  if (info->type & GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM) {
+    GstEvent *e = GST_PAD_PROBE_INFO_EVENT(info);
+    if (GST_EVENT_TYPE(e) == GST_EVENT_CAPS) {
+      GstCaps *caps;
+      gst_event_parse_caps(e, &caps);
+      w->have_caps = gst_video_info_from_caps(&w->vi, caps);
+      if (!w->have_caps) fail(w->seed, "caps downstream that are not video caps");
+    } else if (GST_EVENT_TYPE(e) == GST_EVENT_SEGMENT || GST_EVENT_TYPE(e) == GST_EVENT_FLUSH_STOP) {
+      w->last_pts = GST_CLOCK_TIME_NONE;
+    }
+    return GST_PAD_PROBE_OK;
+  }
+  GstBuffer *b = GST_PAD_PROBE_INFO_BUFFER(info);
+  if (!w->have_caps) fail(w->seed, "a video buffer before any caps");
+  else if (gst_buffer_get_size(b) != w->vi.size)
+    fail(w->seed, "a video buffer of " + std::to_string(gst_buffer_get_size(b)) + " bytes for caps of " +
+                      std::to_string(w->vi.size));
+  const GstClockTime pts = GST_BUFFER_PTS(b);
+  if (std::getenv("FUZZ_TRACE")) std::printf("  out pts %.3f size %zu\n", double(pts) / GST_SECOND, gst_buffer_get_size(b));
+  if (!GST_CLOCK_TIME_IS_VALID(pts)) fail(w->seed, "a video buffer without a timestamp");
+  else if (GST_CLOCK_TIME_IS_VALID(w->last_pts) && pts < w->last_pts)
+    fail(w->seed, "video timestamps went backwards within a segment");
+  w->last_pts = pts;
+  ++w->frames;
+  return GST_PAD_PROBE_OK;
+}
+
+void drain(GstHarness *h) {
+  while (GstBuffer *b = gst_harness_try_pull(h)) gst_buffer_unref(b);
+}
+
+struct Outcome {
+  long frames = 0;
+  bool error = false;
+};
+
+Outcome run_stream(long seed, const std::string &model) {
+  std::mt19937_64 rng(uint64_t(seed) * 0x9E3779B97F4A7C15ull + 1);
+  GstHarness *h = gst_harness_new_parse(("speechface model=" + model).c_str());
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  Watch watch;
+  watch.seed = seed;
+  GstPad *esrc = gst_pad_get_peer(h->sinkpad);
+  const gulong probe = gst_pad_add_probe(esrc, GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM), watch_probe,
+                    &watch, nullptr);
+  gst_harness_set_sink_caps_str(h, video_caps(rng).c_str());
+  const char *fmt;
+  int rate, channels;
+  // The caps by hand, not gst_harness_set_src_caps (which asserts that they
+  // were accepted): refusing caps is the element's right.
+  auto push_caps = [&](const std::string &c) {
+    GstCaps *caps = gst_caps_from_string(c.c_str());
+    gst_harness_push_event(h, gst_event_new_caps(caps));
+    gst_caps_unref(caps);
+  };
+  const gboolean ok0 = gst_harness_push_event(h, gst_event_new_stream_start("fuzz"));
+  push_caps(audio_caps(rng, &fmt, &rate, &channels));
+  {
+    GstSegment seg;
+    gst_segment_init(&seg, GST_FORMAT_TIME);
+    const gboolean ok2 = gst_harness_push_event(h, gst_event_new_segment(&seg));
+    if (std::getenv("FUZZ_TRACE")) std::printf("stream-start %d segment %d\n", ok0, ok2);
+  }
+  Outcome out;
+
+  long pos = 0;
+  bool eos = false, errored = false;
+  const int steps = int(rng() % 40);
+  for (int s = 0; s < steps; ++s) {
+    const unsigned a = unsigned(rng() % 100);
+    GstFlowReturn fr = GST_FLOW_OK;
+    if (std::getenv("FUZZ_TRACE")) std::printf("step %d action %u (frames so far %ld)\n", s, a, out.frames);
+    if (a < 70) {
+      fr = gst_harness_push(h, hostile_buffer(rng, fmt, rate, channels, &pos));
+    } else if (a < 76) {
+      gst_harness_push_event(h, gst_event_new_flush_start());
+      gst_harness_push_event(h, gst_event_new_flush_stop(rng() % 2));
+      {  // a flush drops the segment: upstream sends a new one
+        GstSegment seg;
+        gst_segment_init(&seg, GST_FORMAT_TIME);
+        gst_harness_push_event(h, gst_event_new_segment(&seg));
+      }
+      drain(h);
+      eos = false;
+    } else if (a < 81) {
+      GstSegment seg;
+      gst_segment_init(&seg, GST_FORMAT_TIME);
+      seg.start = seg.time = GST_SECOND * (rng() % 5);
+      if (rng() % 3 == 0) seg.rate = rng() % 2 ? 2.0 : -1.0;
+      gst_harness_push_event(h, gst_event_new_segment(&seg));
+    } else if (a < 85) {
+      gst_harness_push_event(h, gst_event_new_gap(GST_SECOND * (rng() % 3), GST_SECOND / (1 + rng() % 10)));
+    } else if (a < 91) {
+      push_caps(audio_caps(rng, &fmt, &rate, &channels));
+    } else if (a < 95) {
+      gst_harness_set_sink_caps_str(h, video_caps(rng).c_str());
+    } else {
+      gst_harness_push_event(h, gst_event_new_eos());
+      eos = true;
+    }
+    if (fr != GST_FLOW_OK && fr != GST_FLOW_FLUSHING && fr != GST_FLOW_EOS && fr != GST_FLOW_NOT_NEGOTIATED &&
+        fr != GST_FLOW_ERROR)
+      fail(seed, std::string("a push returned ") + gst_flow_get_name(fr));
+    if (fr == GST_FLOW_ERROR) errored = true;
+    if (fr == GST_FLOW_EOS && !eos) fail(seed, "a push returned EOS before any EOS");
+    drain(h);
+  }
+  if (!eos) gst_harness_push_event(h, gst_event_new_eos());
+  drain(h);
+  bool error_message = false;
+  while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
+    GError *err = nullptr;
+    gst_message_parse_error(m, &err, nullptr);
+    if (!err || !err->message || !*err->message) fail(seed, "an error message with no text");
+    else if (!error_message) ++g_errors[err->message];
+    g_clear_error(&err);
+    error_message = true;
+    gst_message_unref(m);
+  }
+  if (errored && !error_message) fail(seed, "a push returned ERROR with no error message on the bus");
+  out.error = error_message;
+  out.frames = watch.frames;
+  gst_pad_remove_probe(esrc, probe);
+  gst_object_unref(esrc);
+  gst_element_set_bus(h->element, nullptr);
+  gst_object_unref(bus);
+  gst_harness_teardown(h);
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+  gst_init(&argc, &argv);
+  if (std::getenv("FUZZ_TRACE")) std::setvbuf(stdout, nullptr, _IONBF, 0);
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: fuzz-stream STREAMS [FIRST_SEED]\n");
+    return 2;
+  }
+  const char *model = std::getenv("SPEECHFACE_MODEL");
+  if (!model) {
+    std::fprintf(stderr, "fuzz-stream: set SPEECHFACE_MODEL to the model to load\n");
+    return 2;
+  }
+  const long n = std::atol(argv[1]), first = argc > 2 ? std::atol(argv[2]) : 1;
+  std::signal(SIGALRM, on_alarm);
+  long frames = 0, errors = 0;
+  for (long k = 0; k < n; ++k) {
+    g_seed = sig_atomic_t(first + k);
+    alarm(60);
+    const Outcome o = run_stream(first + k, model);
+    alarm(0);
+    frames += o.frames;
+    errors += o.error;
+  }
+  std::printf("%ld hostile streams (seeds %ld-%ld): %ld video frames out, %ld streams ended in an error message\n", n,
+              first, first + n - 1, frames, errors);
+  for (const auto &e : g_errors) std::printf("  %5ld x \"%s\"\n", e.second, e.first.c_str());
+  for (const Failure &f : g_failures) std::printf("FAIL seed %ld: %s\n", f.seed, f.what.c_str());
+  if (!g_failures.empty()) {
+    std::printf("%zu failures; rerun one with: fuzz-stream 1 SEED\n", g_failures.size());
+    return 1;
+  }
+  return 0;
+}
