@@ -1,3 +1,20 @@
+# -Dsanitize=true: every test runs under ASan and UBSan. Leak checking stays
+# with the valgrind tests of the ordinary build: LeakSanitizer would report
+# GLib's and GStreamer's deliberate one-time allocations. Plugins are scanned
+# in-process, so that no uninstrumented helper loads them.
+san_preload = ''
+if sanitize
+  san_rt = []
+  foreach lib : ['libasan.so', 'libubsan.so']
+    san_rt += run_command(meson.get_compiler('cpp').cmd_array() + ['-print-file-name=' + lib], check : true).stdout().strip()
+  endforeach
+  san_preload = ':'.join(san_rt)
+  add_test_setup('sanitize', is_default : true, env : {
+    'ASAN_OPTIONS' : 'detect_leaks=0:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1',
+    'UBSAN_OPTIONS' : 'print_stacktrace=1:halt_on_error=1',
+    'GST_REGISTRY_FORK' : 'no'})
+endif
+
 if espeak_dep.found()
   foreach name : ['model_io', 'synth']
     test(name, executable('test-' + name, 'test_' + name + '.cpp', dependencies : [corpus_dep]),
@@ -76,6 +93,11 @@ if gst_dep.found()
   element_env.set('SPEECHFACE_MODEL', default_model.full_path())
   test('element', test_element, env : element_env, depends : [gstspeechface, default_model],
     suite : 'element', timeout : 300)
+  # A thousand NULL -> PLAYING -> NULL cycles of each element, heap measured.
+  cycles_env = element_env
+  cycles_env.set('G_SLICE', 'always-malloc')
+  test('cycles', executable('test-cycles', 'test_cycles.cpp', dependencies : [gst_dep]), env : cycles_env,
+    depends : [gstspeechface, default_model], suite : 'element', timeout : 900)
   # Hostile streams into the sink pad (tests/fuzz_stream.cpp); the long run of
   # 10 000 streams is in docs/reliability.md.
   fuzz_stream = executable('fuzz-stream', 'fuzz_stream.cpp', dependencies : [gst_dep, gstcheck_dep, gstvideo_dep])
@@ -99,8 +121,9 @@ if gst_dep.found()
   endif
   # Leaks and memory errors in the element: the tests that create and destroy
   # state (state changes, errors, flushes, threads) under valgrind memcheck.
+  # Not in a -Dsanitize=true build: valgrind cannot run ASan's binaries.
   valgrind = find_program('valgrind', required : false)
-  if valgrind.found()
+  if valgrind.found() and not sanitize
     memcheck_env = element_env
     memcheck_env.set('G_SLICE', 'always-malloc')
     memcheck_env.set('CHECK_ONLY', ','.join(['state_changes_null_playing_loop',
@@ -144,9 +167,13 @@ if gst_dep.found()
     dependencies : [corpus_dep, gst_dep])
   benchmark('element', speechface_bench_element, args : ['--model', default_model.full_path()],
     env : element_env, depends : [gstspeechface, default_model], timeout : 1200)
+  readme_env = element_env
+  if sanitize  # gst-launch-1.0 is not instrumented: it needs the sanitizer runtimes first to load the plugins
+    readme_env.set('LD_PRELOAD', san_preload)
+  endif
   test('readme-pipelines', find_program('bash'),
     args : [files('readme_pipelines.sh'), files('../README.md'), default_model.full_path()],
-    env : element_env, depends : [gstspeechface, gstspeechfaceresync, default_model], suite : 'element', timeout : 300,
+    env : readme_env, depends : [gstspeechface, gstspeechfaceresync, default_model], suite : 'element', timeout : 300,
     is_parallel : false)
 endif
 

@@ -45,18 +45,20 @@ public:
   }
   int get_int(const std::string &k, int def, int lo, int hi) const {
     if (!has(k)) return def;
+    const std::string text = get(k);  // strtol's end points into it: it must outlive the check
     char *end = nullptr;
-    const long v = std::strtol(get(k).c_str(), &end, 10);
+    const long v = std::strtol(text.c_str(), &end, 10);
     if (!end || *end || v < lo || v > hi)
-      fail(k + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + get(k) + "'");
+      fail(k + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text + "'");
     return int(v);
   }
   double get_double(const std::string &k, double def, double lo, double hi) const {
     if (!has(k)) return def;
+    const std::string text = get(k);
     char *end = nullptr;
-    const double v = std::strtod(get(k).c_str(), &end);
+    const double v = std::strtod(text.c_str(), &end);
     if (!end || *end || !(v >= lo && v <= hi))
-      fail(k + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + get(k) + "'");
+      fail(k + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text + "'");
     return v;
   }
 

@@ -1,0 +1,139 @@
+// NULL -> PLAYING -> NULL, a thousand times, for each element: the heap must
+// not grow (issues 8 and 10). Each cycle streams a little audio to EOS, so
+// start, negotiation, synthesis, EOS and stop all run every time.
+//
+// The measure is glibc's count of heap bytes in use (mallinfo2().uordblks),
+// taken after a warm-up (GLib and GStreamer allocate type classes, quarks and
+// caches once) and again at the end. A leak of one small allocation per cycle
+// (a GstCaps, a std::string) is 50-200 bytes. GStreamer itself grows by some
+// tens of bytes a cycle, so each element is compared with a control pipeline
+// without our elements, and may add at most 32 bytes a cycle to it; a planted
+// 64-byte leak proves the measure sees that much.
+//
+// CYCLES overrides the count (1000).
+#include <gst/gst.h>
+#include <malloc.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "check.h"
+#include "gst_bus.h"
+
+static std::string g_model;
+
+static long heap_in_use() { return long(mallinfo2().uordblks); }
+
+// Builds the pipeline once and runs `cycles` NULL -> PLAYING -> NULL cycles
+// of it, each to EOS; returns the heap growth per cycle after the warm-up, in
+// bytes. (A new pipeline per cycle would measure gst_parse_launch too, which
+// keeps about 100 bytes a pipeline with none of our elements in it.)
+static GstPadProbeReturn leak_64_bytes(GstPad *, GstPadProbeInfo *info, gpointer) {
+  if (GST_EVENT_TYPE(GST_PAD_PROBE_INFO_EVENT(info)) == GST_EVENT_EOS) {
+    void *leak = g_malloc(64);  // the planted leak: once a cycle, never freed
+    static_cast<char *>(leak)[0] = 1;
+  }
+  return GST_PAD_PROBE_OK;
+}
+
+static double cycle(const std::string &desc, int cycles, int *reached_eos, bool plant_leak = false) {
+  const int warm = std::max(1, cycles / 10);
+  long before = 0;
+  *reached_eos = 0;
+  GError *err = nullptr;
+  GstElement *p = gst_parse_launch(desc.c_str(), &err);
+  if (!p) {
+    std::printf("    cannot build '%s': %s\n", desc.c_str(), err ? err->message : "?");
+    g_clear_error(&err);
+    return 1e9;
+  }
+  if (plant_leak) {
+    GstElement *sink = gst_bin_get_by_name(GST_BIN(p), "out");
+    GstPad *pad = gst_element_get_static_pad(sink, "sink");
+    gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM, leak_64_bytes, nullptr, nullptr);
+    gst_object_unref(pad);
+    gst_object_unref(sink);
+  }
+  for (int k = 0; k < cycles; ++k) {
+    if (k == warm) before = heap_in_use();
+    gst_element_set_state(p, GST_STATE_PLAYING);
+    const std::string outcome = bus_outcome(p, 10 * GST_SECOND);
+    *reached_eos += outcome == "eos";
+    if (outcome != "eos" && *reached_eos == k) std::printf("    cycle %d: %s\n", k, outcome.c_str());
+    gst_element_set_state(p, GST_STATE_NULL);
+  }
+  const long after = heap_in_use();
+  gst_object_unref(p);
+  return double(after - before) / double(cycles - warm);
+}
+
+static int cycles() { return std::getenv("CYCLES") ? std::atoi(std::getenv("CYCLES")) : 1000; }
+
+static const char *kAudio = "audiotestsrc num-buffers=4 samplesperbuffer=1600 wave=pink-noise ! "
+                            "audio/x-raw,format=F32LE,rate=16000,channels=1";
+
+// Heap growth per cycle of the control, the same audio into fakesink with
+// none of our elements: GStreamer's own (about 40-55 bytes a cycle here).
+static double control_growth() {
+  static const double g = [] {
+    int eos = 0;
+    const double growth = cycle(std::string(kAudio) + " ! fakesink name=out", cycles(), &eos);
+    std::printf("    control (audiotestsrc ! fakesink): heap growth %.1f bytes a cycle\n", growth);
+    return growth;
+  }();
+  return g;
+}
+
+// Our elements may add at most this much to the control's growth.
+static const double kMaxExtraBytes = 32;
+
+// The proof that the measure sees a leak: 64 bytes leaked once a cycle.
+TEST(a_planted_leak_of_64_bytes_a_cycle_is_seen) {
+  int eos = 0;
+  const double growth = cycle(std::string(kAudio) + " ! fakesink name=out", cycles(), &eos, true);
+  std::printf("    control with a planted 64-byte leak: %.1f bytes a cycle (control %.1f)\n", growth, control_growth());
+  CHECK(growth - control_growth() > kMaxExtraBytes);
+}
+
+TEST(speechface_cycles_do_not_grow_the_heap) {
+  const int n = cycles();
+  int eos = 0;
+  const double growth = cycle(std::string(kAudio) + " ! speechface model=" + g_model + " ! fakesink", n, &eos);
+  std::printf("    speechface: %d cycles, %d reached EOS, heap growth %.1f bytes a cycle (control %.1f)\n", n, eos,
+              growth, control_growth());
+  CHECK(eos == n);
+  CHECK(growth - control_growth() < kMaxExtraBytes);
+}
+
+TEST(pair_cycles_do_not_grow_the_heap) {
+  const int n = cycles();
+  int eos = 0;
+  const std::string live = "audiotestsrc is-live=true num-buffers=1 samplesperbuffer=1600 wave=pink-noise ! "
+                           "audio/x-raw,format=F32LE,rate=16000,channels=1";
+  const double growth = cycle(live + " ! speechfacesink channel=cycles speechfacesrc channel=cycles "
+                                     "is-live=false num-buffers=1 model=" + g_model + " ! fakesink",
+                              n, &eos);
+  std::printf("    speechfacesink + speechfacesrc: %d cycles, %d reached EOS, heap growth %.1f bytes a cycle "
+              "(control %.1f)\n", n, eos, growth, control_growth());
+  CHECK(eos == n);
+  CHECK(growth - control_growth() < kMaxExtraBytes);
+}
+
+int main(int argc, char **argv) {
+  gst_init(&argc, &argv);
+  const char *m = std::getenv("SPEECHFACE_MODEL");
+  if (!m) { std::printf("SPEECHFACE_MODEL must name the model to test with\n"); return 1; }
+  g_model = m;
+  // An element held in READY keeps the model loaded (the elements share one
+  // copy per file), so the cycles measure the elements, not 1000 loads of a
+  // 22 MB model; the loader has its own tests and fuzzer.
+  GstElement *keeper = gst_element_factory_make("speechface", nullptr);
+  if (!keeper) { std::printf("no speechface element\n"); return 1; }
+  g_object_set(keeper, "model", m, nullptr);
+  gst_element_set_state(keeper, GST_STATE_READY);
+  const int r = check::run_all();
+  gst_element_set_state(keeper, GST_STATE_NULL);
+  gst_object_unref(keeper);
+  return r;
+}
