@@ -6,6 +6,14 @@ project('speechface', 'cpp',
 
 cxx = meson.get_compiler('cpp')
 add_project_arguments('-DEIGEN_NO_DEBUG', '-DEIGEN_DONT_PARALLELIZE', language : 'cpp')
+# -Dsanitize=true: ASan + UBSan over the library, tools, plugins and tests. Any
+# UBSan finding aborts (no recovery), so a report fails its test.
+sanitize = get_option('sanitize')
+if sanitize
+  san = ['-fsanitize=address,undefined', '-fno-sanitize-recover=all', '-fno-omit-frame-pointer']
+  add_project_arguments(san, language : 'cpp')
+  add_project_link_arguments(san, language : 'cpp')
+endif
 
 glib_dep   = dependency('glib-2.0', version : '>= 2.66')
 eigen_dep  = dependency('eigen3', version : '>= 3.3', include_type : 'system')

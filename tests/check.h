@@ -13,6 +13,16 @@
 
 namespace check {
 
+// Real-time checks (frames paced by the clock, queues that do not grow, no
+// late frames) mean nothing in a -Dsanitize=true build, which runs several
+// times slower: there the tests check what was produced, not how fast. The
+// ordinary build, the one CI runs, checks both.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kTimingChecks = false;
+#else
+constexpr bool kTimingChecks = true;
+#endif
+
 inline int &passed() { static int n = 0; return n; }
 inline int &failed() { static int n = 0; return n; }
 inline std::vector<std::pair<std::string, std::function<void()>>> &tests() {

@@ -23,7 +23,13 @@
 
 static std::string g_model;
 
+#if defined(__SANITIZE_ADDRESS__)
+#include <sanitizer/allocator_interface.h>
+// Under ASan (-Dsanitize=true) malloc is ASan's, and mallinfo2 sees nothing.
+static long heap_in_use() { return long(__sanitizer_get_current_allocated_bytes()); }
+#else
 static long heap_in_use() { return long(mallinfo2().uordblks); }
+#endif
 
 // Builds the pipeline once and runs `cycles` NULL -> PLAYING -> NULL cycles
 // of it, each to EOS; returns the heap growth per cycle after the warm-up, in

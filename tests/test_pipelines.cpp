@@ -315,11 +315,13 @@ TEST(live_chain_runs_in_real_time_with_no_drops) {
               f.pts.size(), r.wall_s, r.startup_s, r.qos_messages, peak1, peak2);
   CHECK(r.error.empty());
   CHECK(f.pts.size() == 100);     // every frame made it
-  CHECK(r.qos_messages == 0);     // no sink dropped anything as late
-  CHECK(r.wall_s >= 3.9);         // paced by the clock (sync=true), not faster
-  CHECK(r.wall_s <= 5.0);         // and not behind: 4 s of audio + latency
-  CHECK(peak2 <= peak1);          // no growing queue
-  CHECK(peak1 <= 8);              // and no more than 320 ms of frames in it
+  if (check::kTimingChecks) {
+    CHECK(r.qos_messages == 0);     // no sink dropped anything as late
+    CHECK(r.wall_s >= 3.9);         // paced by the clock (sync=true), not faster
+    CHECK(r.wall_s <= 5.0);         // and not behind: 4 s of audio + latency
+    CHECK(peak2 <= peak1);          // no growing queue
+    CHECK(peak1 <= 8);              // and no more than 320 ms of frames in it
+  }
   gst_object_unref(f.queue);
   gst_object_unref(p);
 }
@@ -362,7 +364,7 @@ TEST(qos_drops_frames_when_downstream_is_too_slow) {
   CHECK(r.error.empty());
   CHECK(f.pts.size() < 100);   // some frames were dropped ...
   CHECK(f.pts.size() >= 40);   // ... not all of them
-  CHECK(r.wall_s <= 5.5);      // and the chain kept up (it would need >= 6 s otherwise)
+  if (check::kTimingChecks) CHECK(r.wall_s <= 5.5);  // and the chain kept up (it would need >= 6 s otherwise)
   gst_object_unref(p);
 }
 
