@@ -35,10 +35,6 @@ static long heap_in_use() { return long(__sanitizer_get_current_allocated_bytes(
 static long heap_in_use() { return long(mallinfo2().uordblks); }
 #endif
 
-// Builds the pipeline once and runs `cycles` NULL -> PLAYING -> NULL cycles
-// of it, each to EOS; returns the heap growth per cycle after the warm-up, in
-// bytes. (A new pipeline per cycle would measure gst_parse_launch too, which
-// keeps about 100 bytes a pipeline with none of our elements in it.)
 static GstPadProbeReturn leak_64_bytes(GstPad *, GstPadProbeInfo *info, gpointer) {
   if (GST_EVENT_TYPE(GST_PAD_PROBE_INFO_EVENT(info)) == GST_EVENT_EOS) {
     void *leak = g_malloc(64);  // the planted leak: once a cycle, never freed
@@ -47,6 +43,10 @@ static GstPadProbeReturn leak_64_bytes(GstPad *, GstPadProbeInfo *info, gpointer
   return GST_PAD_PROBE_OK;
 }
 
+// Builds the pipeline once and runs `cycles` NULL -> PLAYING -> NULL cycles
+// of it, each to EOS; returns the heap growth per cycle after the warm-up, in
+// bytes. (A new pipeline per cycle would measure gst_parse_launch too, which
+// keeps about 100 bytes a pipeline with none of our elements in it.)
 static double cycle(const std::string &desc, int cycles, int *reached_eos, bool plant_leak = false) {
   const int warm = std::max(1, cycles / 10);
   const int step = std::max(1, (cycles - warm) / 9);

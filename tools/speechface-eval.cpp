@@ -326,12 +326,7 @@ int main(int argc, char **argv) {
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
   cli::Args args(argc, argv, opts, flags, u.c_str());
   SynthOptions so = synth_options(args);
-  if (args.has("--size")) {
-    int w = 0, h = 0;
-    if (std::sscanf(args.get("--size").c_str(), "%dx%d", &w, &h) != 2 || w < 64 || h < 64 || w > 4096 || h > 4096)
-      args.fail("--size must be WxH with sides in [64, 4096]");
-    so.width = w; so.height = h;
-  }
+  size_option(args, so, 64, 4096);
   const bool pixels = !args.flag("--no-pixels");
   const double closed_below = args.get_double("--closed", 0.03, 0.0, 1.0);
   try {

@@ -42,12 +42,7 @@ int main(int argc, char **argv) {
   if (!args.has("-o") && !args.has("--frames") && !args.has("--landmarks"))
     args.fail("nothing to write: give -o OUT.mp4, --frames DIR or --landmarks OUT.csv");
   SynthOptions so = synth_options(args);
-  if (args.has("--size")) {
-    int w = 0, h = 0;
-    if (std::sscanf(args.get("--size").c_str(), "%dx%d", &w, &h) != 2 || w < 16 || h < 16 || w > 8192 || h > 8192)
-      args.fail("--size must be WxH with sides in [16, 8192]");
-    so.width = w; so.height = h;
-  }
+  size_option(args, so, 16, 8192);
   const int fps = args.get_int("--fps", 0, 1, 120);
   try {
     const std::string model_path = args.get("--model", default_model_path());

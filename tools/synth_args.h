@@ -2,6 +2,7 @@
 // speechface-render and the evaluation programs.
 #pragma once
 
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -73,6 +74,16 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);
   o.speech_hold_s = a.get_double("--speech-hold-s", -1.0, -1.0, 10.0);
   return o;
+}
+
+// --size WxH into o.width/height, sides in [lo, hi]; absent: the model's size.
+inline void size_option(const cli::Args &a, speechface::SynthOptions &o, int lo, int hi) {
+  if (!a.has("--size")) return;
+  int w = 0, h = 0;
+  if (std::sscanf(a.get("--size").c_str(), "%dx%d", &w, &h) != 2 || w < lo || h < lo || w > hi || h > hi)
+    a.fail("--size must be WxH with sides in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  o.width = w;
+  o.height = h;
 }
 
 using speechface::default_model_path;  // $SPEECHFACE_MODEL, the build tree's, or the installed one
