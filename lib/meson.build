@@ -13,14 +13,29 @@ speechface_sources = files(
   'speechface/synth/synthesizer.cpp',
   'speechface/train/trainer.cpp',
   'speechface/eval/lipsync.cpp',
+  'speechface/simd/simd.cpp',
 )
 
-opencv_core_dep = opencv_dep  # imgproc is used; OpenCV's pkg-config lists all modules
+# The AVX2 kernels (simd/simd.h) are built in a library of their own, the only
+# code compiled with -mavx2 -mfma -mf16c; the rest stays baseline x86-64 and
+# chooses them at run time, so one build runs on any x86-64 CPU.
+simd_args = []
+simd_libs = []
+avx2_flags = ['-mavx2', '-mfma', '-mf16c']
+if host_machine.cpu_family() == 'x86_64' and cxx.has_multi_arguments(avx2_flags)
+  simd_libs += static_library('speechface-avx2', 'speechface/simd/kernels_avx2.cpp',
+    include_directories : include_directories('.'),
+    cpp_args : avx2_flags + ['-fPIC'],
+    install : false)
+  simd_args += '-DSPEECHFACE_HAVE_AVX2_KERNELS'
+endif
+
 speechface_inc = include_directories('.')
 speechface_lib = static_library('speechface', speechface_sources,
   include_directories : speechface_inc,
   dependencies : [eigen_dep, opencv_dep, fftw_dep, thread_dep],
-  cpp_args : ['-fPIC', '-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
+  link_whole : simd_libs,
+  cpp_args : simd_args + ['-fPIC', '-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
               '-DSPEECHFACE_BUILD_MODEL="' + meson.project_build_root() / 'models' / 'default.sfm' + '"'],
   install : false)
 speechface_dep = declare_dependency(link_with : speechface_lib,

@@ -6,16 +6,20 @@
 // one core and on all cores (one synthesiser per thread), the real-time
 // factor, the algorithmic latency, model load time, and (with --train) the
 // time to build the default model from the virtual speaker. --size WxH: that
-// output size only. Medians of
+// output size only. Where the CPU runs the AVX2 kernels (simd.h) the generic
+// ones are timed too, alternating in each repeat, with their ratio and the
+// PSNR between the two levels' frames; --fast-only skips that. Medians of
 // --repeats runs; compare figures from one run, the machine is shared.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <thread>
 
 #include "../tools/cli.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/error.h"
+#include "speechface/simd/simd.h"
 #include "speechface/synth/synthesizer.h"
 
 using namespace speechface;
@@ -26,14 +30,53 @@ static double median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
-// Frames per second of one synthesiser over the whole audio.
-static double synth_fps(std::shared_ptr<const Model> m, const std::vector<float> &audio, int rate, int w, int h,
-                        long *frames_out) {
+static SynthOptions bench_options(int w, int h) {
   SynthOptions o;
   o.mapping = Mapping::LeastSquares;
   o.selection = Selection::Soft;
   o.width = w; o.height = h;
-  Synthesizer s(m, o, rate);
+  return o;
+}
+
+// The frames of the two kernel levels (simd.h) side by side, on the same
+// audio: PSNR over all frames (the MSE of every pixel) and the worst frame's.
+static void kernel_psnr(std::shared_ptr<const Model> m, const std::vector<float> &audio, int rate, int w, int h,
+                        double *psnr_all, double *psnr_min) {
+  Synthesizer a(m, bench_options(w, h), rate), b(m, bench_options(w, h), rate);
+  const size_t bytes = size_t(a.width()) * a.height() * 3;
+  std::vector<uint8_t> ia(bytes), ib(bytes);
+  ImageView va{ia.data(), a.width(), a.height(), size_t(a.width()) * 3, 3, false}, vb = va;
+  vb.data = ib.data();
+  double sse = 0, worst = 1e300;
+  long frames = 0;
+  auto drain = [&] {
+    while (a.frames_ready() > 0 && b.frames_ready() > 0) {
+      simd::set_active(simd::Level::Generic);
+      a.render(va, nullptr);
+      simd::set_active(simd::Level::Avx2);
+      b.render(vb, nullptr);
+      double f = 0;
+      for (size_t i = 0; i < bytes; ++i) f += double(int(ia[i]) - int(ib[i])) * (int(ia[i]) - int(ib[i]));
+      sse += f;
+      worst = std::min(worst, f > 0 ? 10 * std::log10(255.0 * 255.0 * double(bytes) / f) : 1e300);
+      ++frames;
+    }
+  };
+  for (size_t i = 0; i < audio.size(); i += 1024) {
+    a.push(audio.data() + i, std::min<size_t>(1024, audio.size() - i));
+    b.push(audio.data() + i, std::min<size_t>(1024, audio.size() - i));
+    drain();
+  }
+  a.finish(); b.finish();
+  drain();
+  *psnr_all = sse > 0 ? 10 * std::log10(255.0 * 255.0 * double(bytes) * double(frames) / sse) : 1e300;
+  *psnr_min = worst;
+}
+
+// Frames per second of one synthesiser over the whole audio.
+static double synth_fps(std::shared_ptr<const Model> m, const std::vector<float> &audio, int rate, int w, int h,
+                        long *frames_out) {
+  Synthesizer s(m, bench_options(w, h), rate);
   std::vector<uint8_t> img(size_t(s.width()) * s.height() * 3);
   ImageView v{img.data(), s.width(), s.height(), size_t(s.width()) * 3, 3, false};
   long frames = 0;
@@ -50,8 +93,8 @@ static double synth_fps(std::shared_ptr<const Model> m, const std::vector<float>
 }
 
 int main(int argc, char **argv) {
-  cli::Args args(argc, argv, {"--model", "--repeats", "--size"}, {"--train"},
-                 "usage: speechface-bench --model M.sfm [--repeats N] [--size WxH] [--train]\n");
+  cli::Args args(argc, argv, {"--model", "--repeats", "--size"}, {"--train", "--fast-only"},
+                 "usage: speechface-bench --model M.sfm [--repeats N] [--size WxH] [--train] [--fast-only]\n");
   try {
     const std::string path = args.require("--model");
     const int reps = args.get_int("--repeats", 5, 1, 100);
@@ -74,7 +117,13 @@ int main(int argc, char **argv) {
       std::printf("algorithmic latency: %.1f ms\n", 1e3 * s.latency_seconds());
     }
     std::printf("audio: %.1f s of speech; %d cores\n", c.duration(), cores);
-    std::printf("%-12s %14s %14s %16s %16s\n", "output", "fps (1 core)", "x real time", "fps (all cores)", "x real time");
+    // Both kernel levels are timed in the same run unless --fast-only (for profiling).
+    const bool two = simd::detected() == simd::Level::Avx2 && !args.flag("--fast-only");
+    const simd::Level best = simd::active();
+    std::printf("kernels: %s (this CPU: %s)\n", simd::to_string(best), simd::to_string(simd::detected()));
+    std::printf("%-12s %14s %14s %16s %16s", "output", "fps (1 core)", "x real time", "fps (all cores)", "x real time");
+    if (two && best == simd::Level::Avx2) std::printf(" %14s %8s %12s %12s", "generic fps", "ratio", "PSNR dB", "worst frame");
+    std::printf("\n");
     std::vector<std::pair<int, int>> sizes = {{0, 0}, {512, 512}, {1280, 720}};
     if (args.has("--size")) {
       int w = 0, h = 0;
@@ -84,9 +133,16 @@ int main(int argc, char **argv) {
       sizes = {{w, h}};
     }
     for (auto sz : sizes) {
-      std::vector<double> one, all;
+      std::vector<double> one, all, gen;
       for (int r = 0; r < reps; ++r) {
+        // The two levels alternate in each repeat, so that both see the same machine.
+        simd::set_active(best);
         one.push_back(synth_fps(m, c.audio, c.sample_rate, sz.first, sz.second, nullptr));
+        if (two && best == simd::Level::Avx2) {
+          simd::set_active(simd::Level::Generic);
+          gen.push_back(synth_fps(m, c.audio, c.sample_rate, sz.first, sz.second, nullptr));
+          simd::set_active(best);
+        }
         std::vector<double> per(static_cast<size_t>(cores));
         std::vector<std::thread> th;
         const auto t0 = Clock::now();
@@ -101,8 +157,15 @@ int main(int argc, char **argv) {
       }
       char label[32];
       std::snprintf(label, sizeof label, "%dx%d", sz.first ? sz.first : m->frame_width, sz.second ? sz.second : m->frame_height);
-      std::printf("%-12s %14.0f %14.1f %16.0f %16.1f\n", label, median(one), median(one) / m->fps(), median(all),
+      std::printf("%-12s %14.0f %14.1f %16.0f %16.1f", label, median(one), median(one) / m->fps(), median(all),
                   median(all) / m->fps());
+      if (!gen.empty()) {
+        double pa = 0, pm = 0;
+        kernel_psnr(m, c.audio, c.sample_rate, sz.first, sz.second, &pa, &pm);
+        simd::set_active(best);
+        std::printf(" %14.0f %8.2f %12.1f %12.1f", median(gen), median(one) / median(gen), pa, pm);
+      }
+      std::printf("\n");
     }
     if (args.flag("--train")) {
       corpus::Recipe r;

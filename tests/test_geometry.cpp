@@ -3,6 +3,7 @@
 #include "speechface/geometry/landmarks.h"
 #include "speechface/geometry/procrustes.h"
 #include "speechface/geometry/warp.h"
+#include "speechface/simd/simd.h"
 #include "speechface/stats/cluster.h"
 
 using namespace speechface;
@@ -135,3 +136,77 @@ TEST(ibug68_scheme_is_valid) {
 }
 
 TEST_MAIN
+
+// The AVX2 kernels (simd.h) against the generic ones: the same warp to within
+// one step of 8-bit rounding, the same texture basis to float16 precision.
+// Skipped, and says so, on a CPU without AVX2.
+TEST(avx2_warp_matches_the_generic_warp_in_every_layout) {
+  if (simd::detected() != simd::Level::Avx2) { std::printf("  (no AVX2 on this CPU: nothing to compare)\n"); return; }
+  const Eigen::VectorXd mean = random_shape(24, 11);
+  const TextureFrame f = make_texture_frame(mean, 0.6, 4, 3.0f);
+  std::vector<float> g(3 * size_t(f.samples()));
+  Rng rng(5);
+  for (float &v : g) v = float(255 * rng.uniform());
+  TextureCanvas cv;
+  cv.resize(f);
+  fill_canvas(f, g.data(), nullptr, nullptr, cv, true);  // feathered: border pixels blend
+  // A rotated, enlarged destination, part of it off the image.
+  std::vector<float> dst(f.vertices.size());
+  for (size_t k = 0; k < dst.size() / 2; ++k) {
+    const float x = f.vertices[2 * k], y = f.vertices[2 * k + 1];
+    dst[2 * k] = 1.7f * (0.96f * x - 0.28f * y) - 20.0f;
+    dst[2 * k + 1] = 1.7f * (0.28f * x + 0.96f * y) + 5.0f;
+  }
+  for (int ch : {3, 4})
+    for (bool bgr : {false, true})
+      for (float opacity : {1.0f, 0.6f}) {
+        const int w = 211, h = 197;  // odd sizes: spans of every length mod 8
+        std::vector<uint8_t> a(size_t(w) * h * ch), b;
+        for (size_t i = 0; i < a.size(); ++i) a[i] = uint8_t(i * 37 % 251);  // a background to blend over
+        b = a;
+        ImageView va{a.data(), w, h, size_t(w) * ch, ch, bgr}, vb = va;
+        vb.data = b.data();
+        simd::set_active(simd::Level::Generic);
+        render_texture(f, cv, dst.data(), va, opacity);
+        simd::set_active(simd::Level::Avx2);
+        render_texture(f, cv, dst.data(), vb, opacity);
+        int worst = 0;
+        long changed = 0, differ = 0;
+        std::vector<uint8_t> bg(a.size());
+        for (size_t i = 0; i < bg.size(); ++i) bg[i] = uint8_t(i * 37 % 251);
+        for (size_t i = 0; i < a.size(); ++i) {
+          worst = std::max(worst, std::abs(int(a[i]) - int(b[i])));
+          changed += a[i] != bg[i];
+          differ += a[i] != b[i];
+        }
+        CHECK(changed > 5000);  // the warp drew a face, not nothing
+        CHECK(worst <= 1);
+        CHECK(differ * 100 < changed);  // rounding, at under 1 % of the drawn bytes
+        if (worst > 1 || differ * 100 >= changed)
+          std::printf("  ch %d bgr %d opacity %.1f: worst %d, %ld of %ld bytes differ\n", ch, int(bgr), opacity, worst,
+                      differ, changed);
+      }
+  simd::set_active(simd::detected());
+}
+
+TEST(float16_basis_matches_the_float_product) {
+  if (simd::detected() != simd::Level::Avx2) { std::printf("  (no AVX2 on this CPU: nothing to compare)\n"); return; }
+  for (int rows : {1, 31, 32, 33, 1000}) {
+    const int cols = 27;
+    Rng rng{uint64_t(rows)};
+    Eigen::MatrixXf A(rows, cols);
+    Eigen::VectorXf mean(rows), c(cols);
+    for (int j = 0; j < cols; ++j)
+      for (int i = 0; i < rows; ++i) A(i, j) = float(rng.normal());
+    for (int i = 0; i < rows; ++i) mean(i) = float(100 * rng.uniform());
+    for (int j = 0; j < cols; ++j) c(j) = float(rng.normal());
+    const Eigen::VectorXf ref = mean + A * c;
+    const simd::BasisF16 b = simd::pack_f16(A.data(), rows, cols);
+    Eigen::VectorXf out(rows);
+    simd::apply_f16(b, mean.data(), c.data(), out.data());
+    // float16 keeps 11 bits: each term is off by at most 2^-11 of itself.
+    const float bound = (A.cwiseAbs() * c.cwiseAbs()).maxCoeff() * (1.0f / 2048) + 1e-4f;
+    CHECK((out - ref).cwiseAbs().maxCoeff() <= bound);
+    CHECK((out - ref).cwiseAbs().maxCoeff() > 0 || rows == 1);  // it is the float16 path, not a copy
+  }
+}

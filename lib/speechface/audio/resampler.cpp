@@ -60,10 +60,27 @@ void Resampler::emit(std::vector<float> &out, bool final_) {
     int ph = phase;
     if (ph == phases_) { ph = 0; ++base; }
     const float *h = &table_[size_t(ph) * 2 * L_];
+    const long long first = base - buf_start_;
     double acc = 0;
-    for (int k = 0; k < 2 * L_; ++k) {
-      const long long idx = base + k - buf_start_;
-      if (idx >= 0 && idx < (long long)buf_.size()) acc += double(h[k]) * buf_[size_t(idx)];
+    if (first >= 0 && first + 2 * L_ <= (long long)buf_.size()) {
+      // The whole window is buffered (every sample but the stream's first and
+      // last few): four partial sums, so that the adds do not wait on each other.
+      const float *x = &buf_[size_t(first)];
+      double a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+      int k = 0;
+      for (; k + 4 <= 2 * L_; k += 4) {
+        a0 += double(h[k]) * x[k];
+        a1 += double(h[k + 1]) * x[k + 1];
+        a2 += double(h[k + 2]) * x[k + 2];
+        a3 += double(h[k + 3]) * x[k + 3];
+      }
+      for (; k < 2 * L_; ++k) a0 += double(h[k]) * x[k];
+      acc = (a0 + a1) + (a2 + a3);
+    } else {
+      for (int k = 0; k < 2 * L_; ++k) {
+        const long long idx = first + k;
+        if (idx >= 0 && idx < (long long)buf_.size()) acc += double(h[k]) * buf_[size_t(idx)];
+      }
     }
     out.push_back(float(acc));
     ++next_out_;

@@ -11,6 +11,7 @@
 #endif
 
 #include "speechface/error.h"
+#include "speechface/simd/simd.h"
 
 namespace speechface {
 
@@ -243,6 +244,37 @@ inline void bilinear_rgba(const float *tex, int tw, float su, float sv, float *c
 
 inline uint8_t to_u8(float v) { return uint8_t(v <= 0.0f ? 0.0f : v >= 255.0f ? 255.0f : v + 0.5f); }
 
+// One span of render_texture (simd.h's warp_span_avx2 is the same with AVX2).
+void warp_span(const float *tex, int tw, float su, float sv, float du, float dv, float umax, float vmax, int n,
+               uint8_t *px, int ch, int ri, int bi, float opacity) {
+  for (int x = 0; x < n; ++x, px += ch, su += du, sv += dv) {
+    float c[4];
+    bilinear_rgba(tex, tw, std::min(std::max(su, 0.0f), umax), std::min(std::max(sv, 0.0f), vmax), c);
+    const float al = c[3] * opacity;
+    if (al <= 0.0f) continue;
+#if defined(__SSE2__)
+    // Blend and convert the three channels at once; packus saturates to 0..255.
+    __m128 v = _mm_loadu_ps(c);
+    if (al < 1.0f) {
+      const __m128 d = _mm_setr_ps(float(px[ri]), float(px[1]), float(px[bi]), 0.0f);
+      v = _mm_add_ps(d, _mm_mul_ps(_mm_set1_ps(al), _mm_sub_ps(v, d)));
+    }
+    const __m128i i32 = _mm_cvtps_epi32(v);
+    const uint32_t rgb = uint32_t(_mm_cvtsi128_si32(_mm_packus_epi16(_mm_packs_epi32(i32, i32), i32)));
+    px[ri] = uint8_t(rgb); px[1] = uint8_t(rgb >> 8); px[bi] = uint8_t(rgb >> 16);
+#else
+    if (al >= 1.0f) {
+      px[ri] = to_u8(c[0]); px[1] = to_u8(c[1]); px[bi] = to_u8(c[2]);
+    } else {
+      px[ri] = to_u8(px[ri] + al * (c[0] - px[ri]));
+      px[1] = to_u8(px[1] + al * (c[1] - px[1]));
+      px[bi] = to_u8(px[bi] + al * (c[2] - px[bi]));
+    }
+#endif
+    if (ch == 4) px[3] = 255;
+  }
+}
+
 }  // namespace
 
 void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const float *dst, const ImageView &out,
@@ -252,6 +284,7 @@ void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const fl
   const float umax = float(tw - 1) - 1e-3f, vmax = float(th - 1) - 1e-3f;
   const int ri = out.bgr ? 2 : 0, bi = out.bgr ? 0 : 2;
   const int ch = out.channels;
+  const bool avx2 = simd::active() == simd::Level::Avx2;
   for (const auto &t : f.triangles) {
     const float x0 = dst[2 * t[0]], y0 = dst[2 * t[0] + 1];
     const float x1 = dst[2 * t[1]], y1 = dst[2 * t[1] + 1];
@@ -288,33 +321,11 @@ void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const fl
       if (lo > hi) continue;
       const int xs = int(lo), xe = int(hi);
       uint8_t *px = out.data + size_t(y) * out.stride + size_t(xs) * size_t(ch);
-      float su = du * float(xs) + eu * float(y) + gu, sv = dv * float(xs) + ev * float(y) + gv;
-      for (int x = xs; x <= xe; ++x, px += ch, su += du, sv += dv) {
-        float c[4];
-        bilinear_rgba(tex, tw, std::min(std::max(su, 0.0f), umax), std::min(std::max(sv, 0.0f), vmax), c);
-        const float al = c[3] * opacity;
-        if (al <= 0.0f) continue;
-#if defined(__SSE2__)
-        // Blend and convert the three channels at once; packus saturates to 0..255.
-        __m128 v = _mm_loadu_ps(c);
-        if (al < 1.0f) {
-          const __m128 d = _mm_setr_ps(float(px[ri]), float(px[1]), float(px[bi]), 0.0f);
-          v = _mm_add_ps(d, _mm_mul_ps(_mm_set1_ps(al), _mm_sub_ps(v, d)));
-        }
-        const __m128i i32 = _mm_cvtps_epi32(v);
-        const uint32_t rgb = uint32_t(_mm_cvtsi128_si32(_mm_packus_epi16(_mm_packs_epi32(i32, i32), i32)));
-        px[ri] = uint8_t(rgb); px[1] = uint8_t(rgb >> 8); px[bi] = uint8_t(rgb >> 16);
-#else
-        if (al >= 1.0f) {
-          px[ri] = to_u8(c[0]); px[1] = to_u8(c[1]); px[bi] = to_u8(c[2]);
-        } else {
-          px[ri] = to_u8(px[ri] + al * (c[0] - px[ri]));
-          px[1] = to_u8(px[1] + al * (c[1] - px[1]));
-          px[bi] = to_u8(px[bi] + al * (c[2] - px[bi]));
-        }
-#endif
-        if (ch == 4) px[3] = 255;
-      }
+      const float su = du * float(xs) + eu * float(y) + gu, sv = dv * float(xs) + ev * float(y) + gv;
+      if (avx2)
+        simd::warp_span_avx2(tex, tw, su, sv, du, dv, umax, vmax, xe - xs + 1, px, ch, ri, bi, opacity);
+      else
+        warp_span(tex, tw, su, sv, du, dv, umax, vmax, xe - xs + 1, px, ch, ri, bi, opacity);
     }
   }
 }

@@ -96,6 +96,7 @@ void Model::prepare() {
     // eq. (1): x = x̄ + P_s W_s^-1 Q_s c ; eq. (2): g = ḡ + P_g Q_g c
     d.Ax = n.shape.P * (n.combined.P.topRows(nsh) / float(n.ws));
     d.Ag = n.texture.P * n.combined.P.bottomRows(n.n_tex());
+    if (simd::detected() == simd::Level::Avx2) d.Ag16 = simd::pack_f16(d.Ag.data(), int(d.Ag.rows()), int(d.Ag.cols()));
   }
 }
 

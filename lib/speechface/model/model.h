@@ -27,6 +27,7 @@
 #include "speechface/geometry/landmarks.h"
 #include "speechface/geometry/procrustes.h"
 #include "speechface/geometry/warp.h"
+#include "speechface/simd/simd.h"
 
 namespace speechface {
 
@@ -156,6 +157,7 @@ struct Model {
   struct Derived {
     MatF Ax;   // P_s W_s^-1 Q_s: c -> shape offset, eq. (1)
     MatF Ag;   // P_g Q_g:        c -> texture offset, eq. (2)
+    simd::BasisF16 Ag16;  // Ag in float16 for the AVX2 kernel; empty on CPUs without it
   };
   std::vector<Derived> derived;
   // Throws Error naming the first inconsistency (dimension mismatch, bad

@@ -46,6 +46,18 @@ double uniform01(uint64_t &x) { return double(splitmix(x) >> 11) * (1.0 / 900719
 double blink_gap(uint64_t &x) {
   return std::min(kBlinkMaxGap, kBlinkMinGap - kBlinkMeanExtra * std::log(1.0 - uniform01(x)));
 }
+
+// eq. (2): g = ḡ + P_g Q_g c; with the float16 copy of P_g Q_g where the CPU
+// runs the AVX2 kernel (half the bytes streamed per frame). g keeps its size.
+void texture_of(const Model::Derived &d, const VecF &mean, const VecF &c, VecF &g) {
+  g.resize(mean.size());
+  if (simd::active() == simd::Level::Avx2 && !d.Ag16.empty()) {
+    simd::apply_f16(d.Ag16, mean.data(), c.data(), g.data());
+    return;
+  }
+  g = mean;
+  g.noalias() += d.Ag * c;
+}
 }  // namespace
 
 std::string SynthOptions::to_string() const {
@@ -626,8 +638,7 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
   for (size_t ni = 0; ni < nodes; ++ni) {
     NodeState &st = nodes_[ni];
     const NodeModel &node = m.nodes[ni];
-    st.g = node.texture.mean;
-    st.g.noalias() += m.derived[ni].Ag * st.c;  // eq. (2)
+    texture_of(m.derived[ni], node.texture.mean, st.c, st.g);  // eq. (2)
     if (ni == 0)  // Eyes::Open/Blink: the mean texture over the eyes (none under Speech)
       for (const auto &pr : eye_tex_)
         for (int k = 0; k < 3; ++k) {
@@ -739,8 +750,7 @@ void Synthesizer::render_into(const ImageView &frame, const float *face, FrameIn
   NodeState &st = nodes_[1];
   const NodeModel &node = m.nodes[1];
   for (size_t k = 0; k < node.points.size(); ++k) place(size_t(node.points[k]), &st.pts[2 * k]);
-  st.g = node.texture.mean;
-  st.g.noalias() += m.derived[1].Ag * st.c;  // eq. (2)
+  texture_of(m.derived[1], node.texture.mean, st.c, st.g);  // eq. (2)
   float gain[3], offset[3];
   for (int k = 0; k < 3; ++k) { gain[k] = node.tex_sd[k]; offset[k] = node.tex_mean[k]; }
   if (opt_.intensity_match) {
