@@ -6,6 +6,8 @@ project('speechface', 'cpp',
 
 cxx = meson.get_compiler('cpp')
 add_project_arguments('-DEIGEN_NO_DEBUG', '-DEIGEN_DONT_PARALLELIZE', language : 'cpp')
+# The version, written once (here): the plugins' and the models' generator field use it.
+add_project_arguments('-DSPEECHFACE_VERSION="' + meson.project_version() + '"', language : 'cpp')
 # -Dsanitize=true: ASan + UBSan over the library, tools, plugins and tests. Any
 # UBSan finding aborts (no recovery), so a report fails its test.
 sanitize = get_option('sanitize')

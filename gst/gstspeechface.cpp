@@ -87,7 +87,6 @@ namespace {
 // Per-stream state, created in start (NULL -> READY) and deleted in stop.
 struct State {
   std::shared_ptr<const Model> model;
-  std::string model_path;
   std::unique_ptr<Synthesizer> syn;
   GstAudioInfo ainfo;
   GstVideoInfo vinfo;
@@ -207,7 +206,6 @@ static gboolean start(GstSpeechface *self) {
                       ("%s", e.what()));
     return FALSE;
   }
-  st->model_path = path;
   gst_segment_init(&st->segment, GST_FORMAT_TIME);
   self->state = st;
   GST_INFO_OBJECT(self, "loaded model %s (%dx%d at %g fps)", path.c_str(), st->model->frame_width,

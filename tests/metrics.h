@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 
+#include "speechface/eval/lipsync.h"
 #include "speechface/geometry/landmarks.h"
 
 namespace metrics {
@@ -27,16 +28,11 @@ inline double pearson(const std::vector<double> &a, const std::vector<double> &b
   return va > 0 && vb > 0 ? cov / std::sqrt(va * vb) : 0;
 }
 
-// Mouth openness: mean inner-lip gap over the eye-corner distance. Works on
-// any 2N container indexable with operator[] or operator().
+// Mouth openness: the library's one definition (eval/lipsync.h), for any 2N
+// container of float or double with data().
 template <class Shape>
 double openness(const Shape &s, const speechface::LandmarkScheme &sch = speechface::ibug68()) {
-  auto at = [&](int i) { return double(s[size_t(i)]); };
-  double g = 0;
-  for (auto &p : sch.inner_lip_pairs) g += std::abs(at(2 * p.second + 1) - at(2 * p.first + 1));
-  const double ex = at(2 * sch.eye_outer_left) - at(2 * sch.eye_outer_right);
-  const double ey = at(2 * sch.eye_outer_left + 1) - at(2 * sch.eye_outer_right + 1);
-  return g / double(sch.inner_lip_pairs.size()) / std::sqrt(ex * ex + ey * ey);
+  return speechface::lipsync::openness(s.data(), sch);
 }
 
 }  // namespace metrics

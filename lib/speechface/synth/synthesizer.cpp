@@ -95,7 +95,6 @@ struct Synthesizer::NodeState {
   TextureCanvas canvas;
   std::vector<int> local;      // landmark index -> position in this node's points, or -1
   std::vector<std::pair<int, int>> match;  // (child sample, root sample) for intensity matching
-  std::vector<float> dist;
   std::vector<float> pts;      // node points in output pixels
 };
 
@@ -196,7 +195,6 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     st.x.resize(node.shape.mean.size());
     st.g.resize(node.texture.mean.size());
     st.canvas.resize(node.frame);
-    st.dist.resize(node.clusters.size());
     st.logp.resize(node.clusters.size());
     st.tmp.resize(ns);
     st.pts.resize(2 * node.points.size());
@@ -414,7 +412,6 @@ void Synthesizer::estimate(size_t ni, const float *s, float *c, int *cluster) {
   float bd = 1e30f;
   for (size_t i = 0; i < st.K.size(); ++i) {
     const float d = ((sv - st.sbar[i]).array().square() / lam.array()).sum();
-    st.dist[i] = d;
     if (d < bd) { bd = d; best = int(i); }
   }
   *cluster = best;
@@ -489,7 +486,6 @@ void Synthesizer::pump() {
     ff_->pull(mfcc_.data());
     sp_->push(mfcc_.data());
   }
-  (void)m;
 }
 
 int Synthesizer::frames_ready() {

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "speechface/error.h"
+#include "speechface/eval/lipsync.h"
 #include "speechface/model/speech.h"
 #include "speechface/stats/cluster.h"
 #include "speechface/stats/pca.h"
@@ -35,11 +36,7 @@ double eye_distance(const Eigen::VectorXd &s, const LandmarkScheme &sch) {
   return std::sqrt(dx * dx + dy * dy);
 }
 
-double openness(const Eigen::VectorXd &s, const LandmarkScheme &sch) {
-  double g = 0;
-  for (auto &p : sch.inner_lip_pairs) g += std::abs(s(2 * p.second + 1) - s(2 * p.first + 1));
-  return g / sch.inner_lip_pairs.size() / eye_distance(s, sch);
-}
+double openness(const Eigen::VectorXd &s, const LandmarkScheme &sch) { return lipsync::openness(s.data(), sch); }
 
 // Photometric normalisation: per channel zero mean, unit s.d.; returns the statistics.
 void normalise_texture(float *g, int samples, float mean[3], float sd[3]) {
@@ -496,7 +493,7 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
   m.meta["fps"] = std::to_string(opt.fps_n) + "/" + std::to_string(opt.fps_d);
   m.meta["frames"] = std::to_string(summary.frames_used);
   m.meta["features"] = opt.features.to_string();
-  m.meta["generator"] = "speechface 0.1.0";
+  m.meta["generator"] = "speechface " SPEECHFACE_VERSION;
   {
     std::ostringstream o;
     o << "clusters:";
