@@ -6,6 +6,51 @@
 
 namespace speechface {
 
+namespace {
+// The synthesiser's per-cluster mapping (section 4.4), for both mappings.
+std::vector<Model::Derived::ClusterMap> cluster_maps(const NodeModel &node, const SpeechModel &speech) {
+  const int ns = speech.n_s(), nc = node.n_c();
+  const float wc = float(node.wc);
+  double total = 0;
+  for (const Cluster &cl : node.clusters) total += cl.size;
+  std::vector<Model::Derived::ClusterMap> maps;
+  for (const Cluster &cl : node.clusters) {
+    Model::Derived::ClusterMap cm;
+    const int mm = int(cl.R.cols());
+    const MatF Rc = cl.R.topRows(nc), Rs = cl.R.bottomRows(ns);
+    const Eigen::MatrixXd L = cl.lambda.cast<double>().asDiagonal();
+    const Eigen::MatrixXd Rsd = Rs.cast<double>();
+    {
+      // The cluster's own speech distribution, N(s̄_i, R_s Λ R_s^T + σ² I), and
+      // its prior (its share of the training frames), for soft selection.
+      Eigen::MatrixXd Css = mm > 0 ? Eigen::MatrixXd(Rsd * L * Rsd.transpose()) : Eigen::MatrixXd::Zero(ns, ns);
+      const double sigma2 = std::max(0.05 * Css.trace() / ns, 1e-3 * speech.pca.lambda.cast<double>().mean());
+      Css.diagonal().array() += sigma2;
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(Css);
+      cm.Sinv = ldlt.solve(Eigen::MatrixXd::Identity(ns, ns)).cast<float>();
+      cm.logw = float(std::log(double(cl.size) / total) - 0.5 * ldlt.vectorD().array().log().sum());
+    }
+    if (mm == 0) {
+      cm.K = MatF::Zero(nc, ns);
+    } else {
+      cm.K = Rc * Rs.transpose() / wc;  // eqs. (11) then (9): W_c c = c̄ + R_c R_s^T (s - s̄)
+      // E[d | s] for the cluster's Gaussian M = M̄ + R d, d ~ N(0, Λ), observed
+      // through s with noise σ² I: d = Λ R_s^T (R_s Λ R_s^T + σ² I)^-1 (s - s̄).
+      Eigen::MatrixXd Css = Rsd * L * Rsd.transpose();
+      const double sigma2 = 0.05 * Css.trace() / ns + 1e-6;
+      Css.diagonal().array() += sigma2;
+      cm.D = (L * Rsd.transpose() * Css.ldlt().solve(Eigen::MatrixXd::Identity(ns, ns))).cast<float>();
+      cm.Rc = Rc / wc;
+      cm.d_sd = cl.lambda.cwiseMax(0.0f).cwiseSqrt();
+    }
+    cm.o = cl.mean.head(nc) / wc;
+    cm.sbar = cl.mean.tail(ns);
+    maps.push_back(std::move(cm));
+  }
+  return maps;
+}
+}  // namespace
+
 const char *to_string(FeatureNorm n) {
   return n == FeatureNorm::Cmvn ? "cmvn" : n == FeatureNorm::SpeechCmvn ? "speech-cmvn" : "none";
 }
@@ -97,6 +142,7 @@ void Model::prepare() {
     d.Ax = n.shape.P * (n.combined.P.topRows(nsh) / float(n.ws));
     d.Ag = n.texture.P * n.combined.P.bottomRows(n.n_tex());
     if (simd::detected() == simd::Level::Avx2) d.Ag16 = simd::pack_f16(d.Ag.data(), int(d.Ag.rows()), int(d.Ag.cols()));
+    d.maps = cluster_maps(n, speech);
   }
 }
 

@@ -158,6 +158,19 @@ struct Model {
     MatF Ax;   // P_s W_s^-1 Q_s: c -> shape offset, eq. (1)
     MatF Ag;   // P_g Q_g:        c -> texture offset, eq. (2)
     simd::BasisF16 Ag16;  // Ag in float16 for the AVX2 kernel; empty on CPUs without it
+    // Per cluster, the mapping from speech to c (section 4.4), made once per
+    // model and shared by every stream.
+    struct ClusterMap {
+      VecF o;      // c̄_i / W_c: the cluster's mean c
+      VecF sbar;   // s̄_i: its mean speech
+      MatF K;      // paper mapping, eqs. (11) then (9): c = o + K (s - s̄); zero for a one-frame cluster
+      MatF D;      // conditional mapping: d = D (s - s̄) (E[d | s]); empty for a one-frame cluster
+      MatF Rc;     // ... then c = o + Rc d, Rc = R_c / W_c
+      VecF d_sd;   // s.d. of each d, sqrt(λ), for clamping d
+      MatF Sinv;   // soft selection: log p(i | s) = logw - (s - s̄)^T Sinv (s - s̄) / 2 + const
+      float logw = 0;
+    };
+    std::vector<ClusterMap> maps;
   };
   std::vector<Derived> derived;
   // Throws Error naming the first inconsistency (dimension mismatch, bad

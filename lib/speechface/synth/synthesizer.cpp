@@ -74,16 +74,13 @@ std::string SynthOptions::to_string() const {
 }
 
 struct Synthesizer::NodeState {
-  // Per cluster: c = o_i + K_i (s - s̄_i), then clamp to [lo_i, hi_i].
-  std::vector<MatF> K;
-  std::vector<VecF> o, sbar, lo, hi;
-  // Conditional mapping: d = D_i (s - s̄_i), clamped to +-dsd_i, then c = o_i + Rc_i d.
-  std::vector<MatF> D, Rc;
-  std::vector<VecF> dsd;
+  // The model's per-cluster mapping (Model::Derived::maps), and this stream's
+  // clamps: c to [lo_i, hi_i] (+-clamp_sd s.d. of the cluster), the
+  // conditional d to +-dsd_i.
+  const std::vector<Model::Derived::ClusterMap> *maps = nullptr;
+  std::vector<VecF> lo, hi, dsd;
   VecF d;
-  // Soft selection: log p(i | s) = logw_i - (s - s̄_i)^T Sinv_i (s - s̄_i) / 2 + const.
-  std::vector<MatF> Sinv;
-  std::vector<float> logw, logp;
+  std::vector<float> logp;
   VecF tmp;
   int nc = 0;
   // Ring of raw (unsmoothed) estimates by frame index.
@@ -133,58 +130,16 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     const NodeModel &node = m.nodes[ni];
     NodeState &st = nodes_[ni];
     st.nc = node.n_c();
-    const float wc = float(node.wc);
-    double total = 0;
-    for (const Cluster &cl : node.clusters) total += cl.size;
-    for (const Cluster &cl : node.clusters) {
-      const int mm = int(cl.R.cols());
-      const MatF Rc = cl.R.topRows(st.nc), Rs = cl.R.bottomRows(ns);
-      MatF K(st.nc, ns);
-      MatF Dm;
-      {
-        // The cluster's own speech distribution, N(s̄_i, R_s Λ R_s^T + σ² I), and
-        // its prior (its share of the training frames), for soft selection.
-        const Eigen::MatrixXd L = cl.lambda.cast<double>().asDiagonal();
-        const Eigen::MatrixXd Rsd = Rs.cast<double>();
-        Eigen::MatrixXd Css = mm > 0 ? Eigen::MatrixXd(Rsd * L * Rsd.transpose()) : Eigen::MatrixXd::Zero(ns, ns);
-        const double sigma2 = std::max(0.05 * Css.trace() / ns, 1e-3 * m.speech.pca.lambda.cast<double>().mean());
-        Css.diagonal().array() += sigma2;
-        const Eigen::LDLT<Eigen::MatrixXd> ldlt(Css);
-        st.Sinv.push_back(ldlt.solve(Eigen::MatrixXd::Identity(ns, ns)).cast<float>());
-        st.logw.push_back(float(std::log(double(cl.size) / total) - 0.5 * ldlt.vectorD().array().log().sum()));
-      }
-      if (mm == 0) {
-        K.setZero();
-      } else if (opt_.mapping == Mapping::Paper) {
-        K = Rc * Rs.transpose() / wc;  // eqs. (11) then (9): W_c c = c̄ + R_c R_s^T (s - s̄)
-      } else {
-        // E[d | s] for the cluster's Gaussian M = M̄ + R d, d ~ N(0, Λ), observed
-        // through s with noise σ² I: d = Λ R_s^T (R_s Λ R_s^T + σ² I)^-1 (s - s̄).
-        const Eigen::MatrixXd L = cl.lambda.cast<double>().asDiagonal();
-        const Eigen::MatrixXd Rsd = Rs.cast<double>();
-        Eigen::MatrixXd Css = Rsd * L * Rsd.transpose();
-        const double sigma2 = 0.05 * Css.trace() / ns + 1e-6;
-        Css.diagonal().array() += sigma2;
-        Dm = (L * Rsd.transpose() * Css.ldlt().solve(Eigen::MatrixXd::Identity(ns, ns))).cast<float>();
-      }
-      if (opt_.mapping != Mapping::Paper && mm > 0) {
-        // d is clamped to +-clamp_sd s.d. of the cluster's own variation before
-        // eq. (9), so speech unlike anything in the cluster cannot extrapolate.
-        st.D.push_back(Dm);
-        st.dsd.push_back(cl.lambda.cwiseMax(0.0f).cwiseSqrt() * float(opt_.clamp_sd > 0 ? opt_.clamp_sd : 1e6));
-        st.Rc.push_back(Rc / wc);
-        K.setZero();
-      } else {
-        st.D.emplace_back();
-        st.dsd.emplace_back();
-        st.Rc.emplace_back();
-      }
-      st.K.push_back(K);
-      st.o.push_back(cl.mean.head(st.nc) / wc);
-      st.sbar.push_back(cl.mean.tail(ns));
-      const VecF half = float(opt_.clamp_sd) * cl.c_sd;
-      st.lo.push_back(st.o.back() - half);
-      st.hi.push_back(st.o.back() + half);
+    st.maps = &m.derived[ni].maps;
+    const float dk = float(opt_.clamp_sd > 0 ? opt_.clamp_sd : 1e6);
+    for (size_t ci = 0; ci < node.clusters.size(); ++ci) {
+      const Model::Derived::ClusterMap &cm = (*st.maps)[ci];
+      // d is clamped to +-clamp_sd s.d. of the cluster's own variation before
+      // eq. (9), so speech unlike anything in the cluster cannot extrapolate.
+      st.dsd.push_back(cm.d_sd * dk);
+      const VecF half = float(opt_.clamp_sd) * node.clusters[ci].c_sd;
+      st.lo.push_back(cm.o - half);
+      st.hi.push_back(cm.o + half);
     }
     st.c.resize(st.nc); st.cs.resize(st.nc);
     {
@@ -410,22 +365,27 @@ void Synthesizer::estimate(size_t ni, const float *s, float *c, int *cluster) {
   // eq. (8): D_i = (s - s̄_i)^T Σ^-1 (s - s̄_i), Σ = diag of the speech variances.
   int best = 0;
   float bd = 1e30f;
-  for (size_t i = 0; i < st.K.size(); ++i) {
-    const float d = ((sv - st.sbar[i]).array().square() / lam.array()).sum();
+  const std::vector<Model::Derived::ClusterMap> &maps = *st.maps;
+  for (size_t i = 0; i < maps.size(); ++i) {
+    const float d = ((sv - maps[i].sbar).array().square() / lam.array()).sum();
     if (d < bd) { bd = d; best = int(i); }
   }
   *cluster = best;
   Eigen::Map<VecF> cv(c, st.nc);
   auto one = [&](size_t i, VecF &out) {
-    st.diff = sv - st.sbar[i];
-    if (st.D[i].size() > 0) {
-      st.d.noalias() = st.D[i] * st.diff;
-      st.d = st.d.cwiseMax(-st.dsd[i]).cwiseMin(st.dsd[i]);
-      out.noalias() = st.Rc[i] * st.d;  // eq. (9) with the conditional d
+    const Model::Derived::ClusterMap &cm = maps[i];
+    st.diff = sv - cm.sbar;
+    if (opt_.mapping == Mapping::Paper) {
+      out.noalias() = cm.K * st.diff;  // eqs. (11), (9)
+    } else if (cm.D.size() > 0) {
+      auto d = st.d.head(cm.D.rows());
+      d.noalias() = cm.D * st.diff;
+      d = d.cwiseMax(-st.dsd[i]).cwiseMin(st.dsd[i]);
+      out.noalias() = cm.Rc * d;  // eq. (9) with the conditional d
     } else {
-      out.noalias() = st.K[i] * st.diff;  // eqs. (11), (9)
+      out.setZero();  // a one-frame cluster: its mean
     }
-    out += st.o[i];
+    out += cm.o;
     if (opt_.clamp_sd > 0) out = out.cwiseMax(st.lo[i]).cwiseMin(st.hi[i]);  // +-3 s.d. of the cluster
   };
   if (opt_.selection == Selection::Hard) {
@@ -437,14 +397,14 @@ void Synthesizer::estimate(size_t ni, const float *s, float *c, int *cluster) {
   double wsum = 0;
   // Posterior of each cluster under its own speech Gaussian and prior.
   float best_lp = -1e30f;
-  for (size_t i = 0; i < st.K.size(); ++i) {
-    st.diff = sv - st.sbar[i];
-    st.tmp.noalias() = st.Sinv[i] * st.diff;
-    st.logp[i] = st.logw[i] - 0.5f * st.diff.dot(st.tmp);
+  for (size_t i = 0; i < maps.size(); ++i) {
+    st.diff = sv - maps[i].sbar;
+    st.tmp.noalias() = maps[i].Sinv * st.diff;
+    st.logp[i] = maps[i].logw - 0.5f * st.diff.dot(st.tmp);
     best_lp = std::max(best_lp, st.logp[i]);
   }
   const double T = opt_.soft_temperature;
-  for (size_t i = 0; i < st.K.size(); ++i) {
+  for (size_t i = 0; i < maps.size(); ++i) {
     const double w = std::exp((double(st.logp[i]) - best_lp) / T);
     if (w < 1e-4) continue;
     one(i, st.cs);
