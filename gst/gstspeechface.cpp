@@ -31,6 +31,7 @@
 #include "gstspeechfacemeta.h"
 #include "frame_meta.h"
 #include "model_cache.h"
+#include "option_enum.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 
@@ -58,17 +59,18 @@ enum {
 };
 
 #define DEFAULT_MODEL nullptr
-#define DEFAULT_SMOOTHING 0
-#define DEFAULT_MAPPING 1
-#define DEFAULT_SELECTION 1
-#define DEFAULT_CLAMP_SD 3.0
-#define DEFAULT_FEATHER TRUE
-#define DEFAULT_REST_POSE TRUE
-#define DEFAULT_EYES 2
-#define DEFAULT_BLINK_SEED 1
-#define DEFAULT_INTENSITY_MATCH TRUE
-#define DEFAULT_GATE_DB -1.0
-#define DEFAULT_NOISE_MARGIN_DB -1.0
+// The synthesis properties' defaults are the library's (SynthOptions).
+#define DEFAULT_SMOOTHING (SynthOptions{}.smoothing)
+#define DEFAULT_MAPPING int(SynthOptions{}.mapping)
+#define DEFAULT_SELECTION int(SynthOptions{}.selection)
+#define DEFAULT_CLAMP_SD (SynthOptions{}.clamp_sd)
+#define DEFAULT_FEATHER gboolean(SynthOptions{}.feather)
+#define DEFAULT_REST_POSE gboolean(SynthOptions{}.rest_pose)
+#define DEFAULT_EYES int(SynthOptions{}.eyes)
+#define DEFAULT_BLINK_SEED guint(SynthOptions{}.blink_seed)
+#define DEFAULT_INTENSITY_MATCH gboolean(SynthOptions{}.intensity_match)
+#define DEFAULT_GATE_DB (SynthOptions{}.gate_db)
+#define DEFAULT_NOISE_MARGIN_DB (SynthOptions{}.noise_margin_db)
 
 #define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA, I420 }"
 
@@ -137,32 +139,17 @@ GST_ELEMENT_REGISTER_DEFINE(speechface, "speechface", GST_RANK_NONE, GST_TYPE_SP
 
 static GType mapping_get_type(void) {
   static GType t = 0;
-  static const GEnumValue values[] = {
-      {0, "The paper's d = R_s^T (s - s_i), eq. (11)", "paper"},
-      {1, "Conditional expectation of d under the cluster's Gaussian", "conditional"},
-      {0, nullptr, nullptr}};
-  if (!t) t = g_enum_register_static("GstSpeechfaceMapping", values);
-  return t;
+  return option_enum_type("GstSpeechfaceMapping", mapping_names(), &t);
 }
 
 static GType selection_get_type(void) {
   static GType t = 0;
-  static const GEnumValue values[] = {{0, "Nearest cluster by Mahalanobis distance, eq. (8)", "hard"},
-                                      {1, "Blend of clusters weighted by p(cluster | speech)", "soft"},
-                                      {0, nullptr, nullptr}};
-  if (!t) t = g_enum_register_static("GstSpeechfaceSelection", values);
-  return t;
+  return option_enum_type("GstSpeechfaceSelection", selection_names(), &t);
 }
 
 static GType eyes_get_type(void) {
   static GType t = 0;
-  static const GEnumValue values[] = {
-      {0, "Driven by the speech through the face's clusters, like the rest of the face (the paper)", "speech"},
-      {1, "Open at the model's mean aperture, no blinks", "open"},
-      {2, "Open, with natural blinks (about 17 a minute, 0.29 s each; seeded by blink-seed)", "blink"},
-      {0, nullptr, nullptr}};
-  if (!t) t = g_enum_register_static("GstSpeechfaceEyes", values);
-  return t;
+  return option_enum_type("GstSpeechfaceEyes", eyes_names(), &t);
 }
 
 static GstFlowReturn gst_speechface_chain(GstPad *pad, GstObject *parent, GstBuffer *buf);
@@ -487,12 +474,12 @@ static gboolean negotiate_output(GstSpeechface *self) {
   SynthOptions o;
   GST_OBJECT_LOCK(self);
   o.smoothing = self->smoothing;
-  o.mapping = self->mapping == 0 ? Mapping::Paper : Mapping::LeastSquares;
-  o.selection = self->selection == 0 ? Selection::Hard : Selection::Soft;
+  o.mapping = Mapping(self->mapping);
+  o.selection = Selection(self->selection);
   o.clamp_sd = self->clamp_sd;
   o.feather = self->feather;
   o.rest_pose = self->rest_pose;
-  o.eyes = self->eyes == 0 ? Eyes::Speech : self->eyes == 1 ? Eyes::Open : Eyes::Blink;
+  o.eyes = Eyes(self->eyes);
   o.blink_seed = self->blink_seed;
   o.intensity_match = self->intensity_match;
   o.gate_db = self->gate_db;

@@ -269,9 +269,7 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
   if (!st) return FALSE;
   GstVideoInfo vi;
   if (!gst_video_info_from_caps(&vi, caps) || GST_VIDEO_INFO_FPS_N(&vi) <= 0) return FALSE;
-  SynthOptions o;
-  o.mapping = Mapping::LeastSquares;
-  o.selection = Selection::Soft;
+  SynthOptions o;  // the product's defaults
   GST_OBJECT_LOCK(self);
   o.smoothing = self->smoothing;
   o.rest_pose = self->rest_pose;
@@ -484,22 +482,23 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
   g_object_class_install_property(
       gc, SRC_PROP_SMOOTHING,
       g_param_spec_int("smoothing", "Smoothing", "Local averaging window in frames (odd; 1 = off, 0 = the model's)", 0,
-                       25, 0, rw));
+                       25, SynthOptions{}.smoothing, rw));
   g_object_class_install_property(
       gc, SRC_PROP_REST_POSE,
-      g_param_spec_boolean("rest-pose", "Rest pose", "Silent frames show the model's rest pose, lips together", TRUE,
-                           rw));
+      g_param_spec_boolean("rest-pose", "Rest pose", "Silent frames show the model's rest pose, lips together",
+                           gboolean(SynthOptions{}.rest_pose), rw));
   g_object_class_install_property(
       gc, SRC_PROP_GATE_DB,
-      g_param_spec_double("gate-db", "Silence gate", "As on speechface; -1 = the model's setting", -1.0, 120.0, -1.0,
-                          rw));
+      g_param_spec_double("gate-db", "Silence gate", "As on speechface; -1 = the model's setting", -1.0, 120.0,
+                          SynthOptions{}.gate_db, rw));
   g_object_class_install_property(
       gc, SRC_PROP_NOISE_MARGIN_DB,
       g_param_spec_double("noise-margin-db", "Noise margin", "As on speechface; -1 = the model's setting", -1.0, 60.0,
-                          -1.0, rw));
+                          SynthOptions{}.noise_margin_db, rw));
   g_object_class_install_property(
       gc, SRC_PROP_BLINK_SEED,
-      g_param_spec_uint64("blink-seed", "Blink seed", "Seed of the blink times", 0, G_MAXUINT64, 1, rw));
+      g_param_spec_uint64("blink-seed", "Blink seed", "Seed of the blink times", 0, G_MAXUINT64,
+                          SynthOptions{}.blink_seed, rw));
   g_object_class_install_property(
       gc, SRC_PROP_BUFFER_TIME,
       g_param_spec_uint64("buffer-time", "Buffer time",
@@ -533,11 +532,12 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
 static void gst_speechface_src_init(GstSpeechfaceSrc *self) {
   self->channel_name = g_strdup(DEFAULT_CHANNEL);
   self->model = nullptr;
-  self->smoothing = 0;
-  self->rest_pose = TRUE;
-  self->gate_db = -1.0;
-  self->noise_margin_db = -1.0;
-  self->blink_seed = 1;
+  const SynthOptions defaults;
+  self->smoothing = defaults.smoothing;
+  self->rest_pose = defaults.rest_pose;
+  self->gate_db = defaults.gate_db;
+  self->noise_margin_db = defaults.noise_margin_db;
+  self->blink_seed = defaults.blink_seed;
   self->buffer_time = DEFAULT_BUFFER_TIME;
   self->latency = 0;
   self->wait = nullptr;

@@ -55,10 +55,10 @@ enum {
   PROP_FRAMES_PASSED,
 };
 
-#define DEFAULT_SMOOTHING 0
-#define DEFAULT_REST_POSE TRUE
-#define DEFAULT_GATE_DB -1.0
-#define DEFAULT_NOISE_MARGIN_DB -1.0
+#define DEFAULT_SMOOTHING (SynthOptions{}.smoothing)
+#define DEFAULT_REST_POSE gboolean(SynthOptions{}.rest_pose)
+#define DEFAULT_GATE_DB (SynthOptions{}.gate_db)
+#define DEFAULT_NOISE_MARGIN_DB (SynthOptions{}.noise_margin_db)
 #define DEFAULT_REDETECT_INTERVAL 10
 
 static GstStaticPadTemplate video_template =
@@ -111,9 +111,7 @@ G_DEFINE_TYPE_WITH_CODE(GstSpeechfaceResync, gst_speechface_resync, GST_TYPE_AGG
 GST_ELEMENT_REGISTER_DEFINE(speechfaceresync, "speechfaceresync", GST_RANK_NONE, GST_TYPE_SPEECHFACE_RESYNC);
 
 static SynthOptions synth_options(GstSpeechfaceResync *self) {
-  SynthOptions o;
-  o.mapping = Mapping::LeastSquares;
-  o.selection = Selection::Soft;
+  SynthOptions o;  // the product's defaults
   GST_OBJECT_LOCK(self);
   o.smoothing = self->smoothing;
   o.rest_pose = self->rest_pose;

@@ -14,6 +14,7 @@ speechface_sources = files(
   'speechface/train/trainer.cpp',
   'speechface/eval/lipsync.cpp',
   'speechface/simd/simd.cpp',
+  'speechface/options.cpp',
 )
 
 # The AVX2 kernels (simd/simd.h) are built in a library of their own, the only

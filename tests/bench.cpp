@@ -32,8 +32,6 @@ static double median(std::vector<double> v) {
 
 static SynthOptions bench_options(int w, int h) {
   SynthOptions o;
-  o.mapping = Mapping::LeastSquares;
-  o.selection = Selection::Soft;
   o.width = w; o.height = h;
   return o;
 }

@@ -35,8 +35,6 @@ static double median(std::vector<double> v) {
 static double library_seconds(std::shared_ptr<const Model> m, const std::vector<float> &audio, int rate, int w,
                               int h, long *frames) {
   SynthOptions o;  // the element's defaults
-  o.mapping = Mapping::LeastSquares;
-  o.selection = Selection::Soft;
   o.width = w;
   o.height = h;
   const auto t0 = Clock::now();

@@ -60,8 +60,6 @@ const Footage &own() {
 
 SynthOptions product() {
   SynthOptions o;
-  o.mapping = Mapping::LeastSquares;
-  o.selection = Selection::Soft;
   return o;
 }
 

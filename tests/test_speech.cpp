@@ -4,6 +4,8 @@
 #include <vector>
 
 #include "check.h"
+#include "speechface/options.h"
+#include "speechface/synth/synthesizer.h"
 #include "speechface/error.h"
 #include "speechface/model/speech.h"
 
@@ -143,8 +145,33 @@ TEST(speech_hold_gates_noisy_pauses_but_not_quiet_frames_next_to_speech) {
 
 TEST(normalisation_names_round_trip) {
   for (FeatureNorm n : {FeatureNorm::None, FeatureNorm::Cmvn, FeatureNorm::SpeechCmvn})
-    CHECK(feature_norm_from_string(to_string(n)) == n);
-  CHECK_THROWS_WITH(feature_norm_from_string("cepstral"), "known: none, cmvn, speech-cmvn");
+    CHECK(FeatureNorm(feature_norm_names().parse(to_string(n))) == n);
+  CHECK_THROWS_WITH(feature_norm_names().parse("cepstral"),
+                    "feature normalisation must be none, cmvn or speech-cmvn, not 'cepstral'");
 }
 
 TEST_MAIN
+
+// Every option table: each name parses to its value and back, the names are
+// unique, and the enums' defaults are in them.
+TEST(option_tables_round_trip_and_have_unique_names) {
+  for (const OptionTable *t : {&mapping_names(), &selection_names(), &eyes_names(), &feature_norm_names(),
+                               &photometric_names()}) {
+    CHECK(t->names.size() >= 2);
+    for (const OptionName &n : t->names) {
+      CHECK(t->parse(n.nick) == n.value);
+      CHECK(std::string(t->nick(n.value)) == n.nick);
+      CHECK(n.description && *n.description);
+      int same = 0;
+      for (const OptionName &m : t->names) same += std::string(m.nick) == n.nick || m.value == n.value;
+      CHECK(same == 1);
+    }
+    CHECK_THROWS_WITH(t->parse(""), "must be");
+    CHECK(std::string(t->nick(99)) == "?");
+  }
+  const SynthOptions o;
+  CHECK(std::string(mapping_names().nick(int(o.mapping))) == "conditional");
+  CHECK(std::string(selection_names().nick(int(o.selection))) == "soft");
+  CHECK(std::string(eyes_names().nick(int(o.eyes))) == "blink");
+  CHECK(mapping_names().choices() == "paper or conditional");
+}

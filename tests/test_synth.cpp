@@ -8,6 +8,7 @@
 
 #include "check.h"
 #include "metrics.h"
+#include "speechface/options.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 #include "speechface/stats/cluster.h"
@@ -302,8 +303,8 @@ TEST(speech_does_not_move_the_eyelids) {
   for (float e : b.eyes) lo = std::min(lo, e);
   CHECK(lo > 0.05f);  // never closed
   for (float x : b.blink) CHECK(x == 0.0f);
-  CHECK(eyes_from_string("blink") == Eyes::Blink);
-  CHECK_THROWS_WITH(eyes_from_string("wink"), "eyes must be");
+  CHECK(Eyes(eyes_names().parse("blink")) == Eyes::Blink);
+  CHECK_THROWS_WITH(eyes_names().parse("wink"), "eyes must be speech, open or blink, not 'wink'");
 }
 
 TEST(blinks_are_natural_seeded_and_independent_of_the_speech) {

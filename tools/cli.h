@@ -8,6 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "speechface/error.h"
+#include "speechface/options.h"
+
 namespace cli {
 
 class Args {
@@ -76,5 +79,18 @@ public:
 private:
   std::set<std::string> flags_;
 };
+
+// The value a named option (speechface/options.h) gives, or `keep` when the
+// flag is absent; an unknown name fails with the table's choices.
+template <class E>
+E named(const Args &a, const char *flag, const speechface::OptionTable &t, E keep) {
+  const std::string v = a.get(flag, "");
+  if (v.empty()) return keep;
+  try {
+    return E(t.parse(v));
+  } catch (const speechface::Error &) {
+    a.fail(std::string(flag) + " must be " + t.choices() + ", not '" + v + "'");
+  }
+}
 
 }  // namespace cli

@@ -81,11 +81,8 @@ int main(int argc, char **argv) {
   opt.features.level_norm = !args.flag("--no-level-norm");
   const bool quiet = args.flag("--quiet");
   try {
-    opt.features.norm = feature_norm_from_string(args.get("--norm", "none"));
-    const std::string ph = args.get("--photometric", "meanvar");
-    if (ph == "meanvar") opt.photometric = Photometric::MeanVariance;
-    else if (ph == "none") opt.photometric = Photometric::None;
-    else args.fail("--photometric must be meanvar or none");
+    opt.features.norm = cli::named(args, "--norm", feature_norm_names(), FeatureNorm::None);
+    opt.photometric = cli::named(args, "--photometric", photometric_names(), opt.photometric);
 
     FootageOptions fo;
     fo.videos = videos;

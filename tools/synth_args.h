@@ -36,9 +36,7 @@ inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", 
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
 inline speechface::SynthOptions synth_options(const cli::Args &a) {
-  speechface::SynthOptions o;
-  o.mapping = speechface::Mapping::LeastSquares;
-  o.selection = speechface::Selection::Soft;
+  speechface::SynthOptions o;  // the product's defaults
   if (a.flag("--paper")) {
     o.mapping = speechface::Mapping::Paper;
     o.selection = speechface::Selection::Hard;
@@ -47,28 +45,15 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.eyes = speechface::Eyes::Speech;
   }
   o.smoothing = a.get_int("--smoothing", 0, 0, 25);
-  const std::string m = a.get("--mapping", "");
-  if (m == "paper") o.mapping = speechface::Mapping::Paper;
-  else if (m == "conditional") o.mapping = speechface::Mapping::LeastSquares;
-  else if (!m.empty()) a.fail("--mapping must be paper or conditional");
-  const std::string s = a.get("--selection", "");
-  if (s == "hard") o.selection = speechface::Selection::Hard;
-  else if (s == "soft") o.selection = speechface::Selection::Soft;
-  else if (!s.empty()) a.fail("--selection must be hard or soft");
+  o.mapping = cli::named(a, "--mapping", speechface::mapping_names(), o.mapping);
+  o.selection = cli::named(a, "--selection", speechface::selection_names(), o.selection);
   o.clamp_sd = a.get_double("--clamp", 3.0, 0.0, 100.0);
   o.soft_temperature = a.get_double("--temperature", 1.0, 0.01, 100.0);
   if (a.flag("--no-feather")) o.feather = false;
   if (a.flag("--no-match")) o.intensity_match = false;
   if (a.flag("--root-only")) o.mouth_node = false;
   if (a.flag("--no-rest")) o.rest_pose = false;
-  const std::string e = a.get("--eyes", "");
-  if (!e.empty()) {
-    try {
-      o.eyes = speechface::eyes_from_string(e);
-    } catch (const speechface::Error &) {
-      a.fail("--eyes must be blink, open or speech");
-    }
-  }
+  o.eyes = cli::named(a, "--eyes", speechface::eyes_names(), o.eyes);
   o.blink_seed = uint64_t(a.get_int("--blink-seed", 1, 0, 2147483647));
   o.gate_db = a.get_double("--gate-db", -1.0, -1.0, 120.0);
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);

@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <memory>
 
+#include "speechface/options.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/error.h"
 
@@ -46,6 +47,13 @@ Recipe read_recipe(const std::string &path) {
                   std::to_string(hi) + "]");
     return x;
   };
+  auto named = [&](const OptionTable &t, const std::string &v) {
+    try {
+      return t.parse(v);
+    } catch (const Error &e) {
+      throw Error(path + ":" + std::to_string(no) + ": " + e.what());
+    }
+  };
   while (std::getline(f, line)) {
     ++no;
     const size_t hash = line.find('#');
@@ -79,7 +87,7 @@ Recipe read_recipe(const std::string &path) {
     } else if (k == "clusters") {
       r.train.clusters = int(num(v, 1, 1000));
     } else if (k == "norm") {
-      r.train.features.norm = feature_norm_from_string(v);
+      r.train.features.norm = FeatureNorm(named(feature_norm_names(), v));
     } else if (k == "cmvn_time_constant") {
       r.train.features.cmvn_time_constant_s = num(v, 0.1, 600);
     } else if (k == "ceps") {
@@ -89,9 +97,7 @@ Recipe read_recipe(const std::string &path) {
     } else if (k == "smoothing") {
       r.train.smoothing = int(num(v, 1, 25));
     } else if (k == "photometric") {
-      if (v == "meanvar") r.train.photometric = Photometric::MeanVariance;
-      else if (v == "none") r.train.photometric = Photometric::None;
-      else throw Error(path + ":" + std::to_string(no) + ": photometric must be meanvar or none");
+      r.train.photometric = Photometric(named(photometric_names(), v));
     } else if (k == "gate_db") {
       r.train.features.gate_db = num(v, 0, 120);
     } else if (k == "noise_margin_db") {

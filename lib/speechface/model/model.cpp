@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include "speechface/error.h"
+#include "speechface/options.h"
 
 namespace speechface {
 
@@ -51,16 +52,7 @@ std::vector<Model::Derived::ClusterMap> cluster_maps(const NodeModel &node, cons
 }
 }  // namespace
 
-const char *to_string(FeatureNorm n) {
-  return n == FeatureNorm::Cmvn ? "cmvn" : n == FeatureNorm::SpeechCmvn ? "speech-cmvn" : "none";
-}
-
-FeatureNorm feature_norm_from_string(const std::string &s) {
-  if (s == "none") return FeatureNorm::None;
-  if (s == "cmvn") return FeatureNorm::Cmvn;
-  if (s == "speech-cmvn") return FeatureNorm::SpeechCmvn;
-  throw Error("unknown feature normalisation '" + s + "' (known: none, cmvn, speech-cmvn)");
-}
+const char *to_string(FeatureNorm n) { return feature_norm_names().nick(int(n)); }
 
 std::string FeatureOptions::to_string() const {
   std::ostringstream o;

@@ -40,8 +40,7 @@ enum class FeatureNorm : uint32_t {
   SpeechCmvn = 2,  // the same, starting from the training speech's statistics and updated on
                    // speech frames only, so pauses neither move it nor look like speech
 };
-const char *to_string(FeatureNorm n);
-FeatureNorm feature_norm_from_string(const std::string &s);  // "none" | "cmvn" | "speech-cmvn"; throws Error
+const char *to_string(FeatureNorm n);  // names: speechface/options.h
 
 struct FeatureOptions {
   MfccOptions mfcc;

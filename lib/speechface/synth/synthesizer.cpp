@@ -9,17 +9,11 @@
 
 #include "speechface/error.h"
 #include "speechface/eval/lipsync.h"
+#include "speechface/options.h"
 
 namespace speechface {
 
-Eyes eyes_from_string(const std::string &s) {
-  if (s == "speech") return Eyes::Speech;
-  if (s == "open") return Eyes::Open;
-  if (s == "blink") return Eyes::Blink;
-  throw Error("eyes must be speech, open or blink, not '" + s + "'");
-}
-
-const char *to_string(Eyes e) { return e == Eyes::Speech ? "speech" : e == Eyes::Open ? "open" : "blink"; }
+const char *to_string(Eyes e) { return eyes_names().nick(int(e)); }
 
 namespace {
 // Blinks (Eyes::Blink). Spontaneous blinks come every 3-4 s while talking
@@ -62,8 +56,8 @@ void texture_of(const Model::Derived &d, const VecF &mean, const VecF &c, VecF &
 
 std::string SynthOptions::to_string() const {
   std::ostringstream o;
-  o << "smoothing=" << smoothing << " mapping=" << (mapping == Mapping::Paper ? "paper" : "conditional")
-    << " selection=" << (selection == Selection::Hard ? "hard" : "soft") << " soft_temperature=" << soft_temperature
+  o << "smoothing=" << smoothing << " mapping=" << mapping_names().nick(int(mapping))
+    << " selection=" << selection_names().nick(int(selection)) << " soft_temperature=" << soft_temperature
     << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
     << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose << " eyes=" << speechface::to_string(eyes);
   if (eyes == Eyes::Blink) o << " blink_seed=" << blink_seed;

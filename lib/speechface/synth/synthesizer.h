@@ -26,20 +26,23 @@
 
 namespace speechface {
 
-enum class Mapping { Paper, LeastSquares };     // d = R_s^T (s - s̄) (eq. 11) | regularised least squares
+// Names and descriptions of these options: speechface/options.h.
+enum class Mapping { Paper, Conditional };      // d = R_s^T (s - s̄) (eq. 11) | E[d | s] under the cluster's Gaussian
 enum class Selection { Hard, Soft };            // nearest cluster (eq. 8) | blend by p(cluster | s)
 // Eyes: Speech = the paper (the root node's clusters drive the lids like the
 // rest of the face, so speech can half-close them); Open = the lids at the
 // model's mean aperture relative to the eye corners, the eye texture at the
 // mean; Blink = Open plus natural blinks, seeded (docs/how-it-works.md).
 enum class Eyes { Speech, Open, Blink };
-Eyes eyes_from_string(const std::string &s);  // "speech" | "open" | "blink"; throws Error
 const char *to_string(Eyes e);
 
+// The product's defaults, used by the tools and the elements alike; the
+// paper's settings are Mapping::Paper, Selection::Hard, feather = false,
+// rest_pose = false, Eyes::Speech (the tools' --paper).
 struct SynthOptions {
   int smoothing = 0;              // local averaging window in frames (odd); 0 = the model's default; 1 = off
-  Mapping mapping = Mapping::Paper;
-  Selection selection = Selection::Hard;
+  Mapping mapping = Mapping::Conditional;
+  Selection selection = Selection::Soft;
   double soft_temperature = 1.0;  // Selection::Soft: weights p(i | s)^(1/T) under each cluster's speech Gaussian
   double clamp_sd = 3.0;          // clamp c to +- this many s.d. of its cluster (section 4.4); 0 = off
   bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
