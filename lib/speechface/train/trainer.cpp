@@ -1,7 +1,9 @@
 #include "speechface/train/trainer.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <memory>
 #include <cmath>
 #include <sstream>
 
@@ -82,16 +84,124 @@ std::string TrainSummary::to_string() const {
   return o.str();
 }
 
-Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *out_summary,
-                  TrainReport *report) {
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+
+struct Ref { int seq, frame; };
+
+// What the stages hand on to each other.
+struct Work {
+  const std::vector<TrainingSequence> &seqs;
+  const TrainOptions &opt;
+  const LandmarkScheme &sch;
   TrainSummary summary;
-  const LandmarkScheme &sch = scheme_by_name(opt.scheme);
+  Model m;
+  std::vector<Ref> used;                // frames with a face and audio
+  Pca speech;
+  Eigen::MatrixXd S;                    // eq. (5): speech parameters, one row per used frame
+  std::vector<Eigen::VectorXd> shapes;  // landmarks of the used frames (image pixels)
+  ProcrustesResult gpa;
+  double eye_units = 0;                 // eye-corner distance of the mean shape
+  size_t plate_j = 0;                   // the used frame the background plate comes from
+  std::vector<Eigen::MatrixXf> T;       // per node: shape-free textures, one row per used frame
+  std::vector<std::array<double, 6>> photo;  // per node: summed per-channel texture means and s.d.s
+};
+
+// One node's appearance model, eqs. (1)-(3), as the cluster stage and the
+// report see it.
+struct NodeFit {
+  Pca shape, tex, app;
+  Eigen::MatrixXd X;        // aligned shapes, one row per used frame
+  Eigen::MatrixXd Bs, Bg;   // shape and texture parameters
+  Eigen::MatrixXd C;        // eq. (3): appearance parameters, one row per used frame
+  double ws = 1;            // W_s
+};
+
+// The training report as an observer: the stages say what they made, the
+// observer keeps what the report shows. The stages run the same without one.
+class Observer {
+public:
+  virtual ~Observer() = default;
+  virtual void texture_frame(size_t, int, int, const std::vector<uint8_t> &, const Eigen::VectorXd &) {}
+  virtual void appearance(const Work &, size_t, const NodeFit &) {}
+  virtual void clusters(size_t, const std::vector<int> &) {}
+};
+
+class ReportObserver : public Observer {
+public:
+  ReportObserver(TrainReport &r, const Work &w) : r_(r) {
+    r_.width = w.seqs[0].width;
+    r_.height = w.seqs[0].height;
+    r_.plate_seq = w.used[w.plate_j].seq;
+    r_.plate_frame = w.used[w.plate_j].frame;
+    // A few evenly spaced training frames, kept for reconstruction.
+    const size_t nshow = std::min<size_t>(4, w.used.size());
+    for (size_t i = 0; i < nshow; ++i) show_.push_back((2 * i + 1) * w.used.size() / (2 * nshow));
+    r_.frames.resize(nshow);
+  }
+  void texture_frame(size_t j, int seq, int frame, const std::vector<uint8_t> &rgb,
+                     const Eigen::VectorXd &landmarks) override {
+    for (size_t i = 0; i < show_.size(); ++i)
+      if (show_[i] == j) {
+        ReportFrame &rf = r_.frames[i];
+        rf.seq = seq;
+        rf.frame = frame;
+        rf.original = rgb;
+        rf.landmarks = landmarks;
+      }
+  }
+  void appearance(const Work &w, size_t ni, const NodeFit &f) override {
+    const NodeModel &node = w.m.nodes[ni];
+    NodeReport nr;
+    nr.name = node.name;
+    auto vec = [](const Eigen::VectorXd &v) { return std::vector<double>(v.data(), v.data() + v.size()); };
+    nr.shape_lambda = vec(f.shape.lambda);
+    nr.texture_lambda = vec(f.tex.lambda);
+    nr.appearance_lambda = vec(f.app.lambda);
+    nr.shape_total = f.shape.total_variance;
+    nr.texture_total = f.tex.total_variance;
+    nr.appearance_total = f.app.total_variance;
+    nr.c2 = f.C.leftCols(std::min<Eigen::Index>(2, f.C.cols()));
+    r_.nodes.push_back(std::move(nr));
+    if (ni != 0) return;
+    // The root's reconstruction of each report frame from its c alone:
+    // b = Q c (eq. (3)), x = x̄ + P_s b_s / W_s, g = ḡ + P_g b_g (eqs. (1)-(2)),
+    // placed with the frame's own pose.
+    TextureCanvas canvas;
+    canvas.resize(node.frame);
+    for (size_t i = 0; i < show_.size(); ++i) {
+      const size_t j = show_[i];
+      const Eigen::VectorXd b = f.app.P * f.C.row(Eigen::Index(j)).transpose();
+      const Eigen::VectorXd xs = f.shape.mean + f.shape.P * (b.head(f.Bs.cols()) / f.ws);
+      const Eigen::VectorXf gv = (f.tex.mean + f.tex.P * b.tail(f.Bg.cols())).cast<float>();
+      Eigen::VectorXd full = w.gpa.aligned[j];
+      for (size_t k = 0; k < node.points.size(); ++k) {
+        full(2 * node.points[k]) = xs(Eigen::Index(2 * k));
+        full(2 * node.points[k] + 1) = xs(Eigen::Index(2 * k + 1));
+      }
+      const Eigen::VectorXd img = w.gpa.to_image[j].apply(full);
+      std::vector<float> p2(node.points.size() * 2);
+      for (size_t k = 0; k < node.points.size(); ++k) {
+        p2[2 * k] = float(img(2 * node.points[k]));
+        p2[2 * k + 1] = float(img(2 * node.points[k] + 1));
+      }
+      fill_canvas(node.frame, gv.data(), node.tex_sd, node.tex_mean, canvas, true);
+      ReportFrame &rf = r_.frames[i];
+      rf.reconstruction = rf.original;
+      render_texture(node.frame, canvas, p2.data(),
+                     ImageView{rf.reconstruction.data(), r_.width, r_.height, size_t(r_.width) * 3, 3, false});
+    }
+  }
+  void clusters(size_t, const std::vector<int> &labels) override { r_.nodes.back().labels = labels; }
+
+private:
+  TrainReport &r_;
+  std::vector<size_t> show_;
+};
+
+void check_sequences(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, const LandmarkScheme &sch) {
   const int N = sch.n_points;
-  auto progress = [&](const char *stage, double f) { if (opt.progress) opt.progress(stage, f); };
   if (seqs.empty()) throw Error("training needs at least one sequence");
   opt.features.mfcc.validate();
-  const double fps = double(opt.fps_n) / opt.fps_d;
   const int W = seqs[0].width, H = seqs[0].height;
   for (const TrainingSequence &s : seqs) {
     if (s.width != W || s.height != H)
@@ -104,12 +214,17 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
         throw Error("sequence '" + s.name + "': a shape has " + std::to_string(sh.size() / 2) + " landmarks, scheme '" +
                     sch.name + "' has " + std::to_string(N));
   }
+}
 
-  // --- Speech features, eqs. (4)-(5) -------------------------------------
+// Speech features, eqs. (4)-(5): MFCCs per video frame, the frames used,
+// their normalisation statistics and the speech PCA.
+void speech_stage(Work &w) {
+  const TrainOptions &opt = w.opt;
+  const double fps = double(opt.fps_n) / opt.fps_d;
   // Raw MFCCs per video frame of every sequence.
-  std::vector<std::vector<Eigen::VectorXf>> raw(seqs.size());
-  for (size_t si = 0; si < seqs.size(); ++si) {
-    const TrainingSequence &s = seqs[si];
+  std::vector<std::vector<Eigen::VectorXf>> raw(w.seqs.size());
+  for (size_t si = 0; si < w.seqs.size(); ++si) {
+    const TrainingSequence &s = w.seqs[si];
     FrameFeatures ff(opt.features.mfcc, s.sample_rate, opt.fps_n, opt.fps_d);
     ff.push(s.audio.data(), s.audio.size());
     ff.finish();
@@ -118,17 +233,15 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     for (long i = 0; i < n; ++i) { raw[si][size_t(i)].resize(ff.dim()); ff.pull(raw[si][size_t(i)].data()); }
   }
   // Frames used: a face and audio.
-  struct Ref { int seq, frame; };
-  std::vector<Ref> used;
-  for (size_t si = 0; si < seqs.size(); ++si)
-    for (size_t fi = 0; fi < seqs[si].shapes.size(); ++fi) {
-      ++summary.frames_total;
-      if (seqs[si].shapes[fi].size() == 0) { ++summary.frames_no_face; continue; }
-      if (fi >= raw[si].size()) { ++summary.frames_unreadable; continue; }
-      used.push_back({int(si), int(fi)});
+  for (size_t si = 0; si < w.seqs.size(); ++si)
+    for (size_t fi = 0; fi < w.seqs[si].shapes.size(); ++fi) {
+      ++w.summary.frames_total;
+      if (w.seqs[si].shapes[fi].size() == 0) { ++w.summary.frames_no_face; continue; }
+      if (fi >= raw[si].size()) { ++w.summary.frames_unreadable; continue; }
+      w.used.push_back({int(si), int(fi)});
     }
-  if (int(used.size()) < kMinTrainingFrames)
-    throw Error("only " + std::to_string(used.size()) + " frames have both a face and audio; training needs at least " +
+  if (int(w.used.size()) < kMinTrainingFrames)
+    throw Error("only " + std::to_string(w.used.size()) + " frames have both a face and audio; training needs at least " +
                 std::to_string(kMinTrainingFrames) + " (about 400 for a stable model, 700 for good results)");
   const int nf = opt.features.mfcc.n_ceps;
   // The training speech level: the 95th percentile of c0 over all frames.
@@ -154,14 +267,7 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
   if (fcount == 0) throw Error("no training frame is within the silence gate of the speech level");
   fmean /= double(fcount);
   Eigen::VectorXd fsd = (fsq / double(fcount) - fmean.array().square().matrix()).cwiseMax(1e-8).cwiseSqrt();
-
-  Model m;
-  m.scheme_name = sch.name;
-  m.frame_width = W;
-  m.frame_height = H;
-  m.fps_n = opt.fps_n;
-  m.fps_d = opt.fps_d;
-  m.smoothing = opt.smoothing;
+  Model &m = w.m;
   m.speech.features = opt.features;
   m.speech.feat_mean = fmean.cast<float>();
   m.speech.feat_sd = fsd.cast<float>();
@@ -169,10 +275,10 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
 
   // Stacked, normalised speech vectors a for every used frame.
   const int ad = m.speech.input_dim();
-  Eigen::MatrixXd A(used.size(), ad);
+  Eigen::MatrixXd A(w.used.size(), ad);
   {
-    std::vector<std::vector<Eigen::VectorXf>> stacked(seqs.size());
-    for (size_t si = 0; si < seqs.size(); ++si) {
+    std::vector<std::vector<Eigen::VectorXf>> stacked(w.seqs.size());
+    for (size_t si = 0; si < w.seqs.size(); ++si) {
       SpeechPipeline sp(opt.features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level, fps, nullptr);
       Eigen::VectorXf a(ad);
       for (const auto &f : raw[si]) {
@@ -182,329 +288,319 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
       sp.finish();
       while (sp.ready() > 0) { sp.pull(a.data(), nullptr); stacked[si].push_back(a); }
     }
-    for (size_t j = 0; j < used.size(); ++j) A.row(Eigen::Index(j)) = stacked[size_t(used[j].seq)][size_t(used[j].frame)].cast<double>().transpose();
+    for (size_t j = 0; j < w.used.size(); ++j)
+      A.row(Eigen::Index(j)) = stacked[size_t(w.used[j].seq)][size_t(w.used[j].frame)].cast<double>().transpose();
   }
-  const Pca speech = fit_pca(A, opt.speech_keep, opt.max_speech_modes);
-  m.speech.pca = to_float(speech);
-  summary.speech_modes = speech.modes();
-  summary.speech_kept = speech.kept_fraction();
-  const Eigen::MatrixXd S = (A.rowwise() - speech.mean.transpose()) * speech.P;  // eq. (5), one row per frame
-  progress("speech", 1.0);
+  w.speech = fit_pca(A, opt.speech_keep, opt.max_speech_modes);
+  m.speech.pca = to_float(w.speech);
+  w.summary.speech_modes = w.speech.modes();
+  w.summary.speech_kept = w.speech.kept_fraction();
+  w.S = (A.rowwise() - w.speech.mean.transpose()) * w.speech.P;  // eq. (5), one row per frame
+}
 
-  // --- Shapes: generalised Procrustes on the root's landmarks ---------------
-  std::vector<Eigen::VectorXd> shapes;
-  shapes.reserve(used.size());
-  for (const Ref &r : used) shapes.push_back(seqs[size_t(r.seq)].shapes[size_t(r.frame)]);
-  const ProcrustesResult gpa = generalized_procrustes(shapes);
+// Shapes: generalised Procrustes on the root's landmarks, the mean pose, and
+// the background plate's frame: the most closed mouth with the pose nearest
+// the mean (so the plate's own jaw never shows below the synthesised one).
+void shapes_and_plate(Work &w) {
+  w.shapes.reserve(w.used.size());
+  for (const Ref &r : w.used) w.shapes.push_back(w.seqs[size_t(r.seq)].shapes[size_t(r.frame)]);
+  w.gpa = generalized_procrustes(w.shapes);
+  Model &m = w.m;
   {
     Similarity mp{0, 0, 0, 0};
-    for (const Similarity &t : gpa.to_image) { mp.a += t.a; mp.b += t.b; mp.tx += t.tx; mp.ty += t.ty; }
-    const double k = double(gpa.to_image.size());
+    for (const Similarity &t : w.gpa.to_image) { mp.a += t.a; mp.b += t.b; mp.tx += t.tx; mp.ty += t.ty; }
+    const double k = double(w.gpa.to_image.size());
     mp.a /= k; mp.b /= k; mp.tx /= k; mp.ty /= k;
     m.pose = mp;
   }
-  const double eye_units = eye_distance(gpa.mean, sch);
-  progress("shapes", 1.0);
-
-  // Background plate: the frame with the most closed mouth and the pose
-  // nearest the mean pose (so the plate's own jaw never shows below the
-  // synthesised one).
-  size_t plate_j = 0;
-  {
-    double best = 1e300;
-    for (size_t j = 0; j < used.size(); ++j) {
-      const Similarity &t = gpa.to_image[j];
-      const double pose_dev = std::hypot(t.tx - m.pose.tx, t.ty - m.pose.ty) / (m.pose.scale() * eye_units) +
-                              std::abs(t.scale() / m.pose.scale() - 1.0) +
-                              std::abs(std::atan2(t.b, t.a) - std::atan2(m.pose.b, m.pose.a));
-      const double score = openness(shapes[j], sch) + 0.5 * pose_dev;
-      if (score < best) { best = score; plate_j = j; }
-    }
+  w.eye_units = eye_distance(w.gpa.mean, w.sch);
+  double best = 1e300;
+  for (size_t j = 0; j < w.used.size(); ++j) {
+    const Similarity &t = w.gpa.to_image[j];
+    const double pose_dev = std::hypot(t.tx - m.pose.tx, t.ty - m.pose.ty) / (m.pose.scale() * w.eye_units) +
+                            std::abs(t.scale() / m.pose.scale() - 1.0) +
+                            std::abs(std::atan2(t.b, t.a) - std::atan2(m.pose.b, m.pose.a));
+    const double score = openness(w.shapes[j], w.sch) + 0.5 * pose_dev;
+    if (score < best) { best = score; w.plate_j = j; }
   }
+}
 
-  // --- Per node: texture frames, then one pass over the footage -------------
-  const size_t nn = sch.nodes.size();
-  m.nodes.resize(nn);
-  std::vector<Eigen::MatrixXf> T(nn);
-  std::vector<std::array<double, 6>> photo(nn, std::array<double, 6>{0, 0, 0, 0, 0, 0});
+// Each node's texture frame (its mean shape, triangulated).
+void texture_frames(Work &w) {
+  const size_t nn = w.sch.nodes.size();
+  w.m.nodes.resize(nn);
+  w.T.resize(nn);
+  w.photo.assign(nn, std::array<double, 6>{0, 0, 0, 0, 0, 0});
   for (size_t ni = 0; ni < nn; ++ni) {
-    const NodeDef &def = sch.nodes[ni];
-    NodeModel &node = m.nodes[ni];
+    const NodeDef &def = w.sch.nodes[ni];
+    NodeModel &node = w.m.nodes[ni];
     node.name = def.name;
     node.parent = def.parent;
     node.points = def.points;
-    node.photometric = opt.photometric;
-    node.px_per_unit = def.texture_px / eye_units;
+    node.photometric = w.opt.photometric;
+    node.px_per_unit = def.texture_px / w.eye_units;
     const float feather = ni == 0 ? 2.0f : float(0.08 * def.texture_px);
-    node.frame = make_texture_frame(subset(gpa.mean, def.points), node.px_per_unit, 3, feather);
-    T[ni].resize(Eigen::Index(used.size()), 3 * node.frame.samples());
+    node.frame = make_texture_frame(subset(w.gpa.mean, def.points), node.px_per_unit, 3, feather);
+    w.T[ni].resize(Eigen::Index(w.used.size()), 3 * node.frame.samples());
   }
-  // Report: a few evenly spaced training frames, kept for reconstruction.
-  std::vector<size_t> report_j;
-  if (report) {
-    report->width = W;
-    report->height = H;
-    report->plate_seq = used[plate_j].seq;
-    report->plate_frame = used[plate_j].frame;
-    const size_t nshow = std::min<size_t>(4, used.size());
-    for (size_t i = 0; i < nshow; ++i) report_j.push_back((2 * i + 1) * used.size() / (2 * nshow));
-    report->frames.resize(nshow);
-  }
-  {
-    std::vector<uint8_t> rgb;
-    std::vector<float> pts, row;  // row: one texture, copied into the column-major matrix
-    size_t j = 0;
-    for (size_t si = 0; si < seqs.size(); ++si) {
-      for (; j < used.size() && used[j].seq == int(si); ++j) {
-        const int fi = used[j].frame;
-        rgb.assign(size_t(W) * H * 3, 0);
-        if (!seqs[si].read_frame(fi, rgb) || rgb.size() != size_t(W) * H * 3)
-          throw Error("sequence '" + seqs[si].name + "': cannot read frame " + std::to_string(fi));
-        if (j == plate_j) { m.plate.width = W; m.plate.height = H; m.plate.rgb = rgb; }
-        for (size_t i = 0; i < report_j.size(); ++i)
-          if (report_j[i] == j) {
-            ReportFrame &rf = report->frames[i];
-            rf.seq = int(si);
-            rf.frame = fi;
-            rf.original = rgb;
-            rf.landmarks = shapes[j];
-          }
-        const ConstImageView img{rgb.data(), W, H, size_t(W) * 3, 3};
-        for (size_t ni = 0; ni < nn; ++ni) {
-          NodeModel &node = m.nodes[ni];
-          const Eigen::VectorXd sub = subset(shapes[j], node.points);
-          pts.resize(size_t(sub.size()));
-          for (Eigen::Index k = 0; k < sub.size(); ++k) pts[size_t(k)] = float(sub(k));
-          row.resize(size_t(T[ni].cols()));
-          sample_texture(node.frame, img, pts.data(), row.data());
-          if (opt.photometric == Photometric::MeanVariance) {
-            float mu[3], sd[3];
-            normalise_texture(row.data(), node.frame.samples(), mu, sd);
-            for (int k = 0; k < 3; ++k) { photo[ni][size_t(k)] += mu[k]; photo[ni][size_t(3 + k)] += sd[k]; }
-          }
-          T[ni].row(Eigen::Index(j)) = Eigen::Map<Eigen::RowVectorXf>(row.data(), Eigen::Index(row.size()));
+}
+
+// One pass over the footage: every used frame's shape-free texture per node
+// (section 4.1), photometrically normalised, and the plate.
+void texture_pass(Work &w, Observer &obs) {
+  const int W = w.seqs[0].width, H = w.seqs[0].height;
+  const size_t nn = w.m.nodes.size();
+  std::vector<uint8_t> rgb;
+  std::vector<float> pts, row;  // row: one texture, copied into the column-major matrix
+  size_t j = 0;
+  for (size_t si = 0; si < w.seqs.size(); ++si) {
+    for (; j < w.used.size() && w.used[j].seq == int(si); ++j) {
+      const int fi = w.used[j].frame;
+      rgb.assign(size_t(W) * H * 3, 0);
+      if (!w.seqs[si].read_frame(fi, rgb) || rgb.size() != size_t(W) * H * 3)
+        throw Error("sequence '" + w.seqs[si].name + "': cannot read frame " + std::to_string(fi));
+      if (j == w.plate_j) { w.m.plate.width = W; w.m.plate.height = H; w.m.plate.rgb = rgb; }
+      obs.texture_frame(j, int(si), fi, rgb, w.shapes[j]);
+      const ConstImageView img{rgb.data(), W, H, size_t(W) * 3, 3};
+      for (size_t ni = 0; ni < nn; ++ni) {
+        NodeModel &node = w.m.nodes[ni];
+        const Eigen::VectorXd sub = subset(w.shapes[j], node.points);
+        pts.resize(size_t(sub.size()));
+        for (Eigen::Index k = 0; k < sub.size(); ++k) pts[size_t(k)] = float(sub(k));
+        row.resize(size_t(w.T[ni].cols()));
+        sample_texture(node.frame, img, pts.data(), row.data());
+        if (w.opt.photometric == Photometric::MeanVariance) {
+          float mu[3], sd[3];
+          normalise_texture(row.data(), node.frame.samples(), mu, sd);
+          for (int k = 0; k < 3; ++k) { w.photo[ni][size_t(k)] += mu[k]; w.photo[ni][size_t(3 + k)] += sd[k]; }
         }
-        progress("textures", double(j + 1) / used.size());
+        w.T[ni].row(Eigen::Index(j)) = Eigen::Map<Eigen::RowVectorXf>(row.data(), Eigen::Index(row.size()));
       }
+      if (w.opt.progress) w.opt.progress("textures", double(j + 1) / w.used.size());
     }
   }
+}
 
-  // --- Appearance models, eqs. (1)-(3), clusters, joint speech-appearance PCA
-  const double speech_total = speech.lambda.sum();
-  for (size_t ni = 0; ni < nn; ++ni) {
-    NodeModel &node = m.nodes[ni];
-    NodeSummary ns;
-    ns.name = node.name;
-    ns.texture_samples = node.frame.samples();
-    for (int k = 0; k < 3; ++k) {
-      node.tex_mean[k] = opt.photometric == Photometric::MeanVariance ? float(photo[ni][size_t(k)] / used.size()) : 0.0f;
-      node.tex_sd[k] = opt.photometric == Photometric::MeanVariance ? float(photo[ni][size_t(3 + k)] / used.size()) : 1.0f;
+// The rest pose, lips together: the mean c of the frames whose lips touch
+// (inner-lip openness below kRestOpenness, and among the least open fifth of
+// the frames, for a speaker whose lips touch in most frames), or, when the
+// footage has fewer than three, the shape model's mean shape with the inner
+// lips closed and the texture of the least open twentieth.
+void rest_pose(Work &w, size_t ni, const NodeFit &f) {
+  NodeModel &node = w.m.nodes[ni];
+  const LandmarkScheme &sch = w.sch;
+  std::vector<size_t> closed;
+  std::vector<std::pair<double, size_t>> by_open;
+  for (size_t j = 0; j < w.used.size(); ++j) by_open.push_back({openness(w.shapes[j], sch), j});
+  std::vector<std::pair<double, size_t>> sorted = by_open;
+  std::sort(sorted.begin(), sorted.end());
+  const double limit = std::min(kRestOpenness, sorted[sorted.size() / 5].first);
+  for (const auto &p : by_open)
+    if (p.first < kRestOpenness && p.first <= limit) closed.push_back(p.second);
+  if (closed.size() >= 3) {
+    Eigen::VectorXd acc = Eigen::VectorXd::Zero(f.C.cols());
+    for (size_t j : closed) acc += f.C.row(Eigen::Index(j)).transpose();
+    node.rest_c = (acc / double(closed.size())).cast<float>();
+    if (ni == 0) w.summary.rest_pose = "the mean of " + std::to_string(closed.size()) + " frames with the lips together";
+    return;
+  }
+  // The most probable shape under the shape model (b ~ N(0, diag λ)) whose
+  // inner lips touch: the gap is linear in b, gap(b) = gap0 + gᵀb, and the
+  // least-norm b in standard deviations with gap(b) = 0 is b = −gap0 Λg / (gᵀΛg).
+  auto gap = [&](auto col) {
+    double g = 0;
+    for (const auto &pr : sch.inner_lip_pairs) {
+      const auto up = std::find(node.points.begin(), node.points.end(), pr.first);
+      const auto lo = std::find(node.points.begin(), node.points.end(), pr.second);
+      if (up == node.points.end() || lo == node.points.end()) continue;
+      g += col(2 * (lo - node.points.begin()) + 1) - col(2 * (up - node.points.begin()) + 1);
     }
-    Eigen::MatrixXd X(Eigen::Index(used.size()), Eigen::Index(2 * node.points.size()));
-    for (size_t j = 0; j < used.size(); ++j) X.row(Eigen::Index(j)) = subset(gpa.aligned[j], node.points).transpose();
-    const Pca shape = fit_pca(X, opt.shape_keep);
-    // Texture PCA over at most max_pca_frames evenly spaced frames (the Gram
-    // trick costs frames^2 x pixels); every frame is then projected onto it.
-    Pca tex;
-    const Eigen::Index nfr = T[ni].rows();
-    if (opt.max_pca_frames > 0 && nfr > opt.max_pca_frames) {
-      Eigen::MatrixXf sub(opt.max_pca_frames, T[ni].cols());
-      for (int r = 0; r < opt.max_pca_frames; ++r) sub.row(r) = T[ni].row(Eigen::Index(double(r) * nfr / opt.max_pca_frames));
-      tex = fit_pca(sub, opt.texture_keep, opt.max_texture_modes);
-    } else {
-      tex = fit_pca(T[ni], opt.texture_keep, opt.max_texture_modes);
-    }
-    progress("texture model", double(ni + 1) / nn);
-    const Eigen::MatrixXd Bs = (X.rowwise() - shape.mean.transpose()) * shape.P;
-    const Eigen::MatrixXd Bg = ((T[ni].rowwise() - tex.mean.cast<float>().transpose()) * tex.P.cast<float>()).cast<double>();
-    T[ni].resize(0, 0);
-    const double ws = std::sqrt(std::max(tex.lambda.sum(), 1e-12) / std::max(shape.lambda.sum(), 1e-12));
-    Eigen::MatrixXd B(Bs.rows(), Bs.cols() + Bg.cols());
-    B << ws * Bs, Bg;
-    Pca app = fit_pca(B, opt.appearance_keep);
-    app.mean.setZero();  // b has zero mean by construction; eq. (3) is c = Q^T b
-    const Eigen::MatrixXd C = B * app.P;  // eq. (3), one row per frame
-    // The rest pose, lips together: the mean c of the frames whose lips
-    // touch (inner-lip openness below kRestOpenness, and among the least open
-    // fifth of the frames, for a speaker whose lips touch in most frames), or,
-    // when the footage has fewer than three, the shape model's mean shape
-    // with the inner lips closed and the texture of the least open twentieth.
-    {
-      std::vector<size_t> closed;
-      std::vector<std::pair<double, size_t>> by_open;
-      for (size_t j = 0; j < used.size(); ++j) by_open.push_back({openness(shapes[j], sch), j});
-      std::vector<std::pair<double, size_t>> sorted = by_open;
-      std::sort(sorted.begin(), sorted.end());
-      const double limit = std::min(kRestOpenness, sorted[sorted.size() / 5].first);
-      for (const auto &p : by_open)
-        if (p.first < kRestOpenness && p.first <= limit) closed.push_back(p.second);
-      if (closed.size() >= 3) {
-        Eigen::VectorXd acc = Eigen::VectorXd::Zero(C.cols());
-        for (size_t j : closed) acc += C.row(Eigen::Index(j)).transpose();
-        node.rest_c = (acc / double(closed.size())).cast<float>();
-        if (ni == 0)
-          summary.rest_pose = "the mean of " + std::to_string(closed.size()) + " frames with the lips together";
-      } else {
-        // The most probable shape under the shape model (b ~ N(0, diag λ))
-        // whose inner lips touch: the gap is linear in b, gap(b) = gap0 + gᵀb,
-        // and the least-norm b in standard deviations with gap(b) = 0 is
-        // b = −gap0 Λg / (gᵀΛg).
-        auto gap = [&](auto col) {
-          double g = 0;
-          for (const auto &pr : sch.inner_lip_pairs) {
-            const auto up = std::find(node.points.begin(), node.points.end(), pr.first);
-            const auto lo = std::find(node.points.begin(), node.points.end(), pr.second);
-            if (up == node.points.end() || lo == node.points.end()) continue;
-            g += col(2 * (lo - node.points.begin()) + 1) - col(2 * (up - node.points.begin()) + 1);
-          }
-          return g;
-        };
-        const double gap0 = gap([&](Eigen::Index i) { return shape.mean(i); });
-        Eigen::VectorXd g(shape.P.cols());
-        for (Eigen::Index k = 0; k < g.size(); ++k) g(k) = gap([&](Eigen::Index i) { return shape.P(i, k); });
-        const Eigen::VectorXd lg = shape.lambda.cwiseProduct(g);
-        const double denom = g.dot(lg);
-        const Eigen::VectorXd bs = denom > 1e-12 ? Eigen::VectorXd(-gap0 * lg / denom) : Eigen::VectorXd::Zero(g.size());
-        const size_t k = std::max<size_t>(1, sorted.size() / 20);
-        Eigen::VectorXd bg = Eigen::VectorXd::Zero(Bg.cols());
-        for (size_t i = 0; i < k; ++i) bg += Bg.row(Eigen::Index(sorted[i].second)).transpose();
-        bg /= double(k);
-        Eigen::VectorXd b(bs.size() + bg.size());
-        b << ws * bs, bg;
-        node.rest_c = (app.P.transpose() * b).cast<float>();  // eq. (3): c = Q^T b
-        if (ni == 0)
-          summary.rest_pose = "made from the shape model (only " + std::to_string(closed.size()) +
-                              " frames have the lips together)";
-      }
-    }
-    node.shape = to_float(shape);
-    node.texture = to_float(tex);
-    node.ws = ws;
-    node.combined = to_float(app);
-    ns.shape_modes = shape.modes(); ns.shape_kept = shape.kept_fraction();
-    ns.texture_modes = tex.modes(); ns.texture_kept = tex.kept_fraction();
-    ns.appearance_modes = app.modes(); ns.appearance_kept = app.kept_fraction();
-    {
-      const Eigen::MatrixXd Brec = C * app.P.transpose();
-      const Eigen::MatrixXd xs = Brec.leftCols(Bs.cols()) / ws * shape.P.transpose();
-      const Eigen::MatrixXd xe = (X.rowwise() - shape.mean.transpose()) - xs;
-      ns.shape_fit_px = std::sqrt(xe.array().square().mean() * 2.0) * m.pose.scale();
-      const Eigen::MatrixXd ge = Bg - Brec.rightCols(Bg.cols());  // error in the texture PCA's subspace
-      const double sd = (node.tex_sd[0] + node.tex_sd[1] + node.tex_sd[2]) / 3.0;
-      ns.texture_fit = std::sqrt(ge.array().square().sum() / (double(ge.rows()) * 3 * node.frame.samples()) +
-                                 std::max(0.0, tex.total_variance - tex.lambda.sum()) / (3.0 * node.frame.samples())) *
-                       sd;
-    }
+    return g;
+  };
+  const double gap0 = gap([&](Eigen::Index i) { return f.shape.mean(i); });
+  Eigen::VectorXd g(f.shape.P.cols());
+  for (Eigen::Index k = 0; k < g.size(); ++k) g(k) = gap([&](Eigen::Index i) { return f.shape.P(i, k); });
+  const Eigen::VectorXd lg = f.shape.lambda.cwiseProduct(g);
+  const double denom = g.dot(lg);
+  const Eigen::VectorXd bs = denom > 1e-12 ? Eigen::VectorXd(-gap0 * lg / denom) : Eigen::VectorXd::Zero(g.size());
+  const size_t k = std::max<size_t>(1, sorted.size() / 20);
+  Eigen::VectorXd bg = Eigen::VectorXd::Zero(f.Bg.cols());
+  for (size_t i = 0; i < k; ++i) bg += f.Bg.row(Eigen::Index(sorted[i].second)).transpose();
+  bg /= double(k);
+  Eigen::VectorXd b(bs.size() + bg.size());
+  b << f.ws * bs, bg;
+  node.rest_c = (f.app.P.transpose() * b).cast<float>();  // eq. (3): c = Q^T b
+  if (ni == 0)
+    w.summary.rest_pose = "made from the shape model (only " + std::to_string(closed.size()) +
+                          " frames have the lips together)";
+}
 
-    if (report) {
-      NodeReport nr;
-      nr.name = node.name;
-      auto vec = [](const Eigen::VectorXd &v) { return std::vector<double>(v.data(), v.data() + v.size()); };
-      nr.shape_lambda = vec(shape.lambda);
-      nr.texture_lambda = vec(tex.lambda);
-      nr.appearance_lambda = vec(app.lambda);
-      nr.shape_total = shape.total_variance;
-      nr.texture_total = tex.total_variance;
-      nr.appearance_total = app.total_variance;
-      nr.c2 = C.leftCols(std::min<Eigen::Index>(2, C.cols()));
-      report->nodes.push_back(std::move(nr));
-      if (ni == 0) {
-        // The root's reconstruction of each report frame from its c alone:
-        // b = Q c (eq. (3)), x = x̄ + P_s b_s / W_s, g = ḡ + P_g b_g (eqs. (1)-(2)),
-        // placed with the frame's own pose.
-        TextureCanvas canvas;
-        canvas.resize(node.frame);
-        for (size_t i = 0; i < report_j.size(); ++i) {
-          const size_t j = report_j[i];
-          const Eigen::VectorXd b = app.P * C.row(Eigen::Index(j)).transpose();
-          const Eigen::VectorXd xs = shape.mean + shape.P * (b.head(Bs.cols()) / ws);
-          const Eigen::VectorXf gv = (tex.mean + tex.P * b.tail(Bg.cols())).cast<float>();
-          Eigen::VectorXd full = gpa.aligned[j];
-          for (size_t k = 0; k < node.points.size(); ++k) {
-            full(2 * node.points[k]) = xs(Eigen::Index(2 * k));
-            full(2 * node.points[k] + 1) = xs(Eigen::Index(2 * k + 1));
-          }
-          const Eigen::VectorXd img = gpa.to_image[j].apply(full);
-          std::vector<float> p2(node.points.size() * 2);
-          for (size_t k = 0; k < node.points.size(); ++k) {
-            p2[2 * k] = float(img(2 * node.points[k]));
-            p2[2 * k + 1] = float(img(2 * node.points[k] + 1));
-          }
-          fill_canvas(node.frame, gv.data(), node.tex_sd, node.tex_mean, canvas, true);
-          ReportFrame &rf = report->frames[i];
-          rf.reconstruction = rf.original;
-          render_texture(node.frame, canvas, p2.data(), ImageView{rf.reconstruction.data(), W, H, size_t(W) * 3, 3, false});
-        }
-      }
-    }
+// A node's appearance model, eqs. (1)-(3): shape PCA, texture PCA, the
+// combined PCA of the weighted parameters; its rest pose and how well it fits.
+NodeFit appearance_model(Work &w, size_t ni, NodeSummary &ns) {
+  const TrainOptions &opt = w.opt;
+  NodeModel &node = w.m.nodes[ni];
+  const size_t nused = w.used.size();
+  NodeFit f;
+  for (int k = 0; k < 3; ++k) {
+    node.tex_mean[k] = opt.photometric == Photometric::MeanVariance ? float(w.photo[ni][size_t(k)] / nused) : 0.0f;
+    node.tex_sd[k] = opt.photometric == Photometric::MeanVariance ? float(w.photo[ni][size_t(3 + k)] / nused) : 1.0f;
+  }
+  f.X.resize(Eigen::Index(nused), Eigen::Index(2 * node.points.size()));
+  for (size_t j = 0; j < nused; ++j) f.X.row(Eigen::Index(j)) = subset(w.gpa.aligned[j], node.points).transpose();
+  f.shape = fit_pca(f.X, opt.shape_keep);
+  // Texture PCA over at most max_pca_frames evenly spaced frames (the Gram
+  // trick costs frames^2 x pixels); every frame is then projected onto it.
+  Eigen::MatrixXf &T = w.T[ni];
+  const Eigen::Index nfr = T.rows();
+  if (opt.max_pca_frames > 0 && nfr > opt.max_pca_frames) {
+    Eigen::MatrixXf sub(opt.max_pca_frames, T.cols());
+    for (int r = 0; r < opt.max_pca_frames; ++r) sub.row(r) = T.row(Eigen::Index(double(r) * nfr / opt.max_pca_frames));
+    f.tex = fit_pca(sub, opt.texture_keep, opt.max_texture_modes);
+  } else {
+    f.tex = fit_pca(T, opt.texture_keep, opt.max_texture_modes);
+  }
+  if (opt.progress) opt.progress("texture model", double(ni + 1) / w.m.nodes.size());
+  f.Bs = (f.X.rowwise() - f.shape.mean.transpose()) * f.shape.P;
+  f.Bg = ((T.rowwise() - f.tex.mean.cast<float>().transpose()) * f.tex.P.cast<float>()).cast<double>();
+  T.resize(0, 0);
+  f.ws = std::sqrt(std::max(f.tex.lambda.sum(), 1e-12) / std::max(f.shape.lambda.sum(), 1e-12));
+  Eigen::MatrixXd B(f.Bs.rows(), f.Bs.cols() + f.Bg.cols());
+  B << f.ws * f.Bs, f.Bg;
+  f.app = fit_pca(B, opt.appearance_keep);
+  f.app.mean.setZero();  // b has zero mean by construction; eq. (3) is c = Q^T b
+  f.C = B * f.app.P;     // eq. (3), one row per frame
+  rest_pose(w, ni, f);
+  node.shape = to_float(f.shape);
+  node.texture = to_float(f.tex);
+  node.ws = f.ws;
+  node.combined = to_float(f.app);
+  ns.shape_modes = f.shape.modes(); ns.shape_kept = f.shape.kept_fraction();
+  ns.texture_modes = f.tex.modes(); ns.texture_kept = f.tex.kept_fraction();
+  ns.appearance_modes = f.app.modes(); ns.appearance_kept = f.app.kept_fraction();
+  const Eigen::MatrixXd Brec = f.C * f.app.P.transpose();
+  const Eigen::MatrixXd xs = Brec.leftCols(f.Bs.cols()) / f.ws * f.shape.P.transpose();
+  const Eigen::MatrixXd xe = (f.X.rowwise() - f.shape.mean.transpose()) - xs;
+  ns.shape_fit_px = std::sqrt(xe.array().square().mean() * 2.0) * w.m.pose.scale();
+  const Eigen::MatrixXd ge = f.Bg - Brec.rightCols(f.Bg.cols());  // error in the texture PCA's subspace
+  const double sd = (node.tex_sd[0] + node.tex_sd[1] + node.tex_sd[2]) / 3.0;
+  ns.texture_fit = std::sqrt(ge.array().square().sum() / (double(ge.rows()) * 3 * node.frame.samples()) +
+                             std::max(0.0, f.tex.total_variance - f.tex.lambda.sum()) / (3.0 * node.frame.samples())) *
+                   sd;
+  return f;
+}
 
-    // Section 4.2: Gaussian mixture over c, initialised by k-means.
-    int k = opt.clusters;
-    const int kmax = std::max(1, int(used.size()) / std::max(1, opt.min_frames_per_cluster));
-    if (k > kmax) {
-      summary.warnings.push_back("node '" + node.name + "': " + std::to_string(used.size()) + " frames support " +
+// Sections 4.2-4.3: a Gaussian mixture over c initialised by k-means, W_c
+// (eq. (6)), and the joint PCA of appearance and speech per cluster (eq. (7)).
+void clusters(Work &w, size_t ni, const NodeFit &f, NodeSummary &ns, Observer &obs) {
+  const TrainOptions &opt = w.opt;
+  NodeModel &node = w.m.nodes[ni];
+  const size_t nused = w.used.size();
+  const Eigen::MatrixXd &C = f.C;
+  int k = opt.clusters;
+  const int kmax = std::max(1, int(nused) / std::max(1, opt.min_frames_per_cluster));
+  if (k > kmax) {
+    w.summary.warnings.push_back("node '" + node.name + "': " + std::to_string(nused) + " frames support " +
                                  std::to_string(kmax) + " clusters, not the " + std::to_string(k) + " asked for");
-      k = kmax;
-    }
-    const KMeansResult km = kmeans(C, k, opt.seed + ni);
-    const Gmm gmm = fit_gmm(C, km, 50, 1e-3, 2);
-    const int kk = int(gmm.means.rows());
-
-    // Section 4.3: W_c, eq. (6), and a PCA per cluster, eq. (7).
-    node.wc = std::sqrt(speech_total / std::max(app.lambda.sum(), 1e-12));
-    const int nc = app.modes(), nsd = speech.modes();
-    const Eigen::RowVectorXd c_sd_all = (C.array().square().colwise().mean()).sqrt();
-    std::vector<std::vector<int>> members(static_cast<size_t>(kk));
-    for (size_t j = 0; j < used.size(); ++j) members[size_t(gmm.labels[j])].push_back(int(j));
-    if (report) report->nodes.back().labels = gmm.labels;
-    for (int ci = 0; ci < kk; ++ci) {
-      const auto &mem = members[size_t(ci)];
-      if (mem.empty()) continue;
-      Eigen::MatrixXd M(Eigen::Index(mem.size()), nc + nsd);
-      for (size_t r = 0; r < mem.size(); ++r) {
-        M.row(Eigen::Index(r)).head(nc) = node.wc * C.row(mem[r]);  // W_c c_j
-        M.row(Eigen::Index(r)).tail(nsd) = S.row(mem[r]);           // s_j
-      }
-      Cluster cl;
-      cl.size = uint32_t(mem.size());
-      const Pca cp = fit_pca(M, opt.cluster_keep);
-      cl.mean = cp.mean.cast<float>();
-      cl.R = cp.P.cast<float>();
-      cl.lambda = cp.lambda.cast<float>();
-      Eigen::RowVectorXd csd(nc);
-      for (int d = 0; d < nc; ++d) {
-        double v = 0;
-        for (int r : mem) { const double e = C(r, d) - cp.mean(d) / node.wc; v += e * e; }
-        csd(d) = std::max(std::sqrt(v / double(mem.size())), 0.05 * c_sd_all(d));
-      }
-      cl.c_sd = csd.transpose().cast<float>();
-      node.clusters.push_back(std::move(cl));
-      ns.cluster_sizes.push_back(int(mem.size()));
-    }
-    summary.nodes.push_back(ns);
-    progress("clusters", double(ni + 1) / nn);
+    k = kmax;
   }
+  const KMeansResult km = kmeans(C, k, opt.seed + ni);
+  const Gmm gmm = fit_gmm(C, km, 50, 1e-3, 2);
+  const int kk = int(gmm.means.rows());
+  node.wc = std::sqrt(w.speech.lambda.sum() / std::max(f.app.lambda.sum(), 1e-12));  // eq. (6)
+  const int nc = f.app.modes(), nsd = w.speech.modes();
+  const Eigen::RowVectorXd c_sd_all = (C.array().square().colwise().mean()).sqrt();
+  std::vector<std::vector<int>> members(static_cast<size_t>(kk));
+  for (size_t j = 0; j < nused; ++j) members[size_t(gmm.labels[j])].push_back(int(j));
+  obs.clusters(ni, gmm.labels);
+  for (int ci = 0; ci < kk; ++ci) {
+    const auto &mem = members[size_t(ci)];
+    if (mem.empty()) continue;
+    Eigen::MatrixXd M(Eigen::Index(mem.size()), nc + nsd);
+    for (size_t r = 0; r < mem.size(); ++r) {
+      M.row(Eigen::Index(r)).head(nc) = node.wc * C.row(mem[r]);  // W_c c_j
+      M.row(Eigen::Index(r)).tail(nsd) = w.S.row(mem[r]);         // s_j
+    }
+    Cluster cl;
+    cl.size = uint32_t(mem.size());
+    const Pca cp = fit_pca(M, opt.cluster_keep);  // eq. (7)
+    cl.mean = cp.mean.cast<float>();
+    cl.R = cp.P.cast<float>();
+    cl.lambda = cp.lambda.cast<float>();
+    Eigen::RowVectorXd csd(nc);
+    for (int d = 0; d < nc; ++d) {
+      double v = 0;
+      for (int r : mem) { const double e = C(r, d) - cp.mean(d) / node.wc; v += e * e; }
+      csd(d) = std::max(std::sqrt(v / double(mem.size())), 0.05 * c_sd_all(d));
+    }
+    cl.c_sd = csd.transpose().cast<float>();
+    node.clusters.push_back(std::move(cl));
+    ns.cluster_sizes.push_back(int(mem.size()));
+  }
+}
 
-  if (summary.frames_used = int(used.size()); summary.frames_used < 400)
+void describe(Work &w) {
+  const TrainOptions &opt = w.opt;
+  TrainSummary &summary = w.summary;
+  if (summary.frames_used = int(w.used.size()); summary.frames_used < 400)
     summary.warnings.push_back(std::to_string(summary.frames_used) +
                                " training frames: the paper found models unstable below about 400 frames and good "
                                "from about 700 (30 s of speech at 25 fps)");
-  m.meta["scheme"] = sch.name;
+  Model &m = w.m;
+  m.meta["scheme"] = w.sch.name;
   m.meta["fps"] = std::to_string(opt.fps_n) + "/" + std::to_string(opt.fps_d);
   m.meta["frames"] = std::to_string(summary.frames_used);
   m.meta["features"] = opt.features.to_string();
   m.meta["generator"] = "speechface " SPEECHFACE_VERSION;
-  {
-    std::ostringstream o;
-    o << "clusters:";
-    for (const auto &n : summary.nodes) o << " " << n.name << "=" << n.cluster_sizes.size();
-    o << " speech_modes=" << summary.speech_modes;
-    m.meta["summary"] = o.str();
+  std::ostringstream o;
+  o << "clusters:";
+  for (const auto &n : summary.nodes) o << " " << n.name << "=" << n.cluster_sizes.size();
+  o << " speech_modes=" << summary.speech_modes;
+  m.meta["summary"] = o.str();
+}
+
+}  // namespace
+
+Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *out_summary,
+                  TrainReport *report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const LandmarkScheme &sch = scheme_by_name(opt.scheme);
+  check_sequences(seqs, opt, sch);
+  Work w{seqs, opt, sch, {}, {}, {}, {}, {}, {}, {}, 0, 0, {}, {}};
+  Model &m = w.m;
+  m.scheme_name = sch.name;
+  m.frame_width = seqs[0].width;
+  m.frame_height = seqs[0].height;
+  m.fps_n = opt.fps_n;
+  m.fps_d = opt.fps_d;
+  m.smoothing = opt.smoothing;
+  auto progress = [&](const char *stage, double f) { if (opt.progress) opt.progress(stage, f); };
+
+  speech_stage(w);
+  progress("speech", 1.0);
+  shapes_and_plate(w);
+  progress("shapes", 1.0);
+  texture_frames(w);
+  Observer none;
+  std::unique_ptr<ReportObserver> rep;
+  if (report) rep = std::make_unique<ReportObserver>(*report, w);
+  Observer &obs = rep ? static_cast<Observer &>(*rep) : none;
+  texture_pass(w, obs);
+  for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
+    NodeSummary ns;
+    ns.name = m.nodes[ni].name;
+    ns.texture_samples = m.nodes[ni].frame.samples();
+    const NodeFit f = appearance_model(w, ni, ns);
+    obs.appearance(w, ni, f);
+    clusters(w, ni, f, ns, obs);
+    w.summary.nodes.push_back(ns);
+    progress("clusters", double(ni + 1) / m.nodes.size());
   }
+  describe(w);
   m.prepare();
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (out_summary) *out_summary = summary;
-  return m;
+  w.summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (out_summary) *out_summary = w.summary;
+  return std::move(w.m);
 }
 
 }  // namespace speechface
