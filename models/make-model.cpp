@@ -5,6 +5,7 @@
 #include <string>
 
 #include "speechface/corpus/corpus.h"
+#include "speechface/corpus/recipe.h"
 #include "speechface/error.h"
 
 int main(int argc, char **argv) {

@@ -18,6 +18,7 @@
 
 #include "../tools/cli.h"
 #include "speechface/corpus/corpus.h"
+#include "speechface/corpus/recipe.h"
 #include "speechface/error.h"
 #include "speechface/simd/simd.h"
 #include "speechface/synth/synthesizer.h"

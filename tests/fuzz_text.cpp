@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "speechface/corpus/corpus.h"
+#include "speechface/corpus/recipe.h"
 #include "speechface/error.h"
 #include "speechface/geometry/landmark_io.h"
 

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "speechface/corpus/corpus.h"
+#include "speechface/corpus/recipe.h"
 
 inline speechface::Model make_tiny_model(const std::string &voice = "en-us") {
   using namespace speechface;

@@ -4,9 +4,10 @@
 #include <cstdlib>
 #include <memory>
 
-#include "speechface/options.h"
 #include "speechface/corpus/corpus.h"
+#include "speechface/corpus/recipe.h"
 #include "speechface/error.h"
+#include "speechface/options.h"
 
 namespace speechface {
 namespace corpus {
