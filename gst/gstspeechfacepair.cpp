@@ -379,7 +379,9 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
     const size_t k = size_t(std::max<guint64>(1, std::min<guint64>(need > st->pushed ? need - st->pushed : 1, 4096)));
     if (st->chunk.size() < k) st->chunk.resize(k);
     const GstClockTime t = base + gst_util_uint64_scale(st->pushed, GST_SECOND, kChannelRate);
-    st->channel->read(t, st->chunk.data(), k);
+    const size_t got = st->channel->read(t, st->chunk.data(), k);
+    GST_LOG_OBJECT(self, "frame %" G_GUINT64_FORMAT ": %zu samples at %" GST_TIME_FORMAT ", %zu of them speech",
+                   st->n, k, GST_TIME_ARGS(t), got);
     syn.push(st->chunk.data(), k);
     st->pushed += k;
   }

@@ -110,7 +110,7 @@ if gst_dep.found()
       suite : 'element', timeout : 300, is_parallel : false)
     gstapp_test_dep = dependency('gstreamer-app-1.0', version : '>= 1.20')
     test_pair = executable('test-pair', 'test_pair.cpp', '../gst/gstspeechfacemeta.cpp',
-        dependencies : [corpus_dep, gst_dep, gstvideo_dep, gstapp_test_dep])
+        dependencies : [corpus_dep, gst_dep, gstvideo_dep, gstapp_test_dep, gstcheck_dep])
     test('pair', test_pair, env : element_env, depends : [gstspeechface, default_model], suite : 'element',
       timeout : 300, is_parallel : false)
     if dlib_dep.found()

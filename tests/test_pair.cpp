@@ -3,9 +3,11 @@
 // it stops; channels are separate; latency is reported; errors are clear.
 #include <gst/app/gstappsink.h>
 #include <gst/app/gstappsrc.h>
+#include <gst/check/gstharness.h>
 #include <gst/gst.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -240,6 +242,100 @@ TEST(state_cycles) {
   }
   std::printf("    %d of %d cycles reached EOS\n", eos, cycles);
   CHECK(eos == cycles);
+}
+
+// An hour on test clocks: the speech arrives from a device whose sample clock
+// is off by `ppm` (16000 (1 + ppm 1e-6) samples a second, each 10 ms buffer
+// stamped with the pipeline clock, as GstAudioBaseSrc stamps a capture
+// device's), and the source makes exactly one frame per 40 ms of the clock.
+// A sentence starts every 60 s; the delay from its start to the first open
+// mouth must not grow over the hour. Returns the lags (ms), one per sentence.
+static std::vector<double> drift_hour(double ppm, long frames, long *made, bool *times_exact) {
+  const std::string channel = "hour" + std::to_string(int(ppm));
+  // Properties in the descriptions: a harness starts its element at once.
+  GstHarness *hs = gst_harness_new_parse(("speechfacesink sync=false channel=" + channel).c_str());
+  gst_harness_set_src_caps_str(hs, kAudioCaps);
+  GstHarness *hv = gst_harness_new_parse(("speechfacesrc channel=" + channel + " model=" + g_model).c_str());
+  gst_harness_use_testclock(hv);
+  gst_harness_set_sink_caps_str(hv, "video/x-raw,format=RGB,width=32,height=32,framerate=25/1");
+  gst_harness_play(hv);
+  const std::vector<float> &clip = speech16k();
+  const double rate = 16000.0 * (1.0 + ppm * 1e-6);  // device samples per clock second
+  const long every = 60 * 25;                         // a sentence every 60 s (in frames)
+  long buffers = 0;                                   // 10 ms audio buffers pushed
+  std::vector<float> x;
+  std::vector<float> open(size_t(frames), 0.0f);
+  *times_exact = true;
+  *made = 0;
+  for (long n = 0; n < frames; ++n) {
+    // The device's audio up to 120 ms ahead of this frame (it arrives before it is due).
+    while (buffers * 10 < (n + 3) * 40) {
+      const long s0 = long(std::floor(double(buffers) * rate / 100)), s1 = long(std::floor(double(buffers + 1) * rate / 100));
+      x.assign(size_t(s1 - s0), 0.0f);
+      for (long i = s0; i < s1; ++i) {
+        // Device sample i belongs to clock time i / rate; sentence k starts at 1 s + 60 k s.
+        const double t = double(i) / rate - 1.0;
+        if (t < 0) continue;
+        const double into = std::fmod(t, 60.0);
+        const size_t j = size_t(into * rate);
+        if (j < clip.size()) x[size_t(i - s0)] = clip[j];
+      }
+      GstBuffer *b = gst_buffer_new_allocate(nullptr, x.size() * sizeof(float), nullptr);
+      gst_buffer_fill(b, 0, x.data(), x.size() * sizeof(float));
+      GST_BUFFER_PTS(b) = GstClockTime(buffers) * 10 * GST_MSECOND;
+      GST_BUFFER_DURATION(b) = 10 * GST_MSECOND;
+      if (gst_harness_push(hs, b) != GST_FLOW_OK) break;
+      ++buffers;
+    }
+    if (!gst_harness_crank_single_clock_wait(hv)) break;
+    GstBuffer *b = gst_harness_pull(hv);
+    if (!b) break;
+    ++*made;
+    if (GST_BUFFER_PTS(b) != GstClockTime(n) * GST_SECOND / 25) *times_exact = false;
+    const GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+    open[size_t(n)] = m ? m->openness : -1.0f;
+    gst_buffer_unref(b);
+  }
+  if (std::getenv("PAIR_HOUR_TRACE"))
+    for (long n = 0; n < *made; ++n) std::printf("%ld %.3f\n", n, double(open[size_t(n)]));
+  // The delay from the first sound of each sentence (the clip opens with a
+  // pause) to the first frame with the mouth open.
+  size_t onset = 0;
+  while (onset < clip.size() && std::abs(clip[onset]) < 0.02f) ++onset;
+  const double onset_ms = 1000.0 * double(onset) / 16000;
+  std::vector<double> lags;
+  for (long k = 0; (1 + k * 60) * 25 < *made; ++k) {
+    const double start_ms = 1000.0 + 60000.0 * double(k) + onset_ms;
+    long n = std::max(0L, long(start_ms / 40) - 5);
+    while (n < *made && double(n) * 40 < start_ms + 2000 && !(open[size_t(n)] > 0.03f)) ++n;
+    lags.push_back(double(n) * 40 < start_ms + 2000 ? double(n) * 40 - start_ms : 1e9);
+  }
+  gst_harness_teardown(hv);
+  gst_harness_teardown(hs);
+  return lags;
+}
+
+TEST(a_simulated_hour_with_the_audio_clock_off_by_100_ppm_keeps_its_delay) {
+  // PAIR_HOUR_FRAMES: a shorter run (the full hour is 90 000 frames).
+  const long frames = std::getenv("PAIR_HOUR_FRAMES") ? std::atol(std::getenv("PAIR_HOUR_FRAMES")) : 90000;
+  for (double ppm : {100.0, -100.0}) {
+    long made = 0;
+    bool exact = false;
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<double> lags = drift_hour(ppm, frames, &made, &exact);
+    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    double lo = 1e9, hi = -1e9;
+    for (double l : lags) { lo = std::min(lo, l); hi = std::max(hi, l); }
+    std::printf("    %+g ppm: %ld frames (%.1f simulated minutes, %.0f s to run), exact timestamps %s; "
+                "%zu sentences, delay from a sentence's first sound to the open mouth %.0f-%.0f ms (first %.0f, last %.0f)\n",
+                ppm, made, made / 25.0 / 60, sec, exact ? "yes" : "no", lags.size(), lo, hi,
+                lags.empty() ? 0.0 : lags.front(), lags.empty() ? 0.0 : lags.back());
+    CHECK(made == frames);
+    CHECK(exact);
+    CHECK(lags.size() >= size_t(frames / 1500));
+    CHECK(hi < 200 && lo > -200);  // every sentence reached the face, in step with its sound
+    CHECK(hi - lo <= 40.0);   // and its delay did not grow: within one frame over the hour
+  }
 }
 
 int main(int argc, char **argv) {

@@ -150,8 +150,6 @@ TEST(normalisation_names_round_trip) {
                     "feature normalisation must be none, cmvn or speech-cmvn, not 'cepstral'");
 }
 
-TEST_MAIN
-
 // Every option table: each name parses to its value and back, the names are
 // unique, and the enums' defaults are in them.
 TEST(option_tables_round_trip_and_have_unique_names) {
@@ -175,3 +173,39 @@ TEST(option_tables_round_trip_and_have_unique_names) {
   CHECK(std::string(eyes_names().nick(int(o.eyes))) == "blink");
   CHECK(mapping_names().choices() == "paper or conditional");
 }
+
+// A muted input sends zeros: their frames sit at the MFCC energy floor. They
+// are silence however long they last. (Before, the speech peak decayed to
+// them after about 6 s, the gate let them through, and the mouth opened.)
+TEST(a_minute_of_digital_silence_stays_silent) {
+  FeatureOptions f;  // the defaults: gate 35 dB, level normalisation, noise margin
+  const float silence = float(std::log(f.mfcc.energy_floor)), speech = -2.0f;
+  std::vector<std::vector<float>> frames;
+  auto frame = [&](float c0) {
+    std::vector<float> v(kDim, 0.0f);
+    v[0] = c0;
+    return v;
+  };
+  for (int n = 0; n < 25; ++n) frames.push_back(frame(speech));  // sets the speech peak
+  for (int n = 0; n < 60 * 25; ++n) frames.push_back(frame(silence));
+  for (int n = 0; n < 25; ++n) frames.push_back(frame(speech - 20 * float(std::log(10.0) / 10)));  // quieter speech
+  VecF mean = VecF::Zero(kDim), sd = VecF::Ones(kDim);
+  SpeechPipeline sp(f, mean, sd, speech, kFps, nullptr);
+  std::vector<float> a(size_t(sp.input_dim()));
+  std::vector<bool> gated;
+  for (auto &fr : frames) {
+    sp.push(fr.data());
+    while (sp.ready() > 0) gated.push_back(sp.pull(a.data(), nullptr));
+  }
+  sp.finish();
+  while (sp.ready() > 0) gated.push_back(sp.pull(a.data(), nullptr));
+  CHECK(gated.size() == frames.size());
+  int silence_gated = 0, after_gated = 0;
+  for (int n = 26; n < 25 + 1500; ++n) silence_gated += gated[size_t(n)];
+  for (int n = 1526; n < 1550; ++n) after_gated += gated[size_t(n)];
+  std::printf("  silence gated in %d of 1499 frames, the speech after it in %d of 24\n", silence_gated, after_gated);
+  CHECK(silence_gated == 1499);
+  CHECK(after_gated == 0);  // the speech after the minute is speech, 20 dB quieter though it is
+}
+
+TEST_MAIN

@@ -64,7 +64,11 @@ void SpeechPipeline::push(const float *f) {
     const bool noisy = have >= 3 && floor_c0 > silence_c0_ + 1.0f;  // a floor above digital silence
     if (!noisy || f[0] >= floor_c0 + speech_margin_) since_speech_ = 0;
     else ++since_speech_;
-    quiet = f[0] < level_ - gate_ || (noisy && f[0] < floor_c0 + noise_margin_) ||
+    // Digital silence (c0 within 1 nat of the MFCC energy floor: a muted
+    // input sends zeros) is silence however long it lasts; the gate alone
+    // would let it through once the decaying peak had come down to it.
+    const bool digital = f[0] < silence_c0_ + 1.0f;
+    quiet = digital || f[0] < level_ - gate_ || (noisy && f[0] < floor_c0 + noise_margin_) ||
             (noisy && hold_frames_ > 0 && since_speech_ > hold_frames_);
     if (opt_.gate_db > 0 && quiet) {
       // Below the gate: the features of digital silence (c0 at the floor, a flat spectrum).
