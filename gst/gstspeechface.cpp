@@ -54,6 +54,7 @@ enum {
   PROP_INTENSITY_MATCH,
   PROP_GATE_DB,
   PROP_NOISE_MARGIN_DB,
+  PROP_ENERGY_DRIVE,
   PROP_NORMALISATION,
   PROP_LATENCY,
 };
@@ -71,6 +72,7 @@ enum {
 #define DEFAULT_INTENSITY_MATCH gboolean(SynthOptions{}.intensity_match)
 #define DEFAULT_GATE_DB (SynthOptions{}.gate_db)
 #define DEFAULT_NOISE_MARGIN_DB (SynthOptions{}.noise_margin_db)
+#define DEFAULT_ENERGY_DRIVE (SynthOptions{}.energy_drive)
 
 #define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA, I420 }"
 
@@ -124,7 +126,7 @@ struct _GstSpeechface {
   gint eyes;
   guint64 blink_seed;
   gboolean intensity_match;
-  gdouble gate_db, noise_margin_db;
+  gdouble gate_db, noise_margin_db, energy_drive;
   gint smoothing_applied;
   /* The synthesiser's latency, published under the object lock whenever the
    * streaming thread makes or changes the synthesiser: the latency property
@@ -242,6 +244,7 @@ static void gst_speechface_set_property(GObject *object, guint id, const GValue 
     case PROP_INTENSITY_MATCH: self->intensity_match = g_value_get_boolean(value); break;
     case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
     case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
+    case PROP_ENERGY_DRIVE: self->energy_drive = g_value_get_double(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -263,6 +266,7 @@ static void gst_speechface_get_property(GObject *object, guint id, GValue *value
     case PROP_INTENSITY_MATCH: g_value_set_boolean(value, self->intensity_match); break;
     case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
     case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
+    case PROP_ENERGY_DRIVE: g_value_set_double(value, self->energy_drive); break;
     case PROP_NORMALISATION:
       g_value_set_string(value, self->state && self->state->model
                                     ? to_string(self->state->model->speech.features.norm) : nullptr);
@@ -347,6 +351,12 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
                           "Raise it for noisy input",
                           -1.0, 60.0, DEFAULT_NOISE_MARGIN_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   g_object_class_install_property(
+      gobject_class, PROP_ENERGY_DRIVE,
+      g_param_spec_double("energy-drive", "Energy drive",
+                          "The voice band's envelope over its running peak, times this, added to the mouth's opening "
+                          "(inner-lip gap over eye-corner distance); 0 = off (the paper)",
+                          0.0, 1.0, DEFAULT_ENERGY_DRIVE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
       gobject_class, PROP_NORMALISATION,
       g_param_spec_string("normalisation", "Feature normalisation",
                           "Speech feature normalisation the model was trained with (\"none\" = the paper, "
@@ -389,6 +399,7 @@ static void gst_speechface_init(GstSpeechface *self) {
   self->intensity_match = DEFAULT_INTENSITY_MATCH;
   self->gate_db = DEFAULT_GATE_DB;
   self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
+  self->energy_drive = DEFAULT_ENERGY_DRIVE;
   self->smoothing_applied = -1;
   self->latency = 0;
   self->state = nullptr;
@@ -484,6 +495,7 @@ static gboolean negotiate_output(GstSpeechface *self) {
   o.intensity_match = self->intensity_match;
   o.gate_db = self->gate_db;
   o.noise_margin_db = self->noise_margin_db;
+  o.energy_drive = self->energy_drive;
   self->smoothing_applied = self->smoothing;
   GST_OBJECT_UNLOCK(self);
   o.width = GST_VIDEO_INFO_WIDTH(&vi);

@@ -58,6 +58,11 @@ struct Mfcc::Impl {
   std::vector<float> logmel;
   std::vector<float> dct;  // n_ceps x n_mels, row-major
   std::vector<float> lift;
+  // The voice band (kBandLoHz-kBandHiHz) for band_power(): first bin, and per
+  // bin 1 / |1 - k e^-jw|^2, which undoes the pre-emphasis.
+  int band_first = 0;
+  std::vector<float> band_w;
+  double band = 0;
 };
 
 Mfcc::Mfcc(const MfccOptions &opt, int sample_rate) : opt_(opt), rate_(sample_rate) {
@@ -86,6 +91,15 @@ Mfcc::Mfcc(const MfccOptions &opt, int sample_rate) : opt_(opt), rate_(sample_ra
   m.frame.resize(win_len_);
   const int nbins = nfft_ / 2 + 1;
   m.power.resize(nbins);
+  m.band_first = -1;
+  for (int k = 0; k < nbins; ++k) {
+    const double f = double(k) * rate_ / nfft_;
+    if (f < kBandLoHz || f > kBandHiHz) continue;
+    if (m.band_first < 0) m.band_first = k;
+    const double w = 2.0 * M_PI * f / rate_, pk = opt_.preemphasis;
+    m.band_w.push_back(float(1.0 / std::max(1e-6, 1.0 + pk * pk - 2.0 * pk * std::cos(w))));
+  }
+  if (m.band_first < 0) m.band_first = 0;
   // Mel filterbank: n_mels triangles equally spaced on the HTK mel scale
   // between fmin and fmax, unit peak, evaluated at each FFT bin's frequency.
   const double mlo = hz_to_mel(opt_.fmin_hz), mhi = hz_to_mel(opt_.fmax_hz);
@@ -152,6 +166,8 @@ void Mfcc::compute(const float *window, float *out) {
   const float inv_n = 1.0f / float(win_len_);
   for (int b = 0; b < nbins; ++b) m.power[b] = (m.out[b][0] * m.out[b][0] + m.out[b][1] * m.out[b][1]) * inv_n;
   energy /= win_len_;
+  m.band = 0;
+  for (size_t i = 0; i < m.band_w.size(); ++i) m.band += double(m.band_w[i]) * m.power[size_t(m.band_first) + i];
   const double floor = opt_.energy_floor;
   for (int b = 0; b < opt_.n_mels; ++b) {
     double e = 0.0;
@@ -250,6 +266,8 @@ long FrameFeatures::frames_ready() const {
   }
   return ready > 0 ? ready : 0;
 }
+
+double Mfcc::band_power() const { return impl_->band; }
 
 void FrameFeatures::pull(float *out) {
   const int len = mfcc_.window_length();

@@ -20,6 +20,7 @@
 // internally).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <memory>
 #include <string>
@@ -28,6 +29,9 @@
 #include "speechface/audio/resampler.h"
 
 namespace speechface {
+
+// The voice band whose energy drives the mouth's opening (SynthOptions::energy_drive).
+constexpr double kBandLoHz = 300.0, kBandHiHz = 3000.0;
 
 struct MfccOptions {
   int analysis_rate = 16000;   // Hz; input at any other rate is resampled to it first
@@ -63,6 +67,10 @@ public:
   // in: win_len_ samples of audio (full scale = +-1). out: dim() coefficients.
   // Allocation-free.
   void compute(const float *window, float *out);
+  // The last window's power in the voice band (kBandLoHz-kBandHiHz, the
+  // Hamming-windowed spectrum with the pre-emphasis undone), in the units of
+  // the filter energies.
+  double band_power() const;
 
 private:
   MfccOptions opt_;
@@ -100,6 +108,8 @@ public:
   // Computes the next frame's features into out (dim() values). Requires
   // frames_ready() > 0.
   void pull(float *out);
+  // The RMS amplitude of the voice band in the frame last pulled.
+  double band_rms() const { return std::sqrt(mfcc_.band_power()); }
   long next_frame() const { return next_frame_; }
   // Forgets all audio; the next sample pushed is at time 0 of a new stream.
   void reset();

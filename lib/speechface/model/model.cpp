@@ -1,5 +1,7 @@
 #include "speechface/model/model.h"
 
+#include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "speechface/error.h"
@@ -50,6 +52,32 @@ std::vector<Model::Derived::ClusterMap> cluster_maps(const NodeModel &node, cons
   }
   return maps;
 }
+// d openness / d c from eq. (1), x = x̄ + A_x c: each inner-lip gap is linear
+// in c; the eye-corner distance is the root's mean shape's.
+VecF opening_direction(const NodeModel &node, const MatF &Ax, const NodeModel &root, const LandmarkScheme &sch) {
+  auto at = [](const std::vector<int> &pts, int p) {
+    const auto it = std::find(pts.begin(), pts.end(), p);
+    return it == pts.end() ? -1 : int(it - pts.begin());
+  };
+  const int el = at(root.points, sch.eye_outer_left), er = at(root.points, sch.eye_outer_right);
+  if (el < 0 || er < 0 || sch.inner_lip_pairs.empty()) return {};
+  const double eye = std::hypot(double(root.shape.mean(2 * el)) - root.shape.mean(2 * er),
+                                double(root.shape.mean(2 * el + 1)) - root.shape.mean(2 * er + 1));
+  if (!(eye > 0)) return {};
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(Ax.cols());
+  for (const auto &pr : sch.inner_lip_pairs) {
+    const int u = at(node.points, pr.first), l = at(node.points, pr.second);
+    if (u < 0 || l < 0) return {};
+    const double sign = node.shape.mean(2 * l + 1) >= node.shape.mean(2 * u + 1) ? 1.0 : -1.0;
+    g += sign * (Ax.row(2 * l + 1) - Ax.row(2 * u + 1)).transpose().cast<double>();
+  }
+  g /= double(sch.inner_lip_pairs.size()) * eye;
+  const Eigen::VectorXd lg = node.combined.lambda.cast<double>().cwiseMax(0.0).cwiseProduct(g);
+  const double den = g.dot(lg);
+  if (!(den > 1e-20)) return {};
+  return (lg / den).cast<float>();
+}
+
 }  // namespace
 
 const char *to_string(FeatureNorm n) { return feature_norm_names().nick(int(n)); }
@@ -135,6 +163,7 @@ void Model::prepare() {
     d.Ag = n.texture.P * n.combined.P.bottomRows(n.n_tex());
     if (simd::detected() == simd::Level::Avx2) d.Ag16 = simd::pack_f16(d.Ag.data(), int(d.Ag.rows()), int(d.Ag.cols()));
     d.maps = cluster_maps(n, speech);
+    d.open_dir = opening_direction(n, d.Ax, nodes[0], sch);
   }
 }
 

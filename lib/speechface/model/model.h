@@ -170,6 +170,11 @@ struct Model {
       float logw = 0;
     };
     std::vector<ClusterMap> maps;
+    // The direction in c that opens the mouth: + 1 of openness (inner-lip gap
+    // over eye-corner distance) per unit, the most probable such change under
+    // c's variances (Λ g / gᵀΛg, g = d openness / d c). Empty for a node
+    // without the inner lips. Used by SynthOptions::energy_drive.
+    VecF open_dir;
   };
   std::vector<Derived> derived;
   // Throws Error naming the first inconsistency (dimension mismatch, bad

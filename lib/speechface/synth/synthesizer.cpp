@@ -64,6 +64,7 @@ std::string SynthOptions::to_string() const {
   if (gate_db >= 0) o << " gate_db=" << gate_db;
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
   if (speech_hold_s >= 0) o << " speech_hold_s=" << speech_hold_s;
+  if (energy_drive > 0) o << " energy_drive=" << energy_drive;
   return o.str();
 }
 
@@ -115,6 +116,9 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   sp_ = std::make_unique<SpeechPipeline>(features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));
+  if (!(opt_.energy_drive >= 0 && opt_.energy_drive <= 1)) throw Error("energy_drive must be in [0, 1]");
+  band_.assign(size_t(4 * m.speech.features.context + 8), 0.0f);  // frames wait at most 2 context + 1 in the pipeline
+  band_decay_ = std::pow(10.0, -m.speech.features.level_decay_db_s / 20.0 / fps);
   a_.resize(size_t(m.speech.input_dim()));
   const int ns = m.speech.n_s();
   s_.resize(size_t(ns));
@@ -413,6 +417,13 @@ void Synthesizer::pump() {
   for (;;) {
     while (sp_->ready() > 0) {
       const bool silent = sp_->pull(a_.data(), s_.data());
+      // energy_drive: this frame's voice-band amplitude over its running peak.
+      double drive = 0;
+      if (opt_.energy_drive > 0) {
+        const double amp = band_[size_t(estimated_ % long(band_.size()))];
+        band_peak_ = std::max(amp, band_peak_ * band_decay_);
+        drive = silent || !(band_peak_ > 0) ? 0.0 : amp / band_peak_;
+      }
       for (size_t ni = 0; ni < nodes_.size(); ++ni) {
         NodeState &st = nodes_[ni];
         if (estimated_ - rendered_ + half_ + 1 >= st.cap) {
@@ -433,11 +444,14 @@ void Synthesizer::pump() {
         const VecF &rest = m.nodes[ni].rest_c;
         if (silent && opt_.rest_pose && rest.size() == st.nc)  // the rest pose; smoothing eases in and out
           std::copy_n(rest.data(), st.nc, &st.ring[slot * st.nc]);
+        else if (!silent && drive > 0 && m.derived[ni].open_dir.size() == st.nc)
+          Eigen::Map<VecF>(&st.ring[slot * st.nc], st.nc) += float(opt_.energy_drive * drive) * m.derived[ni].open_dir;
       }
       ++estimated_;
     }
     if (ff_->frames_ready() <= 0) break;
     ff_->pull(mfcc_.data());
+    band_[size_t(band_frames_++ % long(band_.size()))] = float(ff_->band_rms());
     sp_->push(mfcc_.data());
   }
 }
@@ -753,6 +767,8 @@ void Synthesizer::render_into(const ImageView &frame, const float *face, FrameIn
 void Synthesizer::reset() {
   ff_->reset();
   sp_->reset();
+  band_frames_ = 0;
+  band_peak_ = 0;
   estimated_ = rendered_ = 0;
   finished_ = false;
 }

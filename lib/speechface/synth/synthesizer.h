@@ -38,7 +38,7 @@ const char *to_string(Eyes e);
 
 // The product's defaults, used by the tools and the elements alike; the
 // paper's settings are Mapping::Paper, Selection::Hard, feather = false,
-// rest_pose = false, Eyes::Speech (the tools' --paper).
+// rest_pose = false, energy_drive = 0, Eyes::Speech (the tools' --paper).
 struct SynthOptions {
   int smoothing = 0;              // local averaging window in frames (odd); 0 = the model's default; 1 = off
   Mapping mapping = Mapping::Conditional;
@@ -60,6 +60,12 @@ struct SynthOptions {
   // Over a noise floor, frames below the model's speech margin that come this
   // long (seconds) after the last frame above it are silence; 0 = off.
   double speech_hold_s = -1.0;
+  // The voice band's envelope added to the mouth's opening: each speech frame's
+  // 300-3000 Hz amplitude over its running peak (decaying 6 dB/s), times this,
+  // in openness (inner-lip gap over eye-corner distance), along the direction
+  // in c that opens the mouth (docs/how-it-works.md). 0 = off (the paper);
+  // 0.04 chosen on the real-speech tuning part (docs/quality.md).
+  double energy_drive = 0.04;
   Eyes eyes = Eyes::Blink;
   uint64_t blink_seed = 1;        // Eyes::Blink: the same seed gives the same blinks
   int width = 0, height = 0;      // output size; 0 = the model's frame size. Another aspect
@@ -146,6 +152,10 @@ private:
   std::unique_ptr<SpeechPipeline> sp_;
   std::vector<NodeState> nodes_;
   std::vector<float> mfcc_, s_, a_;
+  std::vector<float> band_;     // voice-band amplitude by frame index (a ring), for energy_drive
+  long band_frames_ = 0;        // frames whose band amplitude is in band_
+  double band_peak_ = 0;        // running peak of the band amplitude
+  double band_decay_ = 1;       // its decay per frame
   long estimated_ = 0;  // frames whose raw c is known
   long rendered_ = 0;
   bool finished_ = false;
