@@ -10,6 +10,7 @@
 #include "metrics.h"
 #include "speechface/options.h"
 #include "speechface/error.h"
+#include "speechface/eval/lipsync.h"
 #include "speechface/synth/synthesizer.h"
 #include "speechface/stats/cluster.h"
 #include "tiny_model.h"
@@ -351,6 +352,67 @@ TEST(blinks_are_natural_seeded_and_independent_of_the_speech) {
   s1.reset();
   const Run again = run(s1, talk, 1000, false);
   CHECK(again.blink == a.blink);
+}
+
+// The mouth's opening direction (Model::Derived::open_dir): c moved by e along
+// it opens the mouth by e in openness, to first order (eq. (1) is linear).
+TEST(opening_direction_opens_the_mouth_by_one_unit_per_unit) {
+  const Model &m = *tiny_model();
+  const LandmarkScheme &sch = m.scheme();
+  int with_dir = 0;
+  for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
+    const VecF &dir = m.derived[ni].open_dir;
+    if (dir.size() == 0) continue;
+    ++with_dir;
+    CHECK(dir.size() == m.nodes[ni].n_c());
+    // The whole face at its mean, this node's points from x = x̄ + A_x c.
+    auto openness_at = [&](float e) {
+      std::vector<float> full(2 * size_t(sch.n_points), 0.0f);
+      const NodeModel &root = m.nodes[0];
+      for (size_t k = 0; k < root.points.size(); ++k) {
+        full[2 * size_t(root.points[k])] = root.shape.mean(Eigen::Index(2 * k));
+        full[2 * size_t(root.points[k]) + 1] = root.shape.mean(Eigen::Index(2 * k + 1));
+      }
+      const VecF x = m.nodes[ni].shape.mean + m.derived[ni].Ax * (e * dir);
+      for (size_t k = 0; k < m.nodes[ni].points.size(); ++k) {
+        full[2 * size_t(m.nodes[ni].points[k])] = x(Eigen::Index(2 * k));
+        full[2 * size_t(m.nodes[ni].points[k]) + 1] = x(Eigen::Index(2 * k + 1));
+      }
+      return lipsync::openness(full.data(), sch);
+    };
+    const double o0 = openness_at(0), o1 = openness_at(0.01f);
+    std::printf("  node %zu: openness %.4f at the mean, %.4f moved 0.01 along the direction\n", ni, o0, o1);
+    CHECK_NEAR(o1 - o0, 0.01, 0.002);
+  }
+  CHECK(with_dir >= 1);  // the mouth node has the inner lips
+}
+
+// energy_drive opens the mouth on speech frames only, and 0 is the paper's.
+TEST(energy_drive_opens_the_mouth_with_the_voice_and_leaves_silence_alone) {
+  const corpus::Corpus &c = speech();
+  SynthOptions off, on;
+  off.energy_drive = 0;
+  on.energy_drive = 0.1;
+  Synthesizer a(tiny_model(), off, c.sample_rate), b(tiny_model(), on, c.sample_rate);
+  const Run ra = run(a, c.audio, 4096, false), rb = run(b, c.audio, 4096, false);
+  CHECK(ra.landmarks.size() == rb.landmarks.size());
+  double sum_a = 0, sum_b = 0;
+  int same = 0, opened = 0;
+  for (size_t n = 0; n < ra.landmarks.size() && n < rb.landmarks.size(); ++n) {
+    const double oa = metrics::openness(ra.landmarks[n]), ob = metrics::openness(rb.landmarks[n]);
+    sum_a += oa;
+    sum_b += ob;
+    same += std::abs(oa - ob) < 1e-6;
+    opened += ob > oa + 1e-4;
+  }
+  std::printf("  mean openness %.4f without, %.4f with; %d frames the same, %d wider\n",
+              sum_a / double(ra.landmarks.size()), sum_b / double(rb.landmarks.size()), same, opened);
+  CHECK(sum_b > sum_a);
+  CHECK(opened > int(ra.landmarks.size()) / 4);  // the speech
+  CHECK(same > 10);                              // the pauses (the rest pose), untouched
+  SynthOptions bad;
+  bad.energy_drive = 2;
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "energy_drive");
 }
 
 TEST_MAIN
