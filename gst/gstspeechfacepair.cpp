@@ -174,6 +174,7 @@ enum {
   SRC_PROP_REST_POSE,
   SRC_PROP_GATE_DB,
   SRC_PROP_NOISE_MARGIN_DB,
+  SRC_PROP_ENERGY_DRIVE,
   SRC_PROP_BLINK_SEED,
   SRC_PROP_BUFFER_TIME,
   SRC_PROP_IS_LIVE,
@@ -206,7 +207,7 @@ struct _GstSpeechfaceSrc {
   gchar *channel_name, *model;
   gint smoothing;
   gboolean rest_pose;
-  gdouble gate_db, noise_margin_db;
+  gdouble gate_db, noise_margin_db, energy_drive;
   guint64 blink_seed;
   GstClockTime buffer_time;
   GstClockTime latency;  // published by the streaming thread
@@ -275,6 +276,7 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
   o.rest_pose = self->rest_pose;
   o.gate_db = self->gate_db;
   o.noise_margin_db = self->noise_margin_db;
+  o.energy_drive = self->energy_drive;
   o.blink_seed = self->blink_seed;
   const GstClockTime buffer_time = self->buffer_time;
   GST_OBJECT_UNLOCK(self);
@@ -425,6 +427,7 @@ static void src_set_property(GObject *o, guint id, const GValue *v, GParamSpec *
     case SRC_PROP_REST_POSE: self->rest_pose = g_value_get_boolean(v); break;
     case SRC_PROP_GATE_DB: self->gate_db = g_value_get_double(v); break;
     case SRC_PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(v); break;
+    case SRC_PROP_ENERGY_DRIVE: self->energy_drive = g_value_get_double(v); break;
     case SRC_PROP_BLINK_SEED: self->blink_seed = g_value_get_uint64(v); break;
     case SRC_PROP_BUFFER_TIME: self->buffer_time = g_value_get_uint64(v); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p); break;
@@ -446,6 +449,7 @@ static void src_get_property(GObject *o, guint id, GValue *v, GParamSpec *p) {
     case SRC_PROP_REST_POSE: g_value_set_boolean(v, self->rest_pose); break;
     case SRC_PROP_GATE_DB: g_value_set_double(v, self->gate_db); break;
     case SRC_PROP_NOISE_MARGIN_DB: g_value_set_double(v, self->noise_margin_db); break;
+    case SRC_PROP_ENERGY_DRIVE: g_value_set_double(v, self->energy_drive); break;
     case SRC_PROP_BLINK_SEED: g_value_set_uint64(v, self->blink_seed); break;
     case SRC_PROP_BUFFER_TIME: g_value_set_uint64(v, self->buffer_time); break;
     case SRC_PROP_LATENCY: g_value_set_uint64(v, self->latency); break;
@@ -498,6 +502,10 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
       g_param_spec_double("noise-margin-db", "Noise margin", "As on speechface; -1 = the model's setting", -1.0, 60.0,
                           SynthOptions{}.noise_margin_db, rw));
   g_object_class_install_property(
+      gc, SRC_PROP_ENERGY_DRIVE,
+      g_param_spec_double("energy-drive", "Energy drive", "As on speechface; 0 = off (the paper)", 0.0, 1.0,
+                          SynthOptions{}.energy_drive, rw));
+  g_object_class_install_property(
       gc, SRC_PROP_BLINK_SEED,
       g_param_spec_uint64("blink-seed", "Blink seed", "Seed of the blink times", 0, G_MAXUINT64,
                           SynthOptions{}.blink_seed, rw));
@@ -539,6 +547,7 @@ static void gst_speechface_src_init(GstSpeechfaceSrc *self) {
   self->rest_pose = defaults.rest_pose;
   self->gate_db = defaults.gate_db;
   self->noise_margin_db = defaults.noise_margin_db;
+  self->energy_drive = defaults.energy_drive;
   self->blink_seed = defaults.blink_seed;
   self->buffer_time = DEFAULT_BUFFER_TIME;
   self->latency = 0;

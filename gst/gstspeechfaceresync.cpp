@@ -49,6 +49,7 @@ enum {
   PROP_REST_POSE,
   PROP_GATE_DB,
   PROP_NOISE_MARGIN_DB,
+  PROP_ENERGY_DRIVE,
   PROP_REDETECT_INTERVAL,
   PROP_SYNTHESIS_LATENCY,
   PROP_FRAMES_RESYNCED,
@@ -59,6 +60,7 @@ enum {
 #define DEFAULT_REST_POSE gboolean(SynthOptions{}.rest_pose)
 #define DEFAULT_GATE_DB (SynthOptions{}.gate_db)
 #define DEFAULT_NOISE_MARGIN_DB (SynthOptions{}.noise_margin_db)
+#define DEFAULT_ENERGY_DRIVE (SynthOptions{}.energy_drive)
 #define DEFAULT_REDETECT_INTERVAL 10
 
 static GstStaticPadTemplate video_template =
@@ -91,7 +93,7 @@ struct _GstSpeechfaceResync {
   gchar *model;
   gint smoothing;
   gboolean rest_pose;
-  gdouble gate_db, noise_margin_db;
+  gdouble gate_db, noise_margin_db, energy_drive;
   gint redetect_interval;
   guint64 resynced, passed;
   GstClockTime latency;
@@ -117,6 +119,7 @@ static SynthOptions synth_options(GstSpeechfaceResync *self) {
   o.rest_pose = self->rest_pose;
   o.gate_db = self->gate_db;
   o.noise_margin_db = self->noise_margin_db;
+  o.energy_drive = self->energy_drive;
   GST_OBJECT_UNLOCK(self);
   o.eyes = Eyes::Open;  // the eyes are the footage's; only the mouth node is drawn
   return o;
@@ -402,6 +405,7 @@ static void gst_speechface_resync_set_property(GObject *object, guint prop_id, c
     case PROP_REST_POSE: self->rest_pose = g_value_get_boolean(value); break;
     case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
     case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
+    case PROP_ENERGY_DRIVE: self->energy_drive = g_value_get_double(value); break;
     case PROP_REDETECT_INTERVAL: self->redetect_interval = g_value_get_int(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, prop_id, pspec); break;
   }
@@ -417,6 +421,7 @@ static void gst_speechface_resync_get_property(GObject *object, guint prop_id, G
     case PROP_REST_POSE: g_value_set_boolean(value, self->rest_pose); break;
     case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
     case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
+    case PROP_ENERGY_DRIVE: g_value_set_double(value, self->energy_drive); break;
     case PROP_REDETECT_INTERVAL: g_value_set_int(value, self->redetect_interval); break;
     case PROP_SYNTHESIS_LATENCY: g_value_set_uint64(value, self->latency); break;
     case PROP_FRAMES_RESYNCED: g_value_set_uint64(value, self->resynced); break;
@@ -473,6 +478,10 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
                           "Frames within this many dB of the noise floor are silence; -1 = the model's setting", -1.0,
                           60.0, DEFAULT_NOISE_MARGIN_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   g_object_class_install_property(
+      gobject_class, PROP_ENERGY_DRIVE,
+      g_param_spec_double("energy-drive", "Energy drive", "As on speechface; 0 = off (the paper)", 0.0, 1.0,
+                          DEFAULT_ENERGY_DRIVE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
       gobject_class, PROP_REDETECT_INTERVAL,
       g_param_spec_int("redetect-interval", "Re-detection interval",
                        "Search the whole frame for the face at least every N frames (a local search between)", 1,
@@ -522,6 +531,7 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   self->rest_pose = DEFAULT_REST_POSE;
   self->gate_db = DEFAULT_GATE_DB;
   self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
+  self->energy_drive = DEFAULT_ENERGY_DRIVE;
   self->redetect_interval = DEFAULT_REDETECT_INTERVAL;
   self->resynced = self->passed = 0;
   self->latency = 0;
