@@ -66,6 +66,19 @@ const LandmarkScheme &ibug68() {
   return s;
 }
 
+std::vector<std::pair<int, int>> inner_lip_rows(const std::vector<int> &node_points, const LandmarkScheme &sch) {
+  auto at = [&](int p) {
+    const auto it = std::find(node_points.begin(), node_points.end(), p);
+    return it == node_points.end() ? -1 : int(it - node_points.begin());
+  };
+  std::vector<std::pair<int, int>> rows;
+  for (const auto &pr : sch.inner_lip_pairs) {
+    const int u = at(pr.first), l = at(pr.second);
+    if (u >= 0 && l >= 0) rows.emplace_back(2 * u + 1, 2 * l + 1);
+  }
+  return rows;
+}
+
 const LandmarkScheme &scheme_by_name(const std::string &name) {
   if (name == "ibug68") return ibug68();
   throw Error("unknown landmark scheme '" + name + "' (known: ibug68)");

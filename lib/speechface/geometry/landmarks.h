@@ -40,6 +40,12 @@ struct LandmarkScheme {
 // so the mouth patch carries the skin around the lips that moves with them.
 const LandmarkScheme &ibug68();
 
+// For a node's 2P shape vector (x0 y0 x1 y1 ... over `node_points`): the rows
+// holding the y of each inner-lip pair's upper and lower point, (upper row,
+// lower row), for the pairs whose two points the node has. Each lip gap is
+// then shape(lower) - shape(upper), linear in anything the shape is linear in.
+std::vector<std::pair<int, int>> inner_lip_rows(const std::vector<int> &node_points, const LandmarkScheme &sch);
+
 // Looks up a scheme by name ("ibug68"); throws Error listing the known ones.
 const LandmarkScheme &scheme_by_name(const std::string &name);
 

@@ -64,12 +64,12 @@ VecF opening_direction(const NodeModel &node, const MatF &Ax, const NodeModel &r
   const double eye = std::hypot(double(root.shape.mean(2 * el)) - root.shape.mean(2 * er),
                                 double(root.shape.mean(2 * el + 1)) - root.shape.mean(2 * er + 1));
   if (!(eye > 0)) return {};
+  const std::vector<std::pair<int, int>> lips = inner_lip_rows(node.points, sch);
+  if (lips.size() != sch.inner_lip_pairs.size()) return {};
   Eigen::VectorXd g = Eigen::VectorXd::Zero(Ax.cols());
-  for (const auto &pr : sch.inner_lip_pairs) {
-    const int u = at(node.points, pr.first), l = at(node.points, pr.second);
-    if (u < 0 || l < 0) return {};
-    const double sign = node.shape.mean(2 * l + 1) >= node.shape.mean(2 * u + 1) ? 1.0 : -1.0;
-    g += sign * (Ax.row(2 * l + 1) - Ax.row(2 * u + 1)).transpose().cast<double>();
+  for (const auto &[up, lo] : lips) {
+    const double sign = node.shape.mean(lo) >= node.shape.mean(up) ? 1.0 : -1.0;
+    g += sign * (Ax.row(lo) - Ax.row(up)).transpose().cast<double>();
   }
   g /= double(sch.inner_lip_pairs.size()) * eye;
   const Eigen::VectorXd lg = node.combined.lambda.cast<double>().cwiseMax(0.0).cwiseProduct(g);

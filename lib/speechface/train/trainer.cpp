@@ -90,6 +90,8 @@ struct Ref { int seq, frame; };
 
 // What the stages hand on to each other.
 struct Work {
+  Work(const std::vector<TrainingSequence> &s, const TrainOptions &o, const LandmarkScheme &k)
+      : seqs(s), opt(o), sch(k) {}
   const std::vector<TrainingSequence> &seqs;
   const TrainOptions &opt;
   const LandmarkScheme &sch;
@@ -407,14 +409,10 @@ void rest_pose(Work &w, size_t ni, const NodeFit &f) {
   // The most probable shape under the shape model (b ~ N(0, diag λ)) whose
   // inner lips touch: the gap is linear in b, gap(b) = gap0 + gᵀb, and the
   // least-norm b in standard deviations with gap(b) = 0 is b = −gap0 Λg / (gᵀΛg).
+  const std::vector<std::pair<int, int>> lips = inner_lip_rows(node.points, sch);
   auto gap = [&](auto col) {
     double g = 0;
-    for (const auto &pr : sch.inner_lip_pairs) {
-      const auto up = std::find(node.points.begin(), node.points.end(), pr.first);
-      const auto lo = std::find(node.points.begin(), node.points.end(), pr.second);
-      if (up == node.points.end() || lo == node.points.end()) continue;
-      g += col(2 * (lo - node.points.begin()) + 1) - col(2 * (up - node.points.begin()) + 1);
-    }
+    for (const auto &[up, lo] : lips) g += col(lo) - col(up);
     return g;
   };
   const double gap0 = gap([&](Eigen::Index i) { return f.shape.mean(i); });
@@ -566,7 +564,7 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
   const auto t0 = std::chrono::steady_clock::now();
   const LandmarkScheme &sch = scheme_by_name(opt.scheme);
   check_sequences(seqs, opt, sch);
-  Work w{seqs, opt, sch, {}, {}, {}, {}, {}, {}, {}, 0, 0, {}, {}};
+  Work w(seqs, opt, sch);
   Model &m = w.m;
   m.scheme_name = sch.name;
   m.frame_width = seqs[0].width;
