@@ -82,6 +82,16 @@ TEST(pauses_come_from_the_audio) {
   int all = 0;
   for (bool b : pz) all += b;
   CHECK(all == 25);
+  // Speech with no pause over a loud, steady floor (levels spanning about
+  // 6 dB): nothing can be told apart, so no frame is a pause, rather than
+  // every frame, which the noise + 12 dB threshold alone would give.
+  std::vector<float> loud = tone_bursts(rate, 500, {{0.0, 4.0}}, 4.0);
+  for (size_t i = 0; i < loud.size(); ++i)
+    loud[i] *= float(0.75 + 0.25 * std::sin(2 * M_PI * 4.0 * double(i) / rate));
+  const auto pl = ls::pause_frames(loud, rate, 25, 100);
+  int none = 0;
+  for (bool b : pl) none += b;
+  CHECK(none == 0);
 }
 
 TEST(openness_of_a_shape) {

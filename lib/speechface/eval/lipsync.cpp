@@ -112,6 +112,12 @@ std::vector<bool> pause_frames(const std::vector<float> &audio, int rate, double
   std::sort(sorted.begin(), sorted.end());
   const double noise = sorted[size_t(0.10 * double(sorted.size() - 1))];
   const double peak = sorted[size_t(0.95 * double(sorted.size() - 1))];
+  // A clip whose levels span less than 12 dB (continuous speech over loud
+  // music or noise, or heavy compression) has no pause the audio can tell
+  // from speech: no frame is called a pause. A clip with no sound at all
+  // (below -70 dBFS throughout) is all pause.
+  if (peak < -70) return pause;
+  if (peak - noise < 12) return std::vector<bool>(frames, false);
   const double thr = std::max(noise + 12, peak - 30);
   for (size_t k = 0; k < level.size(); ++k) {
     if (level[k] <= thr) continue;

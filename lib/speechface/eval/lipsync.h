@@ -32,7 +32,10 @@ std::vector<double> energy_envelope(const std::vector<float> &audio, int rate, d
 // window is speech when it is above max(noise + 12 dB, peak - 30 dB), with
 // noise the 10th and peak the 95th percentile of the clip's levels. A video
 // frame is a pause when no speech window lies within `margin_s` of its time
-// (the lips close after the voice stops and open before it starts).
+// (the lips close after the voice stops and open before it starts). When the
+// 95th percentile is less than 12 dB above the 10th the clip has no pause
+// the audio can show, and no frame is a pause; when it is below -70 dBFS
+// the clip is silent, and every frame is.
 std::vector<bool> pause_frames(const std::vector<float> &audio, int rate, double fps, size_t frames,
                                double margin_s = 0.15);
 
