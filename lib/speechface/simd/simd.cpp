@@ -4,14 +4,25 @@
 #include <cstdlib>
 #include <cstring>
 
+#if defined(__x86_64__)
+#include <cpuid.h>
+#endif
+
 namespace speechface::simd {
 
 namespace {
 Level probe() {
 #if defined(__x86_64__) && defined(SPEECHFACE_HAVE_AVX2_KERNELS)
-  __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("f16c"))
-    return Level::Avx2;
+  // CPUID directly: clang's __builtin_cpu_supports does not know "f16c".
+  unsigned a, b, c, d;
+  if (!__get_cpuid(1, &a, &b, &c, &d)) return Level::Generic;
+  const bool fma = c & (1u << 12), osxsave = c & (1u << 27), avx = c & (1u << 28), f16c = c & (1u << 29);
+  if (!(fma && osxsave && avx && f16c)) return Level::Generic;
+  unsigned lo, hi;
+  __asm__("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
+  if ((lo & 6u) != 6u) return Level::Generic;  // the OS saves the XMM and YMM registers
+  if (!__get_cpuid_count(7, 0, &a, &b, &c, &d) || !(b & (1u << 5))) return Level::Generic;  // AVX2
+  return Level::Avx2;
 #endif
   return Level::Generic;
 }
