@@ -132,6 +132,21 @@ TEST(huge_claimed_sizes_fail_before_allocating) {
   for (int i = 0; i < 7; ++i) c[24 + 4 + size_t(i)] = 0xFF;
   set_crc(c);
   CHECK_THROWS_WITH(load_model_from_memory(c, "forged.sfm"), "claims");
+  // A count whose byte size wraps: 2^62 floats are 2^64 bytes, 0 in 64 bits.
+  // The first vec of SPCH (the feature mean) follows 120 bytes of scalars
+  // (docs/model-format.md). Found by the libFuzzer run; it reached Eigen's
+  // allocator and threw std::bad_alloc.
+  std::vector<uint8_t> d = a;
+  size_t at = 24;
+  while (at + 12 <= d.size() && std::string(d.begin() + long(at), d.begin() + long(at) + 4) != "SPCH") {
+    uint64_t len = 0;
+    for (int i = 0; i < 8; ++i) len |= uint64_t(d[at + 4 + size_t(i)]) << (8 * i);
+    at += 12 + len;
+  }
+  CHECK(at + 12 + 128 <= d.size());
+  for (int i = 0; i < 8; ++i) d[at + 12 + 120 + size_t(i)] = uint8_t((uint64_t(1) << 62) >> (8 * i));
+  set_crc(d);
+  CHECK_THROWS_WITH(load_model_from_memory(d, "wrap.sfm"), "wrap.sfm: section 'SPCH': feature mean claims 4611686018427387904");
 }
 
 TEST(unreadable_paths_are_named) {

@@ -71,6 +71,13 @@ public:
     if (n > left_)
       fail(std::string(what) + " claims " + std::to_string(n) + " bytes, " + std::to_string(left_) + " left");
   }
+  // count elements of 4 bytes each; no overflow for any count (count * 4
+  // wraps for counts of 2^62 and more).
+  void need4(uint64_t count, const char *what) {
+    if (count > left_ / 4)
+      fail(std::string(what) + " claims " + std::to_string(count) + " values of 4 bytes, " + std::to_string(left_) +
+           " bytes left");
+  }
   void raw(void *dst, size_t n, const char *what) {
     need(n, what);
     if (n) std::memcpy(dst, p_, n);  // dst may be null for n == 0 (an empty vector's data())
@@ -98,14 +105,14 @@ public:
   }
   VecF vec(const char *what) {
     const uint64_t n = u64(what);
-    if (n > left_ / 4) need(n * 4, what);
+    need4(n, what);
     VecF v(static_cast<Eigen::Index>(n));
     for (uint64_t i = 0; i < n; ++i) v(Eigen::Index(i)) = f32(what);
     return v;
   }
   MatF mat(const char *what) {
     const uint64_t r = u32(what), c = u32(what);
-    if (r * c > left_ / 4) need(r * c * 4, what);
+    need4(r * c, what);
     MatF m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
     for (uint64_t j = 0; j < c; ++j)
       for (uint64_t i = 0; i < r; ++i) m(Eigen::Index(i), Eigen::Index(j)) = f32(what);
@@ -118,14 +125,14 @@ public:
   }
   std::vector<int> ivec(const char *what) {
     const uint64_t n = u64(what);
-    if (n > left_ / 4) need(n * 4, what);
+    need4(n, what);
     std::vector<int> v(n);
     for (auto &x : v) x = i32(what);
     return v;
   }
   std::vector<float> fvec(const char *what) {
     const uint64_t n = u64(what);
-    if (n > left_ / 4) need(n * 4, what);
+    need4(n, what);
     std::vector<float> v(n);
     for (auto &x : v) x = f32(what);
     return v;
@@ -327,7 +334,8 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
         s.fail("texture frame size out of range");
       nd.frame.vertices = s.fvec("vertices");
       const uint64_t nt = s.u64("triangle count");
-      if (nt > s.left() / 12) s.need(nt * 12, "triangles");
+      if (nt > s.left() / 12)  // not nt * 12 > left: that wraps for nt >= 2^60
+        s.fail("claims " + std::to_string(nt) + " triangles of 12 bytes, " + std::to_string(s.left()) + " bytes left");
       nd.frame.triangles.resize(nt);
       for (auto &tr : nd.frame.triangles) { tr[0] = s.i32(); tr[1] = s.i32(); tr[2] = s.i32(); }
       nd.frame.feather_px = s.f32();
