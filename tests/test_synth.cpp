@@ -415,4 +415,38 @@ TEST(energy_drive_opens_the_mouth_with_the_voice_and_leaves_silence_alone) {
   CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "energy_drive");
 }
 
+TEST(a_smaller_texture_gives_a_smaller_model_of_the_same_face) {
+  // TrainOptions::texture_scale: half the resolution, a quarter of the
+  // texture samples, and the same face on the screen.
+  const auto half = std::make_shared<Model>(make_tiny_model("en-us", 0.5));
+  const auto &full = tiny_model();
+  for (size_t ni = 0; ni < half->nodes.size(); ++ni) {
+    const double ratio = double(half->nodes[ni].frame.samples()) / double(full->nodes[ni].frame.samples());
+    std::printf("  node %zu: %d texture samples, %.3f of the full model's\n", ni, half->nodes[ni].frame.samples(), ratio);
+    CHECK(ratio > 0.2 && ratio < 0.32);
+  }
+  const corpus::Corpus &c = speech();
+  SynthOptions o;
+  Synthesizer a(full, o, c.sample_rate), b(half, o, c.sample_rate);
+  std::vector<uint8_t> ia(size_t(a.width()) * a.height() * 3), ib(ia.size());
+  const ImageView va{ia.data(), a.width(), a.height(), size_t(a.width()) * 3, 3, false};
+  const ImageView vb{ib.data(), b.width(), b.height(), size_t(b.width()) * 3, 3, false};
+  a.push(c.audio.data(), c.audio.size());
+  b.push(c.audio.data(), c.audio.size());
+  double se = 0;
+  size_t count = 0;
+  int frames = 0;
+  while (a.frames_ready() > 0 && b.frames_ready() > 0 && frames < 50) {
+    a.render(va, nullptr);
+    b.render(vb, nullptr);
+    for (size_t i = 0; i < ia.size(); ++i) se += (double(ia[i]) - ib[i]) * (double(ia[i]) - ib[i]);
+    count += ia.size();
+    ++frames;
+  }
+  const double psnr = 10 * std::log10(255.0 * 255.0 / (se / double(count)));
+  std::printf("  %d frames: PSNR %.1f dB against the full-resolution model\n", frames, psnr);
+  CHECK(frames == 50);
+  CHECK(psnr > 25);  // the same face, softer
+}
+
 TEST_MAIN

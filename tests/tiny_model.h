@@ -7,7 +7,7 @@
 #include "speechface/corpus/corpus.h"
 #include "speechface/corpus/recipe.h"
 
-inline speechface::Model make_tiny_model(const std::string &voice = "en-us") {
+inline speechface::Model make_tiny_model(const std::string &voice = "en-us", double texture_scale = 1.0) {
   using namespace speechface;
   corpus::CorpusOptions o;
   o.voice = voice;
@@ -19,6 +19,7 @@ inline speechface::Model make_tiny_model(const std::string &voice = "en-us") {
   TrainOptions t;
   t.clusters = 12;
   t.max_texture_modes = 30;
+  t.texture_scale = texture_scale;
   return train_model(corpus::training_sequences({keep.back()}), t, nullptr);
 }
 

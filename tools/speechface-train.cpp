@@ -48,6 +48,8 @@ static const char *kUsage =
     "                     last louder one count as silence (default 0 = off; docs/quality.md)\n"
     "  --no-level-norm    keep absolute speech levels (the paper) instead of measuring them against the running peak\n"
     "  --photometric P    texture normalisation: meanvar (default) or none\n"
+    "  --texture-scale S  texture resolution against the default (0.1-4, default 1): smaller models\n"
+    "                     load and synthesise faster and show less detail\n"
     "  --seed N           k-means seed (default 1)\n"
     "  --quiet            no progress bar or summary\n";
 
@@ -55,7 +57,7 @@ int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
                   "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--save-landmarks", "--report",
-                  "--landmark-smoothing"},
+                  "--landmark-smoothing", "--texture-scale"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
@@ -79,6 +81,7 @@ int main(int argc, char **argv) {
   opt.features.gate_db = args.get_double("--gate-db", 35.0, 0.0, 120.0);
   opt.features.speech_hold_s = args.get_double("--speech-hold-s", opt.features.speech_hold_s, 0.0, 10.0);
   opt.features.level_norm = !args.flag("--no-level-norm");
+  opt.texture_scale = args.get_double("--texture-scale", 1.0, 0.1, 4.0);
   const bool quiet = args.flag("--quiet");
   try {
     opt.features.norm = cli::named(args, "--norm", feature_norm_names(), FeatureNorm::None);

@@ -111,6 +111,8 @@ Recipe read_recipe(const std::string &path) {
       r.train.features.level_norm = num(v, 0, 1) != 0;
     } else if (k == "texture_keep") {
       r.train.texture_keep = num(v, 0.5, 1.0);
+    } else if (k == "texture_scale") {
+      r.train.texture_scale = num(v, 0.1, 4.0);
     } else if (k == "max_texture_modes") {
       r.train.max_texture_modes = int(num(v, 1, 1000));
     } else {

@@ -204,6 +204,8 @@ void check_sequences(const std::vector<TrainingSequence> &seqs, const TrainOptio
   const int N = sch.n_points;
   if (seqs.empty()) throw Error("training needs at least one sequence");
   opt.features.mfcc.validate();
+  if (!(opt.texture_scale >= 0.1 && opt.texture_scale <= 4.0))
+    throw Error("texture scale " + std::to_string(opt.texture_scale) + " is outside 0.1-4");
   const int W = seqs[0].width, H = seqs[0].height;
   for (const TrainingSequence &s : seqs) {
     if (s.width != W || s.height != H)
@@ -340,8 +342,9 @@ void texture_frames(Work &w) {
     node.parent = def.parent;
     node.points = def.points;
     node.photometric = w.opt.photometric;
-    node.px_per_unit = def.texture_px / w.eye_units;
-    const float feather = ni == 0 ? 2.0f : float(0.08 * def.texture_px);
+    const double px = def.texture_px * w.opt.texture_scale;
+    node.px_per_unit = px / w.eye_units;
+    const float feather = ni == 0 ? 2.0f : float(0.08 * px);
     node.frame = make_texture_frame(subset(w.gpa.mean, def.points), node.px_per_unit, 3, feather);
     w.T[ni].resize(Eigen::Index(w.used.size()), 3 * node.frame.samples());
   }

@@ -43,6 +43,10 @@ struct TrainOptions {
   double speech_keep = 0.95;
   double cluster_keep = 0.98;
   int max_texture_modes = 80;
+  // Texture frame resolution relative to the landmark scheme's (1 = an
+  // eye-corner distance of 100 px for the face, 120 for the mouth). Smaller
+  // models synthesise faster and show less detail.
+  double texture_scale = 1.0;
   int max_pca_frames = 1200;         // texture PCA basis from at most this many frames (0 = all)
   int max_speech_modes = 24;
   Photometric photometric = Photometric::MeanVariance;
