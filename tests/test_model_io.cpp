@@ -1,7 +1,14 @@
 // The *.sfm file: bit-exact round trips, and clear errors for truncated,
 // corrupted and mislabelled files.
+#include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
+#include <random>
+#include <thread>
+
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "check.h"
 #include "speechface/error.h"
@@ -147,6 +154,73 @@ TEST(huge_claimed_sizes_fail_before_allocating) {
   for (int i = 0; i < 8; ++i) d[at + 12 + 120 + size_t(i)] = uint8_t((uint64_t(1) << 62) >> (8 * i));
   set_crc(d);
   CHECK_THROWS_WITH(load_model_from_memory(d, "wrap.sfm"), "wrap.sfm: section 'SPCH': feature mean claims 4611686018427387904");
+}
+
+TEST(kill_9_while_saving_leaves_a_whole_model) {
+  // A child saves model B over model A in a loop, telling the parent after
+  // each save, and is killed with SIGKILL at a random moment: before its
+  // first save is done, or during a later one. Every time, the file is a
+  // whole model, A or B, never a part of one.
+  const std::string path = "test-kill9.sfm";
+  const Model &a = *tiny_model();
+  Model b = a;
+  b.smoothing = a.smoothing + 2;
+  const std::vector<uint8_t> ba = serialize_model(a), bb = serialize_model(b);
+  CHECK(ba != bb);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 3; ++i) save_model(b, path);
+  const double save_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 3;
+  std::mt19937 rng(3);
+  const int kills = 24;
+  int old_model = 0, new_model = 0, bad = 0;
+  for (int k = 0; k < kills; ++k) {
+    save_model(a, path);
+    int fds[2];
+    CHECK(pipe(fds) == 0);
+    std::fflush(nullptr);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      close(fds[0]);
+      for (;;) {
+        save_model(b, path);
+        const char done = 1;
+        if (write(fds[1], &done, 1) != 1) _exit(1);
+      }
+    }
+    close(fds[1]);
+    CHECK(pid > 0);
+    // After 0, 1 or 2 whole saves, then anywhere in the next one.
+    const int after = int(rng() % 3);
+    for (int i = 0; i < after; ++i) {
+      char c;
+      CHECK(read(fds[0], &c, 1) == 1);
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::uniform_real_distribution<double>(0, 1.2 * save_s)(rng)));
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    close(fds[0]);
+    CHECK(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+    std::ifstream f(path, std::ios::binary | std::ios::ate);
+    std::vector<uint8_t> got(size_t(std::max<std::streamoff>(0, f.tellg())));
+    f.seekg(0);
+    f.read(reinterpret_cast<char *>(got.data()), std::streamsize(got.size()));
+    if (got == ba) ++old_model;  // byte for byte one of the two whole models
+    else if (got == bb) ++new_model;
+    else {
+      ++bad;
+      try { load_model(path); } catch (const Error &e) { std::printf("  kill %d: %s\n", k, e.what()); }
+    }
+  }
+  std::printf("  a save of %.1f MB takes %.1f ms; after %d kills: %d times the old model, %d the new, %d broken\n",
+              double(ba.size()) / 1e6, save_s * 1e3, kills, old_model, new_model, bad);
+  CHECK(bad == 0);
+  CHECK(old_model > 0 && new_model > 0);  // kills fell both before and after a rename
+  // A save after a kill (which may leave PATH.tmp behind) still works.
+  save_model(a, path);
+  CHECK(serialize_model(*load_model(path)) == ba);
+  std::remove(path.c_str());
+  std::remove((path + ".tmp").c_str());
 }
 
 TEST(unreadable_paths_are_named) {
