@@ -105,6 +105,23 @@ static GstFlowReturn sink_render(GstBaseSink *bs, GstBuffer *buf) {
   return GST_FLOW_OK;
 }
 
+// A segment of negative rate is refused before GstBaseSink takes it: speech
+// has no meaning backwards (as for speechface), and the base class's running
+// time of a reverse segment without a stop raises GStreamer criticals.
+static gboolean sink_event(GstBaseSink *bs, GstEvent *e) {
+  if (GST_EVENT_TYPE(e) == GST_EVENT_SEGMENT) {
+    const GstSegment *seg;
+    gst_event_parse_segment(e, &seg);
+    if (seg->rate < 0) {
+      GST_ELEMENT_ERROR(bs, STREAM, NOT_IMPLEMENTED, ("Reverse playback is not supported."),
+                        ("segment rate %g", seg->rate));
+      gst_event_unref(e);
+      return FALSE;
+    }
+  }
+  return GST_BASE_SINK_CLASS(gst_speechface_sink_parent_class)->event(bs, e);
+}
+
 static void sink_set_property(GObject *o, guint id, const GValue *v, GParamSpec *p) {
   GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(o);
   GST_OBJECT_LOCK(self);
@@ -154,6 +171,7 @@ static void gst_speechface_sink_class_init(GstSpeechfaceSinkClass *klass) {
   bc->start = GST_DEBUG_FUNCPTR(sink_start);
   bc->stop = GST_DEBUG_FUNCPTR(sink_stop);
   bc->render = GST_DEBUG_FUNCPTR(sink_render);
+  bc->event = GST_DEBUG_FUNCPTR(sink_event);
 }
 
 static void gst_speechface_sink_init(GstSpeechfaceSink *self) {

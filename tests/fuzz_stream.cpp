@@ -18,11 +18,18 @@
 //  - every video buffer out has exactly the size of the negotiated caps and a
 //    valid timestamp; within one segment, timestamps never go backwards.
 //
+// With FUZZ_ELEMENT=pair the same streams go into speechfacesink's sink pad
+// instead (its template is F32LE 16 kHz mono, so most streams keep to that),
+// and a speechfacesrc on the same channel, on a test clock, must make one
+// frame for every tick of its clock whatever the sink receives: after every
+// step, and after the audio's EOS. It must never post an error.
+//
 // usage: fuzz-stream STREAMS [FIRST_SEED]   (SPEECHFACE_MODEL names the model)
 #include <gst/audio/audio.h>
 #include <gst/check/gstharness.h>
 #include <gst/gst.h>
 #include <gst/video/video.h>
+#include <glib.h>
 
 #include <csignal>
 #include <cmath>
@@ -58,6 +65,15 @@ void fail(long seed, const std::string &what) {
   if (g_failures.size() < 50) g_failures.push_back({seed, what});
 }
 
+// A GLib or GStreamer critical or warning (a g_return_if_fail that tripped)
+// fails the stream that raised it.
+void on_log(const gchar *domain, GLogLevelFlags level, const gchar *message, gpointer) {
+  if (level & (G_LOG_LEVEL_CRITICAL | G_LOG_LEVEL_WARNING | G_LOG_LEVEL_ERROR))
+    fail(long(g_seed), std::string(domain ? domain : "") + " critical: " + (message ? message : ""));
+  else
+    g_log_default_handler(domain, level, message, nullptr);
+}
+
 const char *kVideoFormats[] = {"RGB", "BGR", "RGBx", "BGRx", "RGBA", "BGRA", "I420"};
 const int kRates[] = {8000, 11025, 16000, 22050, 24000, 32000, 44100, 48000, 88200, 96000, 192000, 384000, 8001, 44099};
 
@@ -69,13 +85,24 @@ std::string audio_caps(std::mt19937_64 &rng, const char **fmt, int *rate, int *c
          ",channels=" + std::to_string(*channels) + ",layout=interleaved";
 }
 
-std::string video_caps(std::mt19937_64 &rng) {
+// The sink template of speechfacesink, most of the time; anything else it
+// must refuse.
+std::string sink_audio_caps(std::mt19937_64 &rng, const char **fmt, int *rate, int *channels) {
+  if (rng() % 5 == 0) return audio_caps(rng, fmt, rate, channels);
+  *fmt = "F32LE";
+  *rate = 16000;
+  *channels = 1;
+  return "audio/x-raw,format=F32LE,rate=16000,channels=1,layout=interleaved";
+}
+
+// formats: 7 for the filter's source template, 6 (no I420) for speechfacesrc's.
+std::string video_caps(std::mt19937_64 &rng, unsigned formats = 7) {
   switch (rng() % 4) {
   case 0: return "video/x-raw";  // anything: the element picks
-  case 1: return std::string("video/x-raw,format=") + kVideoFormats[rng() % 7];
+  case 1: return std::string("video/x-raw,format=") + kVideoFormats[rng() % formats];
   default: {
     const int w = 16 + int(rng() % 200), h = 16 + int(rng() % 200), fps = 1 + int(rng() % 120);
-    return std::string("video/x-raw,format=") + kVideoFormats[rng() % 7] + ",width=" + std::to_string(w) +
+    return std::string("video/x-raw,format=") + kVideoFormats[rng() % formats] + ",width=" + std::to_string(w) +
            ",height=" + std::to_string(h) + ",framerate=" + std::to_string(fps) + "/1,pixel-aspect-ratio=1/1";
   }
   }
@@ -188,17 +215,41 @@ struct Outcome {
   bool error = false;
 };
 
-Outcome run_stream(long seed, const std::string &model) {
+Outcome run_stream(long seed, const std::string &model, bool pair) {
   std::mt19937_64 rng(uint64_t(seed) * 0x9E3779B97F4A7C15ull + 1);
-  GstHarness *h = gst_harness_new_parse(("speechface model=" + model).c_str());
+  const std::string channel = "fuzz" + std::to_string(seed);
+  GstHarness *h = gst_harness_new_parse(
+      (pair ? "speechfacesink sync=false channel=" + channel : "speechface model=" + model).c_str());
   GstBus *bus = gst_bus_new();
   gst_element_set_bus(h->element, bus);
+  // The pair: the source that must keep going, on a clock the test moves.
+  GstHarness *hv = nullptr;
+  GstBus *vbus = nullptr;
+  if (pair) {
+    hv = gst_harness_new_parse(("speechfacesrc channel=" + channel + " model=" + model).c_str());
+    vbus = gst_bus_new();
+    gst_element_set_bus(hv->element, vbus);
+    gst_harness_use_testclock(hv);
+  }
+  GstHarness *out_h = pair ? hv : h;
   Watch watch;
   watch.seed = seed;
-  GstPad *esrc = gst_pad_get_peer(h->sinkpad);
+  GstPad *esrc = gst_pad_get_peer(out_h->sinkpad);
   const gulong probe = gst_pad_add_probe(esrc, GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM), watch_probe,
                     &watch, nullptr);
-  gst_harness_set_sink_caps_str(h, video_caps(rng).c_str());
+  gst_harness_set_sink_caps_str(out_h, video_caps(rng, pair ? 6 : 7).c_str());
+  if (pair) gst_harness_play(hv);
+  long ticks = 0;
+  // One tick of the source's clock: it must make exactly one frame.
+  auto tick = [&](const char *when) {
+    if (!pair) return;
+    if (!gst_harness_crank_single_clock_wait(hv)) { fail(seed, std::string("the source did not wait for its clock ") + when); return; }
+    GstBuffer *b = gst_harness_pull(hv);
+    if (!b) fail(seed, std::string("the source made no frame ") + when);
+    else gst_buffer_unref(b);
+    ++ticks;
+  };
+  tick("at the start");
   const char *fmt;
   int rate, channels;
   // The caps by hand, not gst_harness_set_src_caps (which asserts that they
@@ -209,7 +260,7 @@ Outcome run_stream(long seed, const std::string &model) {
     gst_caps_unref(caps);
   };
   const gboolean ok0 = gst_harness_push_event(h, gst_event_new_stream_start("fuzz"));
-  push_caps(audio_caps(rng, &fmt, &rate, &channels));
+  push_caps(pair ? sink_audio_caps(rng, &fmt, &rate, &channels) : audio_caps(rng, &fmt, &rate, &channels));
   {
     GstSegment seg;
     gst_segment_init(&seg, GST_FORMAT_TIME);
@@ -246,9 +297,9 @@ Outcome run_stream(long seed, const std::string &model) {
     } else if (a < 85) {
       gst_harness_push_event(h, gst_event_new_gap(GST_SECOND * (rng() % 3), GST_SECOND / (1 + rng() % 10)));
     } else if (a < 91) {
-      push_caps(audio_caps(rng, &fmt, &rate, &channels));
+      push_caps(pair ? sink_audio_caps(rng, &fmt, &rate, &channels) : audio_caps(rng, &fmt, &rate, &channels));
     } else if (a < 95) {
-      gst_harness_set_sink_caps_str(h, video_caps(rng).c_str());
+      if (!pair) gst_harness_set_sink_caps_str(h, video_caps(rng).c_str());
     } else {
       gst_harness_push_event(h, gst_event_new_eos());
       eos = true;
@@ -258,10 +309,21 @@ Outcome run_stream(long seed, const std::string &model) {
       fail(seed, std::string("a push returned ") + gst_flow_get_name(fr));
     if (fr == GST_FLOW_ERROR) errored = true;
     if (fr == GST_FLOW_EOS && !eos) fail(seed, "a push returned EOS before any EOS");
-    drain(h);
+    if (!pair) drain(h);
+    tick("after a step");
   }
   if (!eos) gst_harness_push_event(h, gst_event_new_eos());
-  drain(h);
+  if (!pair) drain(h);
+  for (int k = 0; k < 5; ++k) tick("after the audio's EOS");
+  if (pair && watch.frames != ticks) fail(seed, std::to_string(ticks) + " clock ticks gave " + std::to_string(watch.frames) + " frames");
+  if (pair)
+    while (GstMessage *m = gst_bus_pop_filtered(vbus, GST_MESSAGE_ERROR)) {
+      GError *err = nullptr;
+      gst_message_parse_error(m, &err, nullptr);
+      fail(seed, std::string("the source posted an error: ") + (err ? err->message : "?"));
+      g_clear_error(&err);
+      gst_message_unref(m);
+    }
   bool error_message = false;
   while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
     GError *err = nullptr;
@@ -277,6 +339,11 @@ Outcome run_stream(long seed, const std::string &model) {
   out.frames = watch.frames;
   gst_pad_remove_probe(esrc, probe);
   gst_object_unref(esrc);
+  if (pair) {
+    gst_element_set_bus(hv->element, nullptr);
+    gst_object_unref(vbus);
+    gst_harness_teardown(hv);
+  }
   gst_element_set_bus(h->element, nullptr);
   gst_object_unref(bus);
   gst_harness_teardown(h);
@@ -298,18 +365,25 @@ int main(int argc, char **argv) {
     return 2;
   }
   const long n = std::atol(argv[1]), first = argc > 2 ? std::atol(argv[2]) : 1;
+  const char *target = std::getenv("FUZZ_ELEMENT");
+  const bool pair = target && std::strcmp(target, "pair") == 0;
+  if (target && !pair && std::strcmp(target, "speechface") != 0) {
+    std::fprintf(stderr, "fuzz-stream: FUZZ_ELEMENT must be speechface (the default) or pair\n");
+    return 2;
+  }
   std::signal(SIGALRM, on_alarm);
+  g_log_set_default_handler(on_log, nullptr);
   long frames = 0, errors = 0;
   for (long k = 0; k < n; ++k) {
     g_seed = sig_atomic_t(first + k);
     alarm(60);
-    const Outcome o = run_stream(first + k, model);
+    const Outcome o = run_stream(first + k, model, pair);
     alarm(0);
     frames += o.frames;
     errors += o.error;
   }
-  std::printf("%ld hostile streams (seeds %ld-%ld): %ld video frames out, %ld streams ended in an error message\n", n,
-              first, first + n - 1, frames, errors);
+  std::printf("%ld hostile streams into %s (seeds %ld-%ld): %ld video frames out, %ld streams ended in an error message\n",
+              n, pair ? "speechfacesink, speechfacesrc on its channel" : "speechface", first, first + n - 1, frames, errors);
   for (const auto &e : g_errors) std::printf("  %5ld x \"%s\"\n", e.second, e.first.c_str());
   for (const Failure &f : g_failures) std::printf("FAIL seed %ld: %s\n", f.seed, f.what.c_str());
   if (!g_failures.empty()) {

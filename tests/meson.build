@@ -103,6 +103,11 @@ if gst_dep.found()
   fuzz_stream = executable('fuzz-stream', 'fuzz_stream.cpp', dependencies : [gst_dep, gstcheck_dep, gstvideo_dep])
   test('fuzz-stream-smoke', fuzz_stream, args : ['100'], env : element_env, depends : [gstspeechface, default_model],
     suite : 'element', timeout : 600)
+  # The same streams into speechfacesink, with speechfacesrc on its channel.
+  pair_fuzz_env = element_env
+  pair_fuzz_env.set('FUZZ_ELEMENT', 'pair')
+  test('fuzz-pair-smoke', fuzz_stream, args : ['100'], env : pair_fuzz_env, depends : [gstspeechface, default_model],
+    suite : 'element', timeout : 600)
   if espeak_dep.found()
     test_pipelines = executable('test-pipelines', 'test_pipelines.cpp', '../gst/gstspeechfacemeta.cpp',
       dependencies : [corpus_dep, gst_dep, gstvideo_dep])
