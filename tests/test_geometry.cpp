@@ -1,4 +1,6 @@
 // Procrustes, triangulation and the piecewise-affine warp.
+#include <limits>
+
 #include "check.h"
 #include "speechface/geometry/landmarks.h"
 #include "speechface/geometry/procrustes.h"
@@ -125,6 +127,33 @@ TEST(sample_then_render_round_trips_an_image) {
   for (int p : f.pixels)
     for (int k = 0; k < 3; ++k) maxd = std::max(maxd, std::abs(double(out[size_t(p) * 3 + k]) - src[size_t(p) * 3 + k]));
   CHECK(maxd <= 1.0);
+}
+
+TEST(far_and_nan_corners_are_skipped_not_converted) {
+  // A corrupted model's vertex far outside its frame (found by the model
+  // fuzzer: 5e20 reached an int conversion, undefined behaviour), and a
+  // destination shape with NaN and huge corners: no conversion overflows
+  // (the ASan+UBSan build checks it), nothing is drawn for a NaN triangle.
+  TextureFrame f = test_frame();
+  const size_t before = f.pixels.size();
+  f.vertices[0] = 5e20f;
+  f.prepare();
+  CHECK(f.pixels.size() <= size_t(f.width) * size_t(f.height));
+  CHECK(f.pixels.size() != before);  // the triangles with that corner changed
+  const TextureFrame g = test_frame();
+  TextureCanvas canvas;
+  canvas.resize(g);
+  std::vector<float> tex(3 * g.pixels.size(), 1.0f);
+  fill_canvas(g, tex.data(), nullptr, nullptr, canvas, false);
+  const int W = 64, H = 48;
+  std::vector<uint8_t> img(size_t(W) * H * 3, 0);
+  std::vector<float> dst(g.vertices.size(), std::numeric_limits<float>::quiet_NaN());
+  render_texture(g, canvas, dst.data(), ImageView{img.data(), W, H, size_t(W) * 3, 3, false});
+  int drawn = 0;
+  for (uint8_t b : img) drawn += b != 0;
+  CHECK(drawn == 0);
+  for (size_t i = 0; i < dst.size(); ++i) dst[i] = i % 4 == 0 ? -3e30f : i % 4 == 1 ? 3e30f : float(i);
+  render_texture(g, canvas, dst.data(), ImageView{img.data(), W, H, size_t(W) * 3, 3, false});
 }
 
 TEST(ibug68_scheme_is_valid) {

@@ -100,8 +100,11 @@ void TextureFrame::prepare() {
     const float x2 = vertices[2 * t[2]], y2 = vertices[2 * t[2] + 1];
     const float det = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2);
     if (std::abs(det) < 1e-9f) continue;
-    const int bx0 = std::max(0, int(std::floor(std::min({x0, x1, x2})))), bx1 = std::min(width - 1, int(std::ceil(std::max({x0, x1, x2}))));
-    const int by0 = std::max(0, int(std::floor(std::min({y0, y1, y2})))), by1 = std::min(height - 1, int(std::ceil(std::max({y0, y1, y2}))));
+    // The bounding box, clamped to the frame as floats: a vertex far outside
+    // it (a corrupted model) must not overflow the conversion to int.
+    auto inside = [](float v, int hi) { return v <= 0.0f ? 0 : v >= float(hi) ? hi : int(v); };
+    const int bx0 = inside(std::floor(std::min({x0, x1, x2})), width - 1), bx1 = inside(std::ceil(std::max({x0, x1, x2})), width - 1);
+    const int by0 = inside(std::floor(std::min({y0, y1, y2})), height - 1), by1 = inside(std::ceil(std::max({y0, y1, y2})), height - 1);
     for (int y = by0; y <= by1; ++y)
       for (int x = bx0; x <= bx1; ++x) {
         const float l0 = ((y1 - y2) * (x - x2) + (x2 - x1) * (y - y2)) / det;
@@ -249,7 +252,8 @@ void warp_span(const float *tex, int tw, float su, float sv, float du, float dv,
                uint8_t *px, int ch, int ri, int bi, float opacity) {
   for (int x = 0; x < n; ++x, px += ch, su += du, sv += dv) {
     float c[4];
-    bilinear_rgba(tex, tw, std::min(std::max(su, 0.0f), umax), std::min(std::max(sv, 0.0f), vmax), c);
+    // Clamped so that NaN goes to 0 (std::max(NaN, 0) is NaN, and int(NaN) reads anywhere).
+    bilinear_rgba(tex, tw, su > 0.0f ? (su < umax ? su : umax) : 0.0f, sv > 0.0f ? (sv < vmax ? sv : vmax) : 0.0f, c);
     const float al = c[3] * opacity;
     if (al <= 0.0f) continue;
 #if defined(__SSE2__)
@@ -296,10 +300,16 @@ void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const fl
     const float u1 = f.vertices[2 * t[1]], v1 = f.vertices[2 * t[1] + 1];
     const float u2 = f.vertices[2 * t[2]], v2 = f.vertices[2 * t[2] + 1];
     // Pixel centres at integer coordinates, as in sample_texture.
-    const int by0 = std::max(0, int(std::ceil(std::min({y0, y1, y2}))));
-    const int by1 = std::min(out.height - 1, int(std::floor(std::max({y0, y1, y2}))));
+    // The rows and columns it covers, clamped as floats before any conversion
+    // to int; a NaN corner fails the ordered comparisons and skips the triangle.
+    const float fy0 = std::min({y0, y1, y2}), fy1 = std::max({y0, y1, y2});
     const float fx0 = std::min({x0, x1, x2}), fx1 = std::max({x0, x1, x2});
-    if (by0 > by1 || fx1 < 0 || fx0 > float(out.width - 1)) continue;
+    if (!(fy0 <= fy1 && fx0 <= fx1 && fy1 >= 0 && fx1 >= 0 && fy0 <= float(out.height - 1) &&
+          fx0 <= float(out.width - 1)))
+      continue;
+    const int by0 = fy0 <= 0 ? 0 : int(std::ceil(fy0));
+    const int by1 = fy1 >= float(out.height - 1) ? out.height - 1 : int(std::floor(fy1));
+    if (by0 > by1) continue;
     // Barycentric coordinates are affine in (x, y): l_i = a_i x + b_i y + c_i,
     // and so is the source position: (su, sv) = (du x + eu y + gu, dv x + ev y + gv).
     const float a0 = (y1 - y2) * inv, b0 = (x2 - x1) * inv, c0 = -(a0 * x2 + b0 * y2);

@@ -165,8 +165,10 @@ void warp_span_avx2(const float *tex, int tw, float su, float sv, float du, floa
   }
   // The last few pixels.
   for (; i < n; ++i) {
-    const float u = std::min(std::max(su + float(i) * du, 0.0f), umax);
-    const float v = std::min(std::max(sv + float(i) * dv, 0.0f), vmax);
+    // Clamped so that NaN goes to 0 (std::max(NaN, 0) is NaN), as max_ps does above.
+    const float pu = su + float(i) * du, pv = sv + float(i) * dv;
+    const float u = pu > 0.0f ? (pu < umax ? pu : umax) : 0.0f;
+    const float v = pv > 0.0f ? (pv < vmax ? pv : vmax) : 0.0f;
     blend_pixel(texel(tex, row, tw, u, v), px + size_t(i) * size_t(ch), ch, ri, bi, opacity);
   }
 }
