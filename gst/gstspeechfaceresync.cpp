@@ -249,6 +249,7 @@ static gboolean gst_speechface_resync_sink_event(GstAggregator *agg, GstAggregat
       gst_event_unref(event);
       return FALSE;
     }
+    // (A negative rate never gets here: refuse_reverse drops it first.)
   }
   return GST_AGGREGATOR_CLASS(gst_speechface_resync_parent_class)->sink_event(agg, pad, event);
 }
@@ -264,6 +265,20 @@ static GstFlowReturn gst_speechface_resync_update_src_caps(GstAggregator *agg, G
   return GST_FLOW_OK;
 }
 
+/* Where an audio buffer starts on the synthesiser's timeline, in samples;
+ * G_MININT64 when it has no usable timestamp. */
+static gint64 audio_start(GstSpeechfaceResync *self, GstBuffer *buf) {
+  const Stream &s = *self->stream;
+  const GstClockTime pts = GST_BUFFER_PTS(buf);
+  if (!GST_CLOCK_TIME_IS_VALID(pts) || !GST_CLOCK_TIME_IS_VALID(s.t0)) return G_MININT64;
+  const GstClockTime rt = gst_segment_to_running_time(&self->apad->segment, GST_FORMAT_TIME, pts);
+  if (!GST_CLOCK_TIME_IS_VALID(rt)) return G_MININT64;
+  const guint64 d = rt >= s.t0 ? rt - s.t0 : s.t0 - rt;
+  if (d > 1000 * 3600 * GST_SECOND) return rt >= s.t0 ? G_MAXINT64 / 2 : -(G_MAXINT64 / 2);  // a millennium and more
+  const gint64 pos = gint64(gst_util_uint64_scale_round(d, guint64(self->rate), GST_SECOND));
+  return rt >= s.t0 ? pos : -pos;
+}
+
 /* Gives the synthesiser one audio buffer, placed on its timeline. */
 static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf) {
   Stream &s = *self->stream;
@@ -271,17 +286,14 @@ static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf) {
   if (!gst_buffer_map(buf, &map, GST_MAP_READ)) return;
   const float *x = reinterpret_cast<const float *>(map.data);
   size_t n = map.size / sizeof(float);
-  const GstClockTime pts = GST_BUFFER_PTS(buf);
-  if (GST_CLOCK_TIME_IS_VALID(pts)) {
-    const GstClockTime rt = gst_segment_to_running_time(&self->apad->segment, GST_FORMAT_TIME, pts);
-    if (GST_CLOCK_TIME_IS_VALID(rt)) {
-      // Where this buffer starts on the synthesiser's timeline, in samples.
-      const gint64 pos = rt >= s.t0 ? gint64(gst_util_uint64_scale_round(rt - s.t0, self->rate, GST_SECOND))
-                                    : -gint64(gst_util_uint64_scale_round(s.t0 - rt, self->rate, GST_SECOND));
+  {
+    const gint64 pos = audio_start(self, buf);  // where it starts on the synthesiser's timeline
+    if (pos != G_MININT64) {
       const gint64 tol = self->rate / 100;  // 10 ms: timestamp rounding is not a gap
       if (pos > gint64(s.pushed) + tol) {
         guint64 gap = guint64(pos) - s.pushed;  // missing speech is silence: the mouth closes
         GST_DEBUG_OBJECT(self, "audio gap of %" G_GUINT64_FORMAT " samples", gap);
+        if (self->silence->size() < 4096) self->silence->resize(4096, 0.0f);
         while (gap > 0) {
           const size_t k = size_t(std::min<guint64>(gap, self->silence->size()));
           s.rs->synth().push(self->silence->data(), k);
@@ -334,9 +346,31 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
   if (GST_CLOCK_TIME_IS_VALID(rt) && rt > s.t0)
     target = std::max(target, long(gst_util_uint64_scale_round(rt - s.t0, guint64(fn), guint64(fd) * GST_SECOND)));
   // Speech until that frame is ready.
+  // A video jump of more than 10 s (a DISCONT, a new segment far on) starts
+  // the synthesiser's timeline again there, rather than rendering the hole.
+  if (target - syn.next_frame() > 10L * fn / std::max(1, fd)) {
+    GST_DEBUG_OBJECT(self, "video jumped %ld frames ahead: the timeline starts again", target - syn.next_frame());
+    s.rs->reset();
+    s.t0 = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
+    s.pushed = 0;
+    target = 0;
+  }
+  const size_t frame_samples = size_t(gst_util_uint64_scale_ceil(guint64(self->rate), guint64(fd), guint64(fn)));
   while (syn.frames_ready() <= target - syn.next_frame()) {
     GstBuffer *ab = gst_aggregator_pad_peek_buffer(self->apad);
     if (ab) {
+      // Audio that starts further on than a frame from here (a hole in the
+      // speech, or a timestamp far ahead): silence, one frame's worth at a
+      // time and only as far as the video needs; the buffer waits.
+      const gint64 start = audio_start(self, ab);
+      const gint64 ahead = start == G_MININT64 ? 0 : start - gint64(s.pushed);
+      if (ahead > gint64(frame_samples) + self->rate / 100) {
+        gst_buffer_unref(ab);
+        if (self->silence->size() < frame_samples) self->silence->resize(frame_samples, 0.0f);
+        syn.push(self->silence->data(), frame_samples);
+        s.pushed += frame_samples;
+        continue;
+      }
       push_audio(self, ab);
       gst_buffer_unref(ab);
       gst_aggregator_pad_drop_buffer(self->apad);
@@ -347,10 +381,9 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
       return GST_FLOW_OK;  // wait for more audio
     }
     // Audio ended, or is late past the deadline: silence, one frame's worth.
-    const size_t k = size_t(gst_util_uint64_scale_ceil(guint64(self->rate), guint64(fd), guint64(fn)));
-    if (self->silence->size() < k) self->silence->resize(k, 0.0f);
-    syn.push(self->silence->data(), k);
-    s.pushed += k;
+    if (self->silence->size() < frame_samples) self->silence->resize(frame_samples, 0.0f);
+    syn.push(self->silence->data(), frame_samples);
+    s.pushed += frame_samples;
   }
   gst_buffer_unref(vb);
   while (syn.next_frame() < target) syn.skip(nullptr);
@@ -516,6 +549,20 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
   agg_class->get_next_time = GST_DEBUG_FUNCPTR(gst_speechface_resync_get_next_time);
 }
 
+/* A segment of negative rate is refused before GstAggregator queues it: its
+ * time level of a reverse segment without a stop raises GStreamer criticals
+ * before sink_event would see the segment. */
+static GstPadProbeReturn refuse_reverse(GstPad *pad, GstPadProbeInfo *info, gpointer element) {
+  GstEvent *e = GST_PAD_PROBE_INFO_EVENT(info);
+  if (GST_EVENT_TYPE(e) != GST_EVENT_SEGMENT) return GST_PAD_PROBE_OK;
+  const GstSegment *seg;
+  gst_event_parse_segment(e, &seg);
+  if (seg->rate >= 0) return GST_PAD_PROBE_OK;
+  GST_ELEMENT_ERROR(element, STREAM, NOT_IMPLEMENTED, ("Reverse playback is not supported."),
+                    ("segment rate %g on pad %s", seg->rate, GST_PAD_NAME(pad)));
+  return GST_PAD_PROBE_DROP;
+}
+
 static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   GstElementClass *klass = GST_ELEMENT_GET_CLASS(self);
   self->vpad = GST_AGGREGATOR_PAD(g_object_new(GST_TYPE_AGGREGATOR_PAD, "name", "video", "direction", GST_PAD_SINK,
@@ -526,6 +573,8 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
                                                "template", gst_element_class_get_pad_template(klass, "audio"),
                                                nullptr));
   gst_element_add_pad(GST_ELEMENT(self), GST_PAD(self->apad));
+  for (GstAggregatorPad *p : {self->vpad, self->apad})
+    gst_pad_add_probe(GST_PAD(p), GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM, refuse_reverse, self, nullptr);
   self->model = nullptr;
   self->smoothing = DEFAULT_SMOOTHING;
   self->rest_pose = DEFAULT_REST_POSE;

@@ -24,6 +24,13 @@
 // frame for every tick of its clock whatever the sink receives: after every
 // step, and after the audio's EOS. It must never post an error.
 //
+// With FUZZ_ELEMENT=resync they go into speechfaceresync's audio pad (F32LE
+// mono at any rate, most of the time), from a thread of their own, while
+// small faceless frames with exact timestamps go into its video pad: every
+// frame must come out, with its caps' size and timestamps in order, unless an
+// error message says why not. Flushes are left out here: a flush of one pad
+// of an aggregator alone is not what a seek does.
+//
 // usage: fuzz-stream STREAMS [FIRST_SEED]   (SPEECHFACE_MODEL names the model)
 #include <gst/audio/audio.h>
 #include <gst/check/gstharness.h>
@@ -40,6 +47,7 @@
 #include <map>
 #include <random>
 #include <string>
+#include <thread>
 #include <unistd.h>
 #include <vector>
 
@@ -350,6 +358,125 @@ Outcome run_stream(long seed, const std::string &model, bool pair) {
   return out;
 }
 
+// speechfaceresync: hostile audio on its audio pad, plain faceless video on
+// its video pad.
+Outcome run_resync_stream(long seed, const std::string &model) {
+  std::mt19937_64 rng(uint64_t(seed) * 0x9E3779B97F4A7C15ull + 7);
+  GstHarness *hv = gst_harness_new_with_padnames("speechfaceresync", "video", "src");
+  g_object_set(hv->element, "model", model.c_str(), nullptr);
+  GstHarness *ha = gst_harness_new_with_element(hv->element, "audio", nullptr);
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(hv->element, bus);
+  Watch watch;
+  watch.seed = seed;
+  GstPad *esrc = gst_pad_get_peer(hv->sinkpad);
+  const gulong probe = gst_pad_add_probe(esrc, GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM),
+                                         watch_probe, &watch, nullptr);
+  const int w = 16 + int(rng() % 80), h = 16 + int(rng() % 80), fps = 1 + int(rng() % 60);
+  gst_harness_set_src_caps_str(hv, ("video/x-raw,format=RGB,width=" + std::to_string(w) + ",height=" + std::to_string(h) +
+                                    ",framerate=" + std::to_string(fps) + "/1").c_str());
+  gst_harness_play(hv);
+  const uint64_t audio_seed = rng();
+  std::thread audio([&] {
+    std::mt19937_64 ar(audio_seed);
+    auto push_caps = [&](const std::string &c) {
+      GstCaps *caps = gst_caps_from_string(c.c_str());
+      gst_harness_push_event(ha, gst_event_new_caps(caps));
+      gst_caps_unref(caps);
+    };
+    auto caps = [&](const char **fmt, int *rate, int *channels) {
+      if (ar() % 5 == 0) return audio_caps(ar, fmt, rate, channels);
+      *fmt = "F32LE";
+      *rate = ar() % 4 == 0 ? 8000 + int(ar() % 376001) : kRates[ar() % (sizeof kRates / sizeof *kRates)];
+      *channels = 1;
+      return "audio/x-raw,format=F32LE,rate=" + std::to_string(*rate) + ",channels=1,layout=interleaved";
+    };
+    const char *fmt;
+    int rate, channels;
+    gst_harness_push_event(ha, gst_event_new_stream_start("fuzz-audio"));
+    push_caps(caps(&fmt, &rate, &channels));
+    GstSegment seg;
+    gst_segment_init(&seg, GST_FORMAT_TIME);
+    gst_harness_push_event(ha, gst_event_new_segment(&seg));
+    long pos = 0;
+    bool eos = false, errored = false;
+    const int steps = int(ar() % 40);
+    for (int k = 0; k < steps && !eos; ++k) {
+      const unsigned a = unsigned(ar() % 100);
+      GstFlowReturn fr = GST_FLOW_OK;
+      if (std::getenv("FUZZ_TRACE")) std::printf("audio step %d action %u rate %d fmt %s\n", k, a, rate, fmt);
+      if (a < 76) {
+        fr = gst_harness_push(ha, hostile_buffer(ar, fmt, rate, channels, &pos));
+      } else if (a < 83) {
+        GstSegment sg;
+        gst_segment_init(&sg, GST_FORMAT_TIME);
+        sg.start = sg.time = GST_SECOND * (ar() % 5);
+        if (ar() % 3 == 0) sg.rate = ar() % 2 ? 2.0 : -1.0;
+        gst_harness_push_event(ha, gst_event_new_segment(&sg));
+      } else if (a < 88) {
+        gst_harness_push_event(ha, gst_event_new_gap(GST_SECOND * (ar() % 3), GST_SECOND / (1 + ar() % 10)));
+      } else if (a < 96) {
+        push_caps(caps(&fmt, &rate, &channels));
+      } else {
+        eos = true;
+      }
+      if (fr != GST_FLOW_OK && fr != GST_FLOW_FLUSHING && fr != GST_FLOW_EOS && fr != GST_FLOW_NOT_NEGOTIATED &&
+          fr != GST_FLOW_ERROR)
+        fail(seed, std::string("an audio push returned ") + gst_flow_get_name(fr));
+      if (std::getenv("FUZZ_TRACE")) std::printf("  -> %s\n", gst_flow_get_name(fr));
+      if (fr == GST_FLOW_ERROR) errored = true;
+      if (fr != GST_FLOW_OK) break;  // upstream stops pushing on a flow that is not OK
+    }
+    gst_harness_push_event(ha, gst_event_new_eos());
+    (void)errored;
+  });
+  const int frames = 5 + int(rng() % 30);
+  const gsize size = gsize(((w * 3 + 3) & ~3) * h);
+  for (int n = 0; n < frames; ++n) {
+    GstBuffer *b = gst_buffer_new_allocate(nullptr, size, nullptr);
+    gst_buffer_memset(b, 0, uint8_t(90 + n % 40), size);
+    GST_BUFFER_PTS(b) = gst_util_uint64_scale(guint64(n), GST_SECOND, guint64(fps));
+    GST_BUFFER_DURATION(b) = gst_util_uint64_scale(1, GST_SECOND, guint64(fps));
+    const GstFlowReturn fr = gst_harness_push(hv, b);
+    if (fr != GST_FLOW_OK) break;
+  }
+  gst_harness_push_event(hv, gst_event_new_eos());
+  audio.join();
+  // Every frame out, or an error message that says why not.
+  bool error_message = false;
+  long out_frames = 0;
+  for (int waited = 0; waited < 2000 && out_frames < frames && !error_message; ++waited) {
+    while (GstBuffer *b = gst_harness_try_pull(hv)) { ++out_frames; gst_buffer_unref(b); }
+    if (out_frames >= frames) break;
+    GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+    if (m) {
+      GError *err = nullptr;
+      gst_message_parse_error(m, &err, nullptr);
+      if (!err || !err->message || !*err->message) fail(seed, "an error message with no text");
+      else ++g_errors[err->message];
+      g_clear_error(&err);
+      gst_message_unref(m);
+      error_message = true;
+      break;
+    }
+    g_usleep(10000);
+  }
+  while (GstBuffer *b = gst_harness_try_pull(hv)) { ++out_frames; gst_buffer_unref(b); }
+  if (!error_message && out_frames != frames)
+    fail(seed, std::to_string(frames) + " frames in, " + std::to_string(out_frames) + " out, and no error message");
+  if (out_frames > frames) fail(seed, "more frames out than in");
+  Outcome out;
+  out.frames = out_frames;
+  out.error = error_message;
+  gst_pad_remove_probe(esrc, probe);
+  gst_object_unref(esrc);
+  gst_element_set_bus(hv->element, nullptr);
+  gst_object_unref(bus);
+  gst_harness_teardown(ha);
+  gst_harness_teardown(hv);
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
@@ -367,8 +494,9 @@ int main(int argc, char **argv) {
   const long n = std::atol(argv[1]), first = argc > 2 ? std::atol(argv[2]) : 1;
   const char *target = std::getenv("FUZZ_ELEMENT");
   const bool pair = target && std::strcmp(target, "pair") == 0;
-  if (target && !pair && std::strcmp(target, "speechface") != 0) {
-    std::fprintf(stderr, "fuzz-stream: FUZZ_ELEMENT must be speechface (the default) or pair\n");
+  const bool resync = target && std::strcmp(target, "resync") == 0;
+  if (target && !pair && !resync && std::strcmp(target, "speechface") != 0) {
+    std::fprintf(stderr, "fuzz-stream: FUZZ_ELEMENT must be speechface (the default), pair or resync\n");
     return 2;
   }
   std::signal(SIGALRM, on_alarm);
@@ -377,13 +505,13 @@ int main(int argc, char **argv) {
   for (long k = 0; k < n; ++k) {
     g_seed = sig_atomic_t(first + k);
     alarm(60);
-    const Outcome o = run_stream(first + k, model, pair);
+    const Outcome o = resync ? run_resync_stream(first + k, model) : run_stream(first + k, model, pair);
     alarm(0);
     frames += o.frames;
     errors += o.error;
   }
   std::printf("%ld hostile streams into %s (seeds %ld-%ld): %ld video frames out, %ld streams ended in an error message\n",
-              n, pair ? "speechfacesink, speechfacesrc on its channel" : "speechface", first, first + n - 1, frames, errors);
+              n, pair ? "speechfacesink, speechfacesrc on its channel" : resync ? "speechfaceresync's audio pad" : "speechface", first, first + n - 1, frames, errors);
   for (const auto &e : g_errors) std::printf("  %5ld x \"%s\"\n", e.second, e.first.c_str());
   for (const Failure &f : g_failures) std::printf("FAIL seed %ld: %s\n", f.seed, f.what.c_str());
   if (!g_failures.empty()) {

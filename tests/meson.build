@@ -122,6 +122,12 @@ if gst_dep.found()
       test('resync-element', executable('test-resync-element', 'test_resync_element.cpp',
           dependencies : [corpus_dep, gst_dep, gstcheck_dep]),
         env : element_env, depends : [gstspeechfaceresync, default_model], suite : 'element', timeout : 300)
+      # Hostile audio into speechfaceresync's audio pad (about 2 s a stream:
+      # each loads the face tracker).
+      resync_fuzz_env = element_env
+      resync_fuzz_env.set('FUZZ_ELEMENT', 'resync')
+      test('fuzz-resync-smoke', fuzz_stream, args : ['12'], env : resync_fuzz_env,
+        depends : [gstspeechfaceresync, default_model], suite : 'element', timeout : 600)
     endif
   endif
   # Leaks and memory errors in the element: the tests that create and destroy

@@ -4,6 +4,7 @@
 #include <gst/check/gstharness.h>
 #include <gst/gst.h>
 
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
@@ -52,6 +53,8 @@ struct Audio {
   size_t chunk = 1000;          // samples a buffer; 0 = random sizes 1..9000
   double gap_at = -1, gap_s = 0;  // leave out gap_s seconds from gap_at (a timestamp jump)
   double stop_at = -1;          // EOS after this many seconds
+  double jump_at = -1;          // from here on, timestamps lie jump_s seconds ahead
+  double jump_s = 0;
 };
 
 struct Result {
@@ -84,6 +87,7 @@ Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int 
       GstBuffer *b = gst_buffer_new_allocate(nullptr, n * sizeof(float), nullptr);
       gst_buffer_fill(b, 0, f.audio.data() + i, n * sizeof(float));
       GST_BUFFER_PTS(b) = gst_util_uint64_scale(i, GST_SECOND, guint64(f.rate));
+      if (a.jump_at >= 0 && i >= size_t(a.jump_at * f.rate)) GST_BUFFER_PTS(b) += GstClockTime(a.jump_s * GST_SECOND);
       GST_BUFFER_DURATION(b) = gst_util_uint64_scale(n, GST_SECOND, guint64(f.rate));
       if (gst_harness_push(ha, b) != GST_FLOW_OK) break;
       i += n;
@@ -177,6 +181,24 @@ TEST(gaps_early_ends_and_no_audio_never_stall_the_video) {
   const Result r = run(f.frames, none);
   CHECK(same_timing(r, f.frames.size()));
   CHECK(r.resynced >= guint64(0.9 * double(f.frames.size())));
+}
+
+TEST(audio_timestamps_far_ahead_never_stall_the_video) {
+  // Found by fuzz-stream (FUZZ_ELEMENT=resync): audio stamped a century on
+  // made the element fill the hole with silence sample by sample, for ever.
+  // Silence now goes in only as far as the video needs it.
+  const Feed &f = feed();
+  for (double jump : {3.0, 100.0 * 365 * 86400}) {
+    Audio a;
+    a.jump_at = 1.0;
+    a.jump_s = jump;
+    const auto t0 = std::chrono::steady_clock::now();
+    const Result r = run(f.frames, a);
+    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("  audio %.3g s ahead after 1 s: %zu of %zu frames in %.1f s, %llu resynced\n", jump, r.pts.size(),
+                f.frames.size(), sec, (unsigned long long)r.resynced);
+    CHECK(same_timing(r, f.frames.size()));
+  }
 }
 
 TEST(latency_is_the_synthesis_latency) {
