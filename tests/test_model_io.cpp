@@ -232,6 +232,49 @@ TEST(unreadable_paths_are_named) {
   std::remove(empty.c_str());
 }
 
+TEST(long_footage_is_streamed_to_the_same_model) {
+  // TrainOptions::keep_textures_mb: past it the textures are not all kept;
+  // the texture PCA is fitted on its frames in a first pass and every frame
+  // projected onto it in a second. The model must be the one the in-memory
+  // path makes, to float rounding.
+  corpus::CorpusOptions o;
+  o.sentences.assign(corpus::training_sentences().begin(), corpus::training_sentences().begin() + 2);
+  o.width = o.height = 160;
+  o.eye_px = 44;
+  std::vector<corpus::Corpus> cs;  // the sequences' frame readers refer to it
+  cs.push_back(corpus::make_corpus(o));
+  TrainOptions t;
+  t.clusters = 6;
+  t.max_texture_modes = 20;
+  t.max_pca_frames = 60;  // fewer than the corpus's frames, so both paths subsample
+  int reads = 0;
+  std::vector<TrainingSequence> seqs = corpus::training_sequences(cs);
+  CHECK(seqs.size() == 1 && int(seqs[0].shapes.size()) > 2 * t.max_pca_frames);
+  const FrameReader inner = seqs[0].read_frame;
+  seqs[0].read_frame = [&](int n, std::vector<uint8_t> &rgb) { ++reads; return inner(n, rgb); };
+  const Model kept = train_model(seqs, t, nullptr);
+  const int reads_kept = reads;
+  reads = 0;
+  t.keep_textures_mb = 0;
+  TrainSummary sum;
+  const Model streamed = train_model(seqs, t, &sum);
+  std::printf("  %zu frames: %d frame reads kept, %d streamed\n", seqs[0].shapes.size(), reads_kept, reads);
+  CHECK(reads == reads_kept + t.max_pca_frames);  // the second pass reads the PCA's frames again
+  double worst = 0;
+  for (size_t ni = 0; ni < kept.nodes.size(); ++ni) {
+    const NodeModel &a = kept.nodes[ni], &b = streamed.nodes[ni];
+    CHECK(a.texture.P.cols() == b.texture.P.cols() && a.combined.P.cols() == b.combined.P.cols());
+    CHECK(a.clusters.size() == b.clusters.size());
+    CHECK(a.texture.P.isApprox(b.texture.P));  // the same frames, the same PCA
+    for (size_t k = 0; k < a.clusters.size() && k < b.clusters.size(); ++k) {
+      const float scale = std::max(1e-6f, a.clusters[k].mean.cwiseAbs().maxCoeff());
+      worst = std::max(worst, double((a.clusters[k].mean - b.clusters[k].mean).cwiseAbs().maxCoeff() / scale));
+    }
+  }
+  std::printf("  cluster means differ by at most %.2g of their largest entry\n", worst);
+  CHECK(worst < 1e-3);
+}
+
 TEST(training_report_holds_what_the_plots_need) {
   // The report's reconstructions come from the appearance parameters alone:
   // close to the original frame (on the virtual speaker, whose texture fits

@@ -168,11 +168,15 @@ Footage::Footage(const FootageOptions &o) {
     }
     s.shapes = track.shapes;
     const size_t idx = i;
-    s.read_frame = [&caps, &positions, idx, src_of = tl.src_of, w = s.width, h = s.height](int slot,
-                                                                                      std::vector<uint8_t> &rgb) {
+    s.read_frame = [&caps, &positions, idx, path = videos[i], src_of = tl.src_of, w = s.width,
+                    h = s.height](int slot, std::vector<uint8_t> &rgb) {
       if (slot < 0 || slot >= int(src_of.size()) || src_of[size_t(slot)] < 0) return false;
       const int index = src_of[size_t(slot)];
       cv::VideoCapture &c = *caps[idx];
+      if (index < positions[idx]) {  // back to the start (long footage is read twice): open it again
+        if (!c.open(path)) return false;
+        positions[idx] = 0;
+      }
       while (positions[idx] < index) {
         if (!c.grab()) return false;
         ++positions[idx];

@@ -106,6 +106,12 @@ struct Work {
   size_t plate_j = 0;                   // the used frame the background plate comes from
   std::vector<Eigen::MatrixXf> T;       // per node: shape-free textures, one row per used frame
   std::vector<std::array<double, 6>> photo;  // per node: summed per-channel texture means and s.d.s
+  // Long footage (TrainOptions::keep_textures_mb): T holds only the texture
+  // PCA's frames; the texture model is fitted before the pass over every
+  // frame, which keeps each frame's texture parameters instead.
+  bool streamed = false;
+  std::vector<Pca> tex_fit;             // streamed: per node, the texture PCA
+  std::vector<Eigen::MatrixXd> Bg;      // streamed: per node, texture parameters, one row per used frame
 };
 
 // One node's appearance model, eqs. (1)-(3), as the cluster stage and the
@@ -346,8 +352,23 @@ void texture_frames(Work &w) {
     node.px_per_unit = px / w.eye_units;
     const float feather = ni == 0 ? 2.0f : float(0.08 * px);
     node.frame = make_texture_frame(subset(w.gpa.mean, def.points), node.px_per_unit, 3, feather);
-    w.T[ni].resize(Eigen::Index(w.used.size()), 3 * node.frame.samples());
   }
+  double bytes = 0;
+  for (const NodeModel &node : w.m.nodes) bytes += double(w.used.size()) * 3.0 * node.frame.samples() * sizeof(float);
+  w.streamed = w.opt.max_pca_frames > 0 && w.used.size() > size_t(w.opt.max_pca_frames) &&
+               bytes > w.opt.keep_textures_mb * 1048576.0;
+  for (size_t ni = 0; ni < nn; ++ni)
+    w.T[ni].resize(Eigen::Index(w.streamed ? size_t(w.opt.max_pca_frames) : w.used.size()),
+                   3 * w.m.nodes[ni].frame.samples());
+  if (w.streamed) {
+    w.tex_fit.resize(nn);
+    w.Bg.resize(nn);
+  }
+}
+
+// The used frame the texture PCA's r-th row comes from: evenly spaced.
+size_t pca_frame(const Work &w, int r) {
+  return size_t(double(r) * double(w.used.size()) / w.opt.max_pca_frames);
 }
 
 // One pass over the footage: every used frame's shape-free texture per node
@@ -357,29 +378,63 @@ void texture_pass(Work &w, Observer &obs) {
   const size_t nn = w.m.nodes.size();
   std::vector<uint8_t> rgb;
   std::vector<float> pts, row;  // row: one texture, copied into the column-major matrix
+  auto read = [&](size_t j) {
+    const int si = w.used[j].seq, fi = w.used[j].frame;
+    rgb.assign(size_t(W) * H * 3, 0);
+    if (!w.seqs[size_t(si)].read_frame(fi, rgb) || rgb.size() != size_t(W) * H * 3)
+      throw Error("sequence '" + w.seqs[size_t(si)].name + "': cannot read frame " + std::to_string(fi));
+  };
+  // One node's shape-free texture of frame j (in rgb), photometrically
+  // normalised, into row; its mean and s.d. into mu, sd.
+  auto texture = [&](size_t j, size_t ni, float *mu, float *sd) {
+    const NodeModel &node = w.m.nodes[ni];
+    const ConstImageView img{rgb.data(), W, H, size_t(W) * 3, 3};
+    const Eigen::VectorXd sub = subset(w.shapes[j], node.points);
+    pts.resize(size_t(sub.size()));
+    for (Eigen::Index k = 0; k < sub.size(); ++k) pts[size_t(k)] = float(sub(k));
+    row.resize(size_t(w.T[ni].cols()));
+    sample_texture(node.frame, img, pts.data(), row.data());
+    if (w.opt.photometric == Photometric::MeanVariance) normalise_texture(row.data(), node.frame.samples(), mu, sd);
+  };
+  std::vector<Eigen::RowVectorXf> mean_f(nn);
+  std::vector<Eigen::MatrixXf> P_f(nn);
+  if (w.streamed) {
+    // First pass: the texture PCA's frames only, then the texture model.
+    for (int r = 0; r < w.opt.max_pca_frames; ++r) {
+      const size_t j = pca_frame(w, r);
+      read(j);
+      for (size_t ni = 0; ni < nn; ++ni) {
+        float mu[3], sd[3];
+        texture(j, ni, mu, sd);
+        w.T[ni].row(r) = Eigen::Map<Eigen::RowVectorXf>(row.data(), Eigen::Index(row.size()));
+      }
+      if (w.opt.progress) w.opt.progress("texture basis", double(r + 1) / w.opt.max_pca_frames);
+    }
+    for (size_t ni = 0; ni < nn; ++ni) {
+      w.tex_fit[ni] = fit_pca(w.T[ni], w.opt.texture_keep, w.opt.max_texture_modes);
+      w.T[ni].resize(0, 0);
+      mean_f[ni] = w.tex_fit[ni].mean.cast<float>().transpose();
+      P_f[ni] = w.tex_fit[ni].P.cast<float>();
+      w.Bg[ni].resize(Eigen::Index(w.used.size()), w.tex_fit[ni].P.cols());
+    }
+  }
   size_t j = 0;
   for (size_t si = 0; si < w.seqs.size(); ++si) {
     for (; j < w.used.size() && w.used[j].seq == int(si); ++j) {
       const int fi = w.used[j].frame;
-      rgb.assign(size_t(W) * H * 3, 0);
-      if (!w.seqs[si].read_frame(fi, rgb) || rgb.size() != size_t(W) * H * 3)
-        throw Error("sequence '" + w.seqs[si].name + "': cannot read frame " + std::to_string(fi));
+      read(j);
       if (j == w.plate_j) { w.m.plate.width = W; w.m.plate.height = H; w.m.plate.rgb = rgb; }
       obs.texture_frame(j, int(si), fi, rgb, w.shapes[j]);
-      const ConstImageView img{rgb.data(), W, H, size_t(W) * 3, 3};
       for (size_t ni = 0; ni < nn; ++ni) {
-        NodeModel &node = w.m.nodes[ni];
-        const Eigen::VectorXd sub = subset(w.shapes[j], node.points);
-        pts.resize(size_t(sub.size()));
-        for (Eigen::Index k = 0; k < sub.size(); ++k) pts[size_t(k)] = float(sub(k));
-        row.resize(size_t(w.T[ni].cols()));
-        sample_texture(node.frame, img, pts.data(), row.data());
-        if (w.opt.photometric == Photometric::MeanVariance) {
-          float mu[3], sd[3];
-          normalise_texture(row.data(), node.frame.samples(), mu, sd);
+        float mu[3], sd[3];
+        texture(j, ni, mu, sd);
+        if (w.opt.photometric == Photometric::MeanVariance)
           for (int k = 0; k < 3; ++k) { w.photo[ni][size_t(k)] += mu[k]; w.photo[ni][size_t(3 + k)] += sd[k]; }
-        }
-        w.T[ni].row(Eigen::Index(j)) = Eigen::Map<Eigen::RowVectorXf>(row.data(), Eigen::Index(row.size()));
+        const Eigen::Map<Eigen::RowVectorXf> g(row.data(), Eigen::Index(row.size()));
+        if (w.streamed)
+          w.Bg[ni].row(Eigen::Index(j)) = ((g - mean_f[ni]) * P_f[ni]).cast<double>();
+        else
+          w.T[ni].row(Eigen::Index(j)) = g;
       }
       if (w.opt.progress) w.opt.progress("textures", double(j + 1) / w.used.size());
     }
@@ -452,19 +507,24 @@ NodeFit appearance_model(Work &w, size_t ni, NodeSummary &ns) {
   f.shape = fit_pca(f.X, opt.shape_keep);
   // Texture PCA over at most max_pca_frames evenly spaced frames (the Gram
   // trick costs frames^2 x pixels); every frame is then projected onto it.
-  Eigen::MatrixXf &T = w.T[ni];
-  const Eigen::Index nfr = T.rows();
-  if (opt.max_pca_frames > 0 && nfr > opt.max_pca_frames) {
-    Eigen::MatrixXf sub(opt.max_pca_frames, T.cols());
-    for (int r = 0; r < opt.max_pca_frames; ++r) sub.row(r) = T.row(Eigen::Index(double(r) * nfr / opt.max_pca_frames));
-    f.tex = fit_pca(sub, opt.texture_keep, opt.max_texture_modes);
+  if (w.streamed) {  // fitted and projected in texture_pass
+    f.tex = std::move(w.tex_fit[ni]);
+    f.Bg = std::move(w.Bg[ni]);
   } else {
-    f.tex = fit_pca(T, opt.texture_keep, opt.max_texture_modes);
+    Eigen::MatrixXf &T = w.T[ni];
+    const Eigen::Index nfr = T.rows();
+    if (opt.max_pca_frames > 0 && nfr > opt.max_pca_frames) {
+      Eigen::MatrixXf sub(opt.max_pca_frames, T.cols());
+      for (int r = 0; r < opt.max_pca_frames; ++r) sub.row(r) = T.row(Eigen::Index(pca_frame(w, r)));
+      f.tex = fit_pca(sub, opt.texture_keep, opt.max_texture_modes);
+    } else {
+      f.tex = fit_pca(T, opt.texture_keep, opt.max_texture_modes);
+    }
+    f.Bg = ((T.rowwise() - f.tex.mean.cast<float>().transpose()) * f.tex.P.cast<float>()).cast<double>();
+    T.resize(0, 0);
   }
   if (opt.progress) opt.progress("texture model", double(ni + 1) / w.m.nodes.size());
   f.Bs = (f.X.rowwise() - f.shape.mean.transpose()) * f.shape.P;
-  f.Bg = ((T.rowwise() - f.tex.mean.cast<float>().transpose()) * f.tex.P.cast<float>()).cast<double>();
-  T.resize(0, 0);
   f.ws = std::sqrt(std::max(f.tex.lambda.sum(), 1e-12) / std::max(f.shape.lambda.sum(), 1e-12));
   Eigen::MatrixXd B(f.Bs.rows(), f.Bs.cols() + f.Bg.cols());
   B << f.ws * f.Bs, f.Bg;

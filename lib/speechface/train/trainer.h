@@ -48,6 +48,12 @@ struct TrainOptions {
   // models synthesise faster and show less detail.
   double texture_scale = 1.0;
   int max_pca_frames = 1200;         // texture PCA basis from at most this many frames (0 = all)
+  // When every frame's shape-free texture would take more than this (long
+  // footage: about 2 min of it at the default texture scale), they are not
+  // all kept: a first pass over the footage fits the texture PCA on the
+  // max_pca_frames frames, a second projects every frame onto it. Memory
+  // then stays bounded whatever the footage's length.
+  double keep_textures_mb = 1024;
   int max_speech_modes = 24;
   Photometric photometric = Photometric::MeanVariance;
   int smoothing = 3;                 // default synthesis window stored in the model
