@@ -104,6 +104,76 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
   return out;
 }
 
+namespace {
+struct SizeWatch {
+  std::vector<std::string> sizes;
+  bool have_video = false;
+};
+
+GstPadProbeReturn size_probe(GstPad *, GstPadProbeInfo *info, gpointer data) {
+  GstEvent *e = GST_PAD_PROBE_INFO_EVENT(info);
+  if (GST_EVENT_TYPE(e) != GST_EVENT_CAPS) return GST_PAD_PROBE_OK;
+  GstCaps *caps;
+  gst_event_parse_caps(e, &caps);
+  const GstStructure *st = gst_caps_get_structure(caps, 0);
+  int w = 0, h = 0;
+  if (st && gst_structure_get_int(st, "width", &w) && gst_structure_get_int(st, "height", &h)) {
+    auto *sw = static_cast<SizeWatch *>(data);
+    const std::string sz = std::to_string(w) + "x" + std::to_string(h);
+    if (sw->sizes.empty() || sw->sizes.back() != sz) sw->sizes.push_back(sz);
+  }
+  return GST_PAD_PROBE_OK;
+}
+
+// Each decoded stream into a fakesink; the first video stream watched.
+void size_pad_added(GstElement *dec, GstPad *pad, gpointer data) {
+  auto *sw = static_cast<SizeWatch *>(data);
+  GstCaps *caps = gst_pad_get_current_caps(pad);
+  if (!caps) caps = gst_pad_query_caps(pad, nullptr);
+  const GstStructure *st = caps ? gst_caps_get_structure(caps, 0) : nullptr;
+  const bool video = st && g_str_has_prefix(gst_structure_get_name(st), "video/");
+  if (caps) gst_caps_unref(caps);
+  GstElement *pipe = GST_ELEMENT(gst_element_get_parent(dec));
+  GstElement *sink = gst_element_factory_make("fakesink", nullptr);
+  g_object_set(sink, "sync", FALSE, nullptr);
+  gst_bin_add(GST_BIN(pipe), sink);
+  gst_element_sync_state_with_parent(sink);
+  GstPad *sp = gst_element_get_static_pad(sink, "sink");
+  if (video && !sw->have_video) {
+    sw->have_video = true;
+    gst_pad_add_probe(sp, GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM, size_probe, sw, nullptr);
+  }
+  gst_pad_link(pad, sp);
+  gst_object_unref(sp);
+  gst_object_unref(pipe);
+}
+}  // namespace
+
+std::vector<std::string> video_frame_sizes(const std::string &path) {
+  init();
+  SizeWatch sw;
+  GstElement *pipe = gst_pipeline_new(nullptr);
+  GstElement *src = gst_element_factory_make("filesrc", nullptr);
+  GstElement *dec = gst_element_factory_make("decodebin", nullptr);
+  if (!src || !dec) {
+    if (src) gst_object_unref(src);
+    if (dec) gst_object_unref(dec);
+    gst_object_unref(pipe);
+    return {};
+  }
+  g_object_set(src, "location", path.c_str(), nullptr);
+  gst_bin_add_many(GST_BIN(pipe), src, dec, nullptr);
+  gst_element_link(src, dec);
+  g_signal_connect(dec, "pad-added", G_CALLBACK(size_pad_added), &sw);
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  bool eos = false;
+  const std::string error = bus_error(pipe, GST_CLOCK_TIME_NONE, &eos);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  (void)error;  // an undecodable file: OpenCV's reader says so, with its own words
+  return sw.sizes;
+}
+
 struct Mp4Writer::Impl {
   GstElement *pipe = nullptr, *vsrc = nullptr, *asrc = nullptr;
   int w, h, fps_n, fps_d;
