@@ -250,6 +250,12 @@ static gboolean gst_speechface_resync_sink_event(GstAggregator *agg, GstAggregat
       return FALSE;
     }
     // (A negative rate never gets here: refuse_reverse drops it first.)
+  } else if (GST_EVENT_TYPE(event) == GST_EVENT_GAP && pad->segment.format != GST_FORMAT_TIME) {
+    // A gap on a pad whose segment never arrived (its caps were refused, so
+    // the sticky segment behind them was not delivered): nothing to fill,
+    // and GstAggregator would clip it against an undefined segment.
+    gst_event_unref(event);
+    return TRUE;
   }
   return GST_AGGREGATOR_CLASS(gst_speechface_resync_parent_class)->sink_event(agg, pad, event);
 }
