@@ -34,16 +34,6 @@ expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/sh
 printf 'garbage' > "$T/garbage.wav"
 expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"
 expect "video without an audio track" 1 "no audio track" -- $TR --video "$T/short/video.avi" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
-# Frames that change size mid-stream (OpenCV would scale the later ones into
-# the first size and hand back stale pictures without a word): refused.
-mkdir -p "$T/jpg"
-gst-launch-1.0 -q videotestsrc num-buffers=10 ! video/x-raw,width=320,height=240,framerate=25/1 ! jpegenc \
-  ! multifilesink location="$T/jpg/a%03d.jpg" >/dev/null 2>&1
-gst-launch-1.0 -q videotestsrc num-buffers=10 ! video/x-raw,width=240,height=180,framerate=25/1 ! jpegenc \
-  ! multifilesink location="$T/jpg/b%03d.jpg" >/dev/null 2>&1
-python3 "$(dirname "$0")/mjpeg_avi.py" "$T/sizes.avi" "$T"/jpg/a*.jpg "$T"/jpg/b*.jpg
-expect "frames that change size mid-stream" 1 "sizes.avi: the frame size changes mid-stream (320x240, then 240x180)" -- \
-  $TR --video "$T/sizes.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
 
 # A render to MP4: H.264 video and AAC audio, both decodable.
 expect "render to MP4" 0 "frames" -- $R --model $M --audio "$T/short/audio.wav" -o "$T/out.mp4" --landmarks "$T/out.csv"

@@ -89,16 +89,6 @@ Footage::Footage(const FootageOptions &o) {
     caps[i] = std::make_unique<cv::VideoCapture>(videos[i]);
     cv::VideoCapture &cap = *caps[i];
     if (!cap.isOpened()) throw Error(videos[i] + ": cannot open video");
-    // OpenCV scales every frame into the first frame's size, and a frame of
-    // another size comes out stale or broken, silently: refuse such footage.
-    const std::vector<std::string> sizes = media::video_frame_sizes(videos[i]);
-    if (sizes.size() > 1) {
-      std::string list;
-      for (size_t k = 0; k < sizes.size() && k < 4; ++k) list += (k ? ", then " : "") + sizes[k];
-      throw Error(videos[i] + ": the frame size changes mid-stream (" + list +
-                  "); re-encode it at one size first, e.g. ffmpeg -i IN -vf scale=" +
-                  sizes[0].substr(0, sizes[0].find('x')) + ":-2 OUT.mp4");
-    }
     TrainingSequence s;
     s.name = videos[i];
     s.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));

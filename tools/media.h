@@ -17,12 +17,6 @@ constexpr int kAnalysisRate = 16000;
 // has no audio track.
 std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate);
 
-// The frame sizes of a video's first video stream, "WxH", in the order they
-// first appear: one entry unless the size changes mid-stream. Decodes the
-// whole stream (the decoder is what announces a new size); empty when
-// GStreamer cannot decode it.
-std::vector<std::string> video_frame_sizes(const std::string &path);
-
 // Writes an MP4 (H.264 video, AAC audio) from RGB frames pushed one by one.
 class Mp4Writer {
 public:
