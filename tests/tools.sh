@@ -34,6 +34,20 @@ expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/sh
 printf 'garbage' > "$T/garbage.wav"
 expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"
 expect "video without an audio track" 1 "no audio track" -- $TR --video "$T/short/video.avi" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
+# Frames that change size mid-stream: OpenCV's reader keeps handing back the
+# last frame of the first size, a picture repeated exactly, which no camera
+# gives. The first half of the clip at 320x320, the rest at 480x480 (MJPEG AVI
+# written by tests/mjpeg_avi.py: GStreamer's muxers refuse such a stream).
+mkdir -p "$T/jpg"
+timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! multifilesink location="$T/jpg/a%03d.jpg" \
+  >/dev/null 2>&1
+timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoscale \
+  ! video/x-raw,width=480,height=480 ! jpegenc ! multifilesink location="$T/jpg/b%03d.jpg" >/dev/null 2>&1
+nf=$(ls "$T"/jpg/a*.jpg | wc -l)
+python3 "$(dirname "$0")/mjpeg_avi.py" "$T/sizes.avi" $(ls "$T"/jpg/a*.jpg | head -n $((nf / 2))) \
+  $(ls "$T"/jpg/b*.jpg | tail -n $((nf - nf / 2)))
+expect "frames that change size mid-stream, landmarks given" 1 "are one picture repeated: the video froze there, or its frame size changes" -- \
+  $TR --video "$T/sizes.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
 
 # A render to MP4: H.264 video and AAC audio, both decodable.
 expect "render to MP4" 0 "frames" -- $R --model $M --audio "$T/short/audio.wav" -o "$T/out.mp4" --landmarks "$T/out.csv"
@@ -133,6 +147,11 @@ if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
     || bad "saved landmarks have the CSV header"
   [ "$(($(wc -l < "$T/auto.csv") - 1))" = "$(($(wc -l < "$T/short/landmarks.csv") - 1))" ] && ok "one saved row per frame" \
     || bad "one saved row per frame"
+  # The same footage landmarked automatically: the repeated pictures are left out, and said so.
+  expect "frames that change size mid-stream, landmarks found" 0 "$((nf - nf / 2)) frames (.* s) were one picture repeated and were left out" -- \
+    $TR --video "$T/sizes.avi" --audio "$T/short/audio.wav" -o "$T/m8.sfm" --clusters 8
+  expect "frames that change size mid-stream, re-synced" 0 "$((nf - nf / 2)) frames, the first from frame $((nf / 2)), were one picture repeated" -- \
+    $B/tools/speechface-resync --video "$T/sizes.avi" --audio "$T/short/audio.wav" --model $M -o "$T/sizes.mp4"
   gst-launch-1.0 -q videotestsrc pattern=smpte num-buffers=40 ! video/x-raw,width=320,height=240,framerate=25/1 \
     ! jpegenc ! avimux ! filesink location="$T/noface.avi" >/dev/null 2>&1
   # Variable frame rate (a phone dropping frames): timing kept on the nominal 25 fps timeline.

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -13,9 +14,7 @@
 #include "progress.h"
 #include "speechface/error.h"
 #include "speechface/geometry/landmark_io.h"
-#ifdef SPEECHFACE_HAVE_LANDMARKS
-#include "speechface/detect/face_tracker.h"
-#endif
+#include "speechface/detect/face_tracker.h"  // frozen_run_frames; the tracker only with landmarks
 
 using namespace speechface;
 
@@ -76,19 +75,58 @@ Timeline make_timeline(const std::string &path, double container_fps) {
 
 }  // namespace
 
+struct Footage::Reader {
+  std::string path;
+  cv::VideoCapture cap;
+  int position = 0;  // index of the next frame cap gives
+  int frozen_run = 3;
+  cv::Mat last;      // the last frame read, and its index
+  int last_index = -1, repeats = 0;
+
+  // Source frame `index` as RGB into rgb (w x h). A picture repeated exactly
+  // for a frozen run is an error here: the landmarks were given, so the
+  // frames cannot simply be left out as the landmarking pass does.
+  bool read(int index, int w, int h, std::vector<uint8_t> &rgb) {
+    if (index < position) {  // back to the start (long footage is read twice): open it again
+      if (!cap.open(path)) return false;
+      position = 0;
+      last_index = -1;
+    }
+    while (position < index) {
+      if (!cap.grab()) return false;
+      ++position;
+    }
+    cv::Mat bgr;
+    if (!cap.read(bgr)) return false;
+    ++position;
+    if (bgr.cols != w || bgr.rows != h || bgr.type() != CV_8UC3 || !bgr.isContinuous()) return false;
+    const bool same = last_index == index - 1 && last.size() == bgr.size() &&
+                      std::memcmp(last.data, bgr.data, bgr.total() * bgr.elemSize()) == 0;
+    repeats = same ? repeats + 1 : 0;
+    last_index = index;
+    bgr.copyTo(last);
+    if (repeats >= frozen_run)
+      throw Error(path + ": frames " + std::to_string(index - repeats) + "-" + std::to_string(index) +
+                  " are one picture repeated: the video froze there, or its frame size changes "
+                  "mid-stream, which the reader cannot follow. Cut that part out, or re-encode it at one "
+                  "size (ffmpeg -i IN -vf scale=" + std::to_string(w) + ":-2 OUT.mp4)");
+    cv::Mat dst(h, w, CV_8UC3, rgb.data());
+    cv::cvtColor(bgr, dst, cv::COLOR_BGR2RGB);
+    return true;
+  }
+};
+
 Footage::~Footage() = default;
 
 Footage::Footage(const FootageOptions &o) {
   const std::vector<std::string> &videos = o.videos, &audios = o.audios, &marks = o.landmarks;
   const bool quiet = o.quiet;
-  caps_.resize(videos.size());
-  positions_.assign(videos.size(), 0);
-  auto &caps = caps_;
-  auto &positions = positions_;
   for (size_t i = 0; i < videos.size(); ++i) {
-    caps[i] = std::make_unique<cv::VideoCapture>(videos[i]);
-    cv::VideoCapture &cap = *caps[i];
-    if (!cap.isOpened()) throw Error(videos[i] + ": cannot open video");
+    readers_.push_back(std::make_unique<Reader>());
+    Reader &reader = *readers_.back();
+    reader.path = videos[i];
+    cv::VideoCapture &cap = reader.cap;
+    if (!cap.open(videos[i])) throw Error(videos[i] + ": cannot open video");
     TrainingSequence s;
     s.name = videos[i];
     s.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
@@ -143,6 +181,7 @@ Footage::Footage(const FootageOptions &o) {
       notes.push_back(videos[i] + ": " + st.to_string() + ".");
       landmarked += st.ok;
       landmark_frames += st.frames;
+      frozen += st.frozen;
       if (!o.save_landmarks.empty()) {
         const std::string path = o.save_landmarks + (i ? "." + std::to_string(i + 1) : "");
         write_landmarks_csv(path, track);
@@ -167,27 +206,10 @@ Footage::Footage(const FootageOptions &o) {
 #endif
     }
     s.shapes = track.shapes;
-    const size_t idx = i;
-    s.read_frame = [&caps, &positions, idx, path = videos[i], src_of = tl.src_of, w = s.width,
-                    h = s.height](int slot, std::vector<uint8_t> &rgb) {
+    reader.frozen_run = frozen_run_frames(fps);
+    s.read_frame = [&reader, src_of = tl.src_of, w = s.width, h = s.height](int slot, std::vector<uint8_t> &rgb) {
       if (slot < 0 || slot >= int(src_of.size()) || src_of[size_t(slot)] < 0) return false;
-      const int index = src_of[size_t(slot)];
-      cv::VideoCapture &c = *caps[idx];
-      if (index < positions[idx]) {  // back to the start (long footage is read twice): open it again
-        if (!c.open(path)) return false;
-        positions[idx] = 0;
-      }
-      while (positions[idx] < index) {
-        if (!c.grab()) return false;
-        ++positions[idx];
-      }
-      cv::Mat bgr;
-      if (!c.read(bgr)) return false;
-      ++positions[idx];
-      if (bgr.cols != w || bgr.rows != h || bgr.type() != CV_8UC3) return false;
-      cv::Mat dst(h, w, CV_8UC3, rgb.data());
-      cv::cvtColor(bgr, dst, cv::COLOR_BGR2RGB);
-      return true;
+      return reader.read(src_of[size_t(slot)], w, h, rgb);
     };
     seqs.push_back(std::move(s));
   }

@@ -9,10 +9,6 @@
 
 #include "speechface/train/trainer.h"
 
-namespace cv {
-class VideoCapture;
-}
-
 struct FootageOptions {
   std::vector<std::string> videos, audios, landmarks;  // audios/landmarks: empty or one per video
   std::string save_landmarks;                          // write found landmarks as CSV here (empty = no)
@@ -38,9 +34,10 @@ public:
   int fps_n = 25, fps_d = 1;
   int missing = 0;                       // timeline slots no frame fills
   int landmarked = 0, landmark_frames = 0;  // automatic landmarks: faces found, frames searched
+  int frozen = 0;                         // of those, left out as one picture repeated
   std::vector<std::string> notes;        // one line per landmarked video, for the report
 
 private:
-  std::vector<std::unique_ptr<cv::VideoCapture>> caps_;
-  std::vector<int> positions_;
+  struct Reader;  // one video's decoder, its position and the last picture
+  std::vector<std::unique_ptr<Reader>> readers_;
 };

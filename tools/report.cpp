@@ -15,7 +15,7 @@ namespace report {
 
 using speechface::Error;
 
-Verdict assess(const speechface::TrainSummary &s, int landmarked, int frames, double fps) {
+Verdict assess(const speechface::TrainSummary &s, int landmarked, int frames, int frozen, double fps) {
   Verdict v;
   const int n = s.frames_used;
   const double sec = fps > 0 ? n / fps : 0;
@@ -36,6 +36,15 @@ Verdict assess(const speechface::TrainSummary &s, int landmarked, int frames, do
     std::snprintf(buf, sizeof buf, "Long enough: %d usable frames (%.0f s).", n, sec);
   }
   v.lines.push_back(buf);
+  if (frozen > 0) {
+    v.good = false;
+    std::snprintf(buf, sizeof buf,
+                  "%d frames (%.1f s) were one picture repeated and were left out: the video froze, or its "
+                  "frame size changes mid-stream, which the reader cannot follow (re-encode it at one size).",
+                  frozen, frozen / fps);
+    v.lines.push_back(buf);
+    frames -= frozen;
+  }
   if (frames > 0) {
     const double rate = double(landmarked) / frames;
     if (rate < 0.9) {

@@ -15,7 +15,9 @@ struct Verdict {
 };
 
 // landmarked / frames: automatic landmarking's counts (0, 0 when a file gave them).
-Verdict assess(const speechface::TrainSummary &s, int landmarked, int frames, double fps);
+// landmarked of frames had a usable face; frozen of the others were one
+// picture repeated (FaceTracker stats.frozen).
+Verdict assess(const speechface::TrainSummary &s, int landmarked, int frames, int frozen, double fps);
 
 // Writes DIR/index.html, modes.png, variance.png, clusters.png,
 // reconstructions.png and landmarks.png. Throws speechface::Error naming the

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 
 #include <opencv2/imgproc.hpp>
@@ -190,12 +191,26 @@ int main(int argc, char **argv) {
     double process_s = 0;
     std::vector<double> open_out, open_placed, open_truth, corner_err, psnr_frames, seam_ratio;
     long changed_outside = 0;
-    cv::Mat bgr, rgb, before;
+    cv::Mat bgr, rgb, before, prev;
+    // A picture repeated exactly for half a second: the video froze, or its
+    // frame size changed and OpenCV's reader keeps giving the last frame.
+    const int frozen_run = frozen_run_frames(double(fps_n) / fps_d);
+    long repeats = 0, frozen = 0, frozen_from = -1;
     const std::vector<int> &mouth_points = model->nodes[1].points;
     for (;; ++n) {
       if (!cap.read(bgr)) break;
       if (bgr.cols != W || bgr.rows != H || bgr.type() != CV_8UC3)
         throw Error(video + ": frame " + std::to_string(n) + " changes size or format");
+    const bool same = n > 0 && bgr.isContinuous() && prev.isContinuous() && bgr.size() == prev.size() &&
+                      std::memcmp(bgr.data, prev.data, bgr.total() * bgr.elemSize()) == 0;
+    repeats = same ? repeats + 1 : 0;
+    if (repeats == frozen_run) {
+      frozen += repeats;
+      if (frozen_from < 0) frozen_from = n - repeats + 1;
+    } else if (repeats > frozen_run) {
+      ++frozen;
+    }
+    bgr.copyTo(prev);
       cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
       if (stats) rgb.copyTo(before);
       // The frame's own time (variable-frame-rate footage keeps its timing);
@@ -283,6 +298,12 @@ int main(int argc, char **argv) {
       std::printf("speech: %.2f s for %.2f s of video%s\n", double(audio.size()) / kRate, double(n) * fps_d / fps_n,
                   double(audio.size()) / kRate > double(n) * fps_d / fps_n + 0.05 ? " (cut at the video's end)" : "");
     }
+    if (frozen > 0)
+      std::fprintf(stderr,
+                   "warning: %ld frames, the first from frame %ld, were one picture repeated: the video froze, or "
+                   "its frame size changes mid-stream, which the reader cannot follow (re-encode it at one size "
+                   "first). Their mouth moves on a still picture.\n",
+                   frozen, frozen_from);
     if (rs.misfit())
       std::fprintf(stderr,
                    "warning: the model does not fit this face (median fit error %.3f of the eye distance, above "

@@ -112,7 +112,7 @@ int main(int argc, char **argv) {
     summary.frames_no_face -= missing;  // those were empty slots, not frames without a face
     summary.frames_missing = missing;
     save_model(m, out);
-    const report::Verdict verdict = report::assess(summary, landmarked, landmark_frames, double(opt.fps_n) / opt.fps_d);
+    const report::Verdict verdict = report::assess(summary, landmarked, landmark_frames, footage.frozen, double(opt.fps_n) / opt.fps_d);
     if (!quiet) {
       std::printf("%s", summary.to_string().c_str());
       for (const auto &l : verdict.lines) std::printf("%s\n", l.c_str());

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -42,6 +43,7 @@ std::string TrackerStats::to_string() const {
     item(too_small, "face too small");
     item(collapsed, "implausible shape");
     item(jump, "sudden jump");
+    item(frozen, "one picture repeated: the video froze, or its frame size changed mid-stream");
     o << ")";
   }
   o << "; whole-frame face detection on " << detections << " frames";
@@ -327,17 +329,34 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
   if (!(v.fps > 0 && v.fps < 1000)) throw Error(path + ": unknown frame rate");
   FaceTracker tracker(opt);
   v.track.n_points = kPoints;
-  cv::Mat bgr, rgb;
+  const int frozen_run = frozen_run_frames(v.fps);
+  int repeats = 0;  // how many frames in a row were the previous picture again
+  std::vector<char> frozen;
+  cv::Mat bgr, rgb, prev;
   for (int i = 0; cap.read(bgr); ++i) {
     if (bgr.type() != CV_8UC3) throw Error(path + ": frame " + std::to_string(i) + " is not 8-bit colour");
+    const bool same = i > 0 && bgr.size() == prev.size() && bgr.isContinuous() && prev.isContinuous() &&
+                      std::memcmp(bgr.data, prev.data, bgr.total() * bgr.elemSize()) == 0;
+    repeats = same ? repeats + 1 : 0;
+    bgr.copyTo(prev);
+    frozen.push_back(0);
+    if (repeats >= frozen_run) {  // this frame and the repeats before it
+      for (int k = i - repeats + 1; k <= i; ++k) frozen[size_t(k)] = 1;
+    }
     cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
     const FitResult r = tracker.track(rgb.data, rgb.cols, rgb.rows, rgb.step);
     v.track.times.push_back(i / v.fps);
     v.track.shapes.push_back(r.status == FitStatus::Ok ? r.shape : Eigen::VectorXd());
     if (progress && count > 0 && i % 10 == 0) progress(std::min(1.0, i / count));
   }
-  smooth_track(v.track, opt.mouth_window, opt.rigid_window);
   v.stats = tracker.stats();
+  for (size_t k = 0; k < frozen.size(); ++k) {
+    if (!frozen[k] || v.track.shapes[k].size() == 0) continue;
+    v.track.shapes[k] = Eigen::VectorXd();
+    --v.stats.ok;
+    ++v.stats.frozen;
+  }
+  smooth_track(v.track, opt.mouth_window, opt.rigid_window);
   return v;
 }
 

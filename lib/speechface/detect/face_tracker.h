@@ -20,6 +20,7 @@
 // per frame; training calls landmark_video() which also smooths.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -55,6 +56,9 @@ struct FitResult {
 
 struct TrackerStats {
   int frames = 0, ok = 0, no_face = 0, too_small = 0, collapsed = 0, jump = 0, detections = 0;
+  // Set by landmark_video, not by the tracker: frames with a face that were
+  // left out because the picture froze (see frozen_run_frames).
+  int frozen = 0;
   std::string to_string() const;
 };
 
@@ -90,12 +94,19 @@ void smooth_track(LandmarkTrack &track, int mouth_window = 5, int rigid_window =
 // and returns one shape per frame (empty where no face was accepted).
 // progress(fraction) is called now and then. Throws Error for a video that
 // cannot be opened.
+//
+// A picture repeated exactly for frozen_run_frames(fps) frames or more is
+// left out after its first frame (counted in stats.frozen): a camera never
+// gives identical frames, so the video froze there (a dropped video call), or
+// its frame size changed mid-stream, which OpenCV's reader cannot follow: it
+// keeps returning the last frame of the first size.
 struct VideoLandmarks {
   LandmarkTrack track;
   TrackerStats stats;
   int width = 0, height = 0;
   double fps = 0;
 };
+inline int frozen_run_frames(double fps) { return fps > 6 ? int(std::ceil(0.5 * fps)) : 3; }  // half a second, at least 3 frames
 VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt = {},
                               const std::function<void(double)> &progress = nullptr);
 
