@@ -160,6 +160,28 @@ TEST(pair_cycles_do_not_grow_the_heap) {
                 growth - live_control_growth(), kMaxExtraBytes);
 }
 
+// The re-sync element: a talking-head stream (here a test picture, no face:
+// the frames pass through) and speech into speechfaceresync. Its control: the
+// same two sources into two fakesinks.
+static const char *kResyncVideo = "videotestsrc num-buffers=8 ! video/x-raw,format=RGB,width=96,height=64,framerate=25/1";
+static const char *kResyncAudio = "audiotestsrc num-buffers=6 samplesperbuffer=1600 wave=pink-noise ! "
+                                  "audio/x-raw,format=F32LE,channels=1,rate=16000";
+
+TEST(resync_cycles_do_not_grow_the_heap) {
+  const int n = cycles();
+  int eos = 0;
+  const double control = cycle(std::string(kResyncVideo) + " ! fakesink " + kResyncAudio + " ! fakesink", n, &eos);
+  std::printf("    resync control (video and audio test sources, two fakesinks): heap growth %.1f bytes a cycle\n",
+              control);
+  const double growth = cycle(std::string(kResyncVideo) + " ! speechfaceresync name=r model=" + g_model +
+                                  " ! fakesink " + kResyncAudio + " ! r.audio",
+                              n, &eos);
+  std::printf("    speechfaceresync: %d cycles, %d reached EOS, heap growth %.1f bytes a cycle (control %.1f)\n", n,
+              eos, growth, control);
+  CHECK(eos == n);
+  CHECK(growth - control < kMaxExtraBytes);
+}
+
 int main(int argc, char **argv) {
   gst_init(&argc, &argv);
   const char *m = std::getenv("SPEECHFACE_MODEL");
@@ -172,7 +194,18 @@ int main(int argc, char **argv) {
   if (!keeper) { std::printf("no speechface element\n"); return 1; }
   g_object_set(keeper, "model", m, nullptr);
   gst_element_set_state(keeper, GST_STATE_READY);
+  // The re-sync element loads the face tracker's landmark model (1-2 s) when
+  // it starts, shared while any element holds it: one held in PAUSED, with no
+  // speech linked (it waits for it), keeps it loaded.
+  GstElement *resync_keeper = gst_parse_launch(
+      ("videotestsrc num-buffers=1 ! video/x-raw,format=RGB,width=96,height=64 ! speechfaceresync model=" + g_model +
+       " ! fakesink").c_str(), nullptr);
+  if (resync_keeper) gst_element_set_state(resync_keeper, GST_STATE_PAUSED);
   const int r = check::run_all();
+  if (resync_keeper) {
+    gst_element_set_state(resync_keeper, GST_STATE_NULL);
+    gst_object_unref(resync_keeper);
+  }
   gst_element_set_state(keeper, GST_STATE_NULL);
   gst_object_unref(keeper);
   return r;

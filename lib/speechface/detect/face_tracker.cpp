@@ -101,11 +101,19 @@ FitStatus plausible(const Eigen::VectorXd &s, double min_eye) {
   return FitStatus::Ok;
 }
 
+// dlib's HOG face detector, decoded once: get_frontal_face_detector()
+// decompresses the detector each call (0.2-0.3 s, most of a re-sync stream's
+// start). Each tracker takes a copy, since detecting is not const.
+dlib::frontal_face_detector new_detector() {
+  static const dlib::frontal_face_detector decoded = dlib::get_frontal_face_detector();
+  return decoded;
+}
+
 }  // namespace
 
 struct FaceTracker::Impl {
   TrackerOptions opt;
-  dlib::frontal_face_detector detector = dlib::get_frontal_face_detector();
+  dlib::frontal_face_detector detector = new_detector();
   std::shared_ptr<const dlib::shape_predictor> predictor;
   dlib::array2d<unsigned char> full, small;
   cv::Mat grey, small_mat;
