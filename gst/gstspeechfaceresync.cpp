@@ -285,15 +285,15 @@ static gint64 audio_start(GstSpeechfaceResync *self, GstBuffer *buf) {
   return rt >= s.t0 ? pos : -pos;
 }
 
-/* Gives the synthesiser one audio buffer, placed on its timeline. */
-static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf) {
+/* Gives the synthesiser one audio buffer, placed on its timeline at pos
+ * (audio_start's; G_MININT64: right after the audio so far). */
+static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf, gint64 pos) {
   Stream &s = *self->stream;
   GstMapInfo map;
   if (!gst_buffer_map(buf, &map, GST_MAP_READ)) return;
   const float *x = reinterpret_cast<const float *>(map.data);
   size_t n = map.size / sizeof(float);
   {
-    const gint64 pos = audio_start(self, buf);  // where it starts on the synthesiser's timeline
     if (pos != G_MININT64) {
       const gint64 tol = self->rate / 100;  // 10 ms: timestamp rounding is not a gap
       if (pos > gint64(s.pushed) + tol) {
@@ -377,7 +377,7 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
         s.pushed += frame_samples;
         continue;
       }
-      push_audio(self, ab);
+      push_audio(self, ab, start);
       gst_buffer_unref(ab);
       gst_aggregator_pad_drop_buffer(self->apad);
       continue;

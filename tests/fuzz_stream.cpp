@@ -93,14 +93,59 @@ std::string audio_caps(std::mt19937_64 &rng, const char **fmt, int *rate, int *c
          ",channels=" + std::to_string(*channels) + ",layout=interleaved";
 }
 
-// The sink template of speechfacesink, most of the time; anything else it
-// must refuse.
-std::string sink_audio_caps(std::mt19937_64 &rng, const char **fmt, int *rate, int *channels) {
+// Mono F32LE, as speechfacesink (16 kHz) and speechfaceresync's audio pad
+// (any rate) take it, most of the time; anything else they must refuse.
+std::string mono_f32_caps(std::mt19937_64 &rng, bool any_rate, const char **fmt, int *rate, int *channels) {
   if (rng() % 5 == 0) return audio_caps(rng, fmt, rate, channels);
   *fmt = "F32LE";
-  *rate = 16000;
+  *rate = !any_rate ? 16000 : rng() % 4 == 0 ? 8000 + int(rng() % 376001) : kRates[rng() % (sizeof kRates / sizeof *kRates)];
   *channels = 1;
-  return "audio/x-raw,format=F32LE,rate=16000,channels=1,layout=interleaved";
+  return "audio/x-raw,format=F32LE,rate=" + std::to_string(*rate) + ",channels=1,layout=interleaved";
+}
+
+// Caps by hand, not gst_harness_set_src_caps (which asserts that they were
+// accepted): refusing caps is the element's right.
+void push_caps(GstHarness *h, const std::string &c) {
+  GstCaps *caps = gst_caps_from_string(c.c_str());
+  gst_harness_push_event(h, gst_event_new_caps(caps));
+  gst_caps_unref(caps);
+}
+
+gboolean push_plain_segment(GstHarness *h) {
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  return gst_harness_push_event(h, gst_event_new_segment(&seg));
+}
+
+// A segment that starts late, and now and then plays fast or in reverse.
+GstEvent *hostile_segment(std::mt19937_64 &rng) {
+  GstSegment seg;
+  gst_segment_init(&seg, GST_FORMAT_TIME);
+  seg.start = seg.time = GST_SECOND * (rng() % 5);
+  if (rng() % 3 == 0) seg.rate = rng() % 2 ? 2.0 : -1.0;
+  return gst_event_new_segment(&seg);
+}
+
+GstEvent *hostile_gap(std::mt19937_64 &rng) {
+  const GstClockTime at = GST_SECOND * (rng() % 3);
+  return gst_event_new_gap(at, GST_SECOND / (1 + rng() % 10));
+}
+
+// Pops the error messages on a bus; counts the first one's text in g_errors
+// when `count`, and fails the stream on an error without text. True if any.
+bool pop_errors(GstBus *bus, long seed, bool count, std::string *first = nullptr) {
+  bool any = false;
+  while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
+    GError *err = nullptr;
+    gst_message_parse_error(m, &err, nullptr);
+    if (!err || !err->message || !*err->message) fail(seed, "an error message with no text");
+    else if (!any && count) ++g_errors[err->message];
+    if (!any && first) *first = err && err->message ? err->message : "?";
+    g_clear_error(&err);
+    any = true;
+    gst_message_unref(m);
+  }
+  return any;
 }
 
 // formats: 7 for the filter's source template, 6 (no I420) for speechfacesrc's.
@@ -260,21 +305,13 @@ Outcome run_stream(long seed, const std::string &model, bool pair) {
   tick("at the start");
   const char *fmt;
   int rate, channels;
-  // The caps by hand, not gst_harness_set_src_caps (which asserts that they
-  // were accepted): refusing caps is the element's right.
-  auto push_caps = [&](const std::string &c) {
-    GstCaps *caps = gst_caps_from_string(c.c_str());
-    gst_harness_push_event(h, gst_event_new_caps(caps));
-    gst_caps_unref(caps);
+  auto new_caps = [&] {
+    return pair ? mono_f32_caps(rng, false, &fmt, &rate, &channels) : audio_caps(rng, &fmt, &rate, &channels);
   };
   const gboolean ok0 = gst_harness_push_event(h, gst_event_new_stream_start("fuzz"));
-  push_caps(pair ? sink_audio_caps(rng, &fmt, &rate, &channels) : audio_caps(rng, &fmt, &rate, &channels));
-  {
-    GstSegment seg;
-    gst_segment_init(&seg, GST_FORMAT_TIME);
-    const gboolean ok2 = gst_harness_push_event(h, gst_event_new_segment(&seg));
-    if (std::getenv("FUZZ_TRACE")) std::printf("stream-start %d segment %d\n", ok0, ok2);
-  }
+  push_caps(h, new_caps());
+  const gboolean ok2 = push_plain_segment(h);
+  if (std::getenv("FUZZ_TRACE")) std::printf("stream-start %d segment %d\n", ok0, ok2);
   Outcome out;
 
   long pos = 0;
@@ -289,23 +326,15 @@ Outcome run_stream(long seed, const std::string &model, bool pair) {
     } else if (a < 76) {
       gst_harness_push_event(h, gst_event_new_flush_start());
       gst_harness_push_event(h, gst_event_new_flush_stop(rng() % 2));
-      {  // a flush drops the segment: upstream sends a new one
-        GstSegment seg;
-        gst_segment_init(&seg, GST_FORMAT_TIME);
-        gst_harness_push_event(h, gst_event_new_segment(&seg));
-      }
+      push_plain_segment(h);  // a flush drops the segment: upstream sends a new one
       drain(h);
       eos = false;
     } else if (a < 81) {
-      GstSegment seg;
-      gst_segment_init(&seg, GST_FORMAT_TIME);
-      seg.start = seg.time = GST_SECOND * (rng() % 5);
-      if (rng() % 3 == 0) seg.rate = rng() % 2 ? 2.0 : -1.0;
-      gst_harness_push_event(h, gst_event_new_segment(&seg));
+      gst_harness_push_event(h, hostile_segment(rng));
     } else if (a < 85) {
-      gst_harness_push_event(h, gst_event_new_gap(GST_SECOND * (rng() % 3), GST_SECOND / (1 + rng() % 10)));
+      gst_harness_push_event(h, hostile_gap(rng));
     } else if (a < 91) {
-      push_caps(pair ? sink_audio_caps(rng, &fmt, &rate, &channels) : audio_caps(rng, &fmt, &rate, &channels));
+      push_caps(h, new_caps());
     } else if (a < 95) {
       if (!pair) gst_harness_set_sink_caps_str(h, video_caps(rng).c_str());
     } else {
@@ -324,24 +353,9 @@ Outcome run_stream(long seed, const std::string &model, bool pair) {
   if (!pair) drain(h);
   for (int k = 0; k < 5; ++k) tick("after the audio's EOS");
   if (pair && watch.frames != ticks) fail(seed, std::to_string(ticks) + " clock ticks gave " + std::to_string(watch.frames) + " frames");
-  if (pair)
-    while (GstMessage *m = gst_bus_pop_filtered(vbus, GST_MESSAGE_ERROR)) {
-      GError *err = nullptr;
-      gst_message_parse_error(m, &err, nullptr);
-      fail(seed, std::string("the source posted an error: ") + (err ? err->message : "?"));
-      g_clear_error(&err);
-      gst_message_unref(m);
-    }
-  bool error_message = false;
-  while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
-    GError *err = nullptr;
-    gst_message_parse_error(m, &err, nullptr);
-    if (!err || !err->message || !*err->message) fail(seed, "an error message with no text");
-    else if (!error_message) ++g_errors[err->message];
-    g_clear_error(&err);
-    error_message = true;
-    gst_message_unref(m);
-  }
+  std::string source_error;
+  if (pair && pop_errors(vbus, seed, false, &source_error)) fail(seed, "the source posted an error: " + source_error);
+  const bool error_message = pop_errors(bus, seed, true);
   if (errored && !error_message) fail(seed, "a push returned ERROR with no error message on the bus");
   out.error = error_message;
   out.frames = watch.frames;
@@ -377,29 +391,16 @@ Outcome run_resync_stream(long seed, const std::string &model) {
                                     ",framerate=" + std::to_string(fps) + "/1").c_str());
   gst_harness_play(hv);
   const uint64_t audio_seed = rng();
+  bool audio_errored = false;  // written by the audio thread, read after join
   std::thread audio([&] {
     std::mt19937_64 ar(audio_seed);
-    auto push_caps = [&](const std::string &c) {
-      GstCaps *caps = gst_caps_from_string(c.c_str());
-      gst_harness_push_event(ha, gst_event_new_caps(caps));
-      gst_caps_unref(caps);
-    };
-    auto caps = [&](const char **fmt, int *rate, int *channels) {
-      if (ar() % 5 == 0) return audio_caps(ar, fmt, rate, channels);
-      *fmt = "F32LE";
-      *rate = ar() % 4 == 0 ? 8000 + int(ar() % 376001) : kRates[ar() % (sizeof kRates / sizeof *kRates)];
-      *channels = 1;
-      return "audio/x-raw,format=F32LE,rate=" + std::to_string(*rate) + ",channels=1,layout=interleaved";
-    };
     const char *fmt;
     int rate, channels;
     gst_harness_push_event(ha, gst_event_new_stream_start("fuzz-audio"));
-    push_caps(caps(&fmt, &rate, &channels));
-    GstSegment seg;
-    gst_segment_init(&seg, GST_FORMAT_TIME);
-    gst_harness_push_event(ha, gst_event_new_segment(&seg));
+    push_caps(ha, mono_f32_caps(ar, true, &fmt, &rate, &channels));
+    push_plain_segment(ha);
     long pos = 0;
-    bool eos = false, errored = false;
+    bool eos = false;
     const int steps = int(ar() % 40);
     for (int k = 0; k < steps && !eos; ++k) {
       const unsigned a = unsigned(ar() % 100);
@@ -408,15 +409,11 @@ Outcome run_resync_stream(long seed, const std::string &model) {
       if (a < 76) {
         fr = gst_harness_push(ha, hostile_buffer(ar, fmt, rate, channels, &pos));
       } else if (a < 83) {
-        GstSegment sg;
-        gst_segment_init(&sg, GST_FORMAT_TIME);
-        sg.start = sg.time = GST_SECOND * (ar() % 5);
-        if (ar() % 3 == 0) sg.rate = ar() % 2 ? 2.0 : -1.0;
-        gst_harness_push_event(ha, gst_event_new_segment(&sg));
+        gst_harness_push_event(ha, hostile_segment(ar));
       } else if (a < 88) {
-        gst_harness_push_event(ha, gst_event_new_gap(GST_SECOND * (ar() % 3), GST_SECOND / (1 + ar() % 10)));
+        gst_harness_push_event(ha, hostile_gap(ar));
       } else if (a < 96) {
-        push_caps(caps(&fmt, &rate, &channels));
+        push_caps(ha, mono_f32_caps(ar, true, &fmt, &rate, &channels));
       } else {
         eos = true;
       }
@@ -424,11 +421,10 @@ Outcome run_resync_stream(long seed, const std::string &model) {
           fr != GST_FLOW_ERROR)
         fail(seed, std::string("an audio push returned ") + gst_flow_get_name(fr));
       if (std::getenv("FUZZ_TRACE")) std::printf("  -> %s\n", gst_flow_get_name(fr));
-      if (fr == GST_FLOW_ERROR) errored = true;
+      if (fr == GST_FLOW_ERROR) audio_errored = true;
       if (fr != GST_FLOW_OK) break;  // upstream stops pushing on a flow that is not OK
     }
     gst_harness_push_event(ha, gst_event_new_eos());
-    (void)errored;
   });
   const int frames = 5 + int(rng() % 30);
   const gsize size = gsize(((w * 3 + 3) & ~3) * h);
@@ -448,20 +444,12 @@ Outcome run_resync_stream(long seed, const std::string &model) {
   for (int waited = 0; waited < 2000 && out_frames < frames && !error_message; ++waited) {
     while (GstBuffer *b = gst_harness_try_pull(hv)) { ++out_frames; gst_buffer_unref(b); }
     if (out_frames >= frames) break;
-    GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-    if (m) {
-      GError *err = nullptr;
-      gst_message_parse_error(m, &err, nullptr);
-      if (!err || !err->message || !*err->message) fail(seed, "an error message with no text");
-      else ++g_errors[err->message];
-      g_clear_error(&err);
-      gst_message_unref(m);
-      error_message = true;
-      break;
-    }
-    g_usleep(10000);
+    if (pop_errors(bus, seed, true)) error_message = true;
+    else g_usleep(10000);
   }
   while (GstBuffer *b = gst_harness_try_pull(hv)) { ++out_frames; gst_buffer_unref(b); }
+  if (!error_message) error_message = pop_errors(bus, seed, true);
+  if (audio_errored && !error_message) fail(seed, "an audio push returned ERROR with no error message on the bus");
   if (!error_message && out_frames != frames)
     fail(seed, std::to_string(frames) + " frames in, " + std::to_string(out_frames) + " out, and no error message");
   if (out_frames > frames) fail(seed, "more frames out than in");

@@ -71,13 +71,14 @@ public:
     if (n > left_)
       fail(std::string(what) + " claims " + std::to_string(n) + " bytes, " + std::to_string(left_) + " left");
   }
-  // count elements of 4 bytes each; no overflow for any count (count * 4
-  // wraps for counts of 2^62 and more).
-  void need4(uint64_t count, const char *what) {
-    if (count > left_ / 4)
-      fail(std::string(what) + " claims " + std::to_string(count) + " values of 4 bytes, " + std::to_string(left_) +
-           " bytes left");
+  // count elements of `size` bytes each; no overflow for any count (count *
+  // size wraps for counts of 2^62 and more).
+  void need_n(uint64_t count, uint64_t size, const char *what) {
+    if (count > left_ / size)
+      fail(std::string(what) + " claims " + std::to_string(count) + " values of " + std::to_string(size) +
+           " bytes, " + std::to_string(left_) + " bytes left");
   }
+  void need4(uint64_t count, const char *what) { need_n(count, 4, what); }
   void raw(void *dst, size_t n, const char *what) {
     need(n, what);
     if (n) std::memcpy(dst, p_, n);  // dst may be null for n == 0 (an empty vector's data())
@@ -334,8 +335,7 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
         s.fail("texture frame size out of range");
       nd.frame.vertices = s.fvec("vertices");
       const uint64_t nt = s.u64("triangle count");
-      if (nt > s.left() / 12)  // not nt * 12 > left: that wraps for nt >= 2^60
-        s.fail("claims " + std::to_string(nt) + " triangles of 12 bytes, " + std::to_string(s.left()) + " bytes left");
+      s.need_n(nt, 12, "triangle list");
       nd.frame.triangles.resize(nt);
       for (auto &tr : nd.frame.triangles) { tr[0] = s.i32(); tr[1] = s.i32(); tr[2] = s.i32(); }
       nd.frame.feather_px = s.f32();
