@@ -48,3 +48,13 @@ endif
 if dlib_dep.found()
   subdir('speechface/detect')
 endif
+# Real training footage (train/footage.h): the face tracker when dlib is there.
+footage_deps = [speechface_dep]
+if dlib_dep.found()
+  footage_deps += detect_dep
+endif
+footage_lib = static_library('speechface-footage', 'speechface/train/footage.cpp',
+  include_directories : speechface_inc,
+  dependencies : footage_deps,
+  cpp_args : ['-fPIC'])
+footage_dep = declare_dependency(link_with : footage_lib, dependencies : footage_deps)

@@ -1,7 +1,9 @@
 #include "media.h"
+#include "progress.h"
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include <gst/app/gstappsink.h>
@@ -102,6 +104,18 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
   }
   if (!at_eos && !error.empty()) throw Error(path + ": audio decoding failed: " + error);
   return out;
+}
+
+speechface::FootageOptions footage_options(bool quiet) {
+  speechface::FootageOptions fo;
+  fo.decode_audio = [](const std::string &path, int rate) { return decode_audio(path, rate); };
+  fo.audio_rate = kAnalysisRate;
+  if (!quiet) {
+    auto bar = std::make_shared<Progress>(false);
+    fo.progress = [bar](const std::string &stage, double f) { (*bar)(stage, f); };
+    fo.say = [](const std::string &line) { std::printf("%s\n", line.c_str()); };
+  }
+  return fo;
 }
 
 struct Mp4Writer::Impl {

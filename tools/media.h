@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "speechface/train/footage.h"
+
 namespace media {
 
 // The rate the tools analyse speech at: every input is resampled to it.
@@ -16,6 +18,11 @@ constexpr int kAnalysisRate = 16000;
 // `rate`. Throws speechface::Error naming the file when it cannot be read or
 // has no audio track.
 std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate);
+
+// Footage options for the tools: GStreamer decodes the speech at
+// kAnalysisRate; what was found goes to stdout and a progress bar to stderr,
+// unless quiet.
+speechface::FootageOptions footage_options(bool quiet);
 
 // Writes an MP4 (H.264 video, AAC audio) from RGB frames pushed one by one.
 class Mp4Writer {

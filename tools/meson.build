@@ -1,12 +1,7 @@
 tools_common = static_library('speechface-tools', 'media.cpp', dependencies : [speechface_dep, gst_dep, gstapp_dep])
 tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechface_dep, gst_dep, gstapp_dep])
-train_deps = [tools_dep]
-if dlib_dep.found()
-  train_deps += detect_dep
-endif
-footage_lib = static_library('speechface-footage', 'footage.cpp', dependencies : train_deps)
-footage_dep = declare_dependency(link_with : footage_lib, dependencies : train_deps)
-speechface_train = executable('speechface-train', 'speechface-train.cpp', 'report.cpp', dependencies : [footage_dep],
+train_deps = [tools_dep, footage_dep]
+speechface_train = executable('speechface-train', 'speechface-train.cpp', 'report.cpp', dependencies : train_deps,
   install : true)
 speechface_render = executable('speechface-render', 'speechface-render.cpp', dependencies : [tools_dep], install : true)
 if espeak_dep.found()
@@ -14,7 +9,7 @@ if espeak_dep.found()
     dependencies : [corpus_dep], install : true)
 endif
 if dlib_dep.found()
-  speechface_resync = executable('speechface-resync', 'speechface-resync.cpp', dependencies : [footage_dep, detect_dep],
+  speechface_resync = executable('speechface-resync', 'speechface-resync.cpp', dependencies : train_deps + [detect_dep],
     install : true)
   speechface_eval = executable('speechface-eval', 'speechface-eval.cpp', dependencies : [tools_dep, detect_dep],
     install : true)

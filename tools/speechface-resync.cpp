@@ -11,7 +11,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "cli.h"
-#include "footage.h"
+#include "speechface/train/footage.h"
 #include "media.h"
 #include "progress.h"
 #include "speechface/error.h"
@@ -141,9 +141,8 @@ int main(int argc, char **argv) {
       model = load_model(args.get("--model"));
     } else {
       if (!quiet) std::printf("no --model: training one on %s first\n", video.c_str());
-      FootageOptions fo;
+      FootageOptions fo = media::footage_options(quiet);
       fo.videos = {video};
-      fo.quiet = quiet;
       Footage footage(fo);
       TrainOptions to;
       to.fps_n = footage.fps_n;

@@ -11,7 +11,7 @@
 #include <glib.h>
 
 #include "cli.h"
-#include "footage.h"
+#include "speechface/train/footage.h"
 #include "media.h"
 #include "progress.h"
 #include "report.h"
@@ -87,12 +87,11 @@ int main(int argc, char **argv) {
     opt.features.norm = cli::named(args, "--norm", feature_norm_names(), FeatureNorm::None);
     opt.photometric = cli::named(args, "--photometric", photometric_names(), opt.photometric);
 
-    FootageOptions fo;
+    FootageOptions fo = media::footage_options(quiet);
     fo.videos = videos;
     fo.audios = audios;
     fo.landmarks = marks;
     fo.save_landmarks = args.get("--save-landmarks");
-    fo.quiet = quiet;
     if (args.has("--landmark-smoothing") &&
         (std::sscanf(args.get("--landmark-smoothing").c_str(), "%d,%d", &fo.mouth_window, &fo.rigid_window) != 2 ||
          fo.mouth_window < 1 || fo.rigid_window < 1 || fo.mouth_window > 99 || fo.rigid_window > 99 ||

@@ -1,4 +1,4 @@
-#include "footage.h"
+#include "speechface/train/footage.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,15 +8,13 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include <glib.h>
+#include <sys/stat.h>
 
-#include "media.h"
-#include "progress.h"
 #include "speechface/error.h"
 #include "speechface/geometry/landmark_io.h"
 #include "speechface/detect/face_tracker.h"  // frozen_run_frames; the tracker only with landmarks
 
-using namespace speechface;
+namespace speechface {
 
 void fps_fraction(double fps, int &n, int &d) {
   if (std::abs(fps - std::round(fps)) < 1e-3) { n = int(std::round(fps)); d = 1; return; }
@@ -120,7 +118,10 @@ Footage::~Footage() = default;
 
 Footage::Footage(const FootageOptions &o) {
   const std::vector<std::string> &videos = o.videos, &audios = o.audios, &marks = o.landmarks;
-  const bool quiet = o.quiet;
+  if (!o.decode_audio) throw Error("footage: no speech decoder given");
+  auto say = [&](const std::string &line) {
+    if (o.say) o.say(line);
+  };
   for (size_t i = 0; i < videos.size(); ++i) {
     readers_.push_back(std::make_unique<Reader>());
     Reader &reader = *readers_.back();
@@ -137,10 +138,11 @@ Footage::Footage(const FootageOptions &o) {
     const double fps = 1.0 / tl.interval_s;
     int fn, fd;
     fps_fraction(fps, fn, fd);
-    if (!quiet && (tl.empty_slots || tl.doubled))
-      std::printf("%s: variable frame rate: %zu frames on a %d/%d fps timeline, %d frame times have no frame%s\n",
-                  videos[i].c_str(), tl.slot_of.size(), fn, fd, tl.empty_slots,
-                  tl.doubled ? (", " + std::to_string(tl.doubled) + " frames share a time and are left out").c_str() : "");
+    if (tl.empty_slots || tl.doubled)
+      say(videos[i] + ": variable frame rate: " + std::to_string(tl.slot_of.size()) + " frames on a " +
+          std::to_string(fn) + "/" + std::to_string(fd) + " fps timeline, " + std::to_string(tl.empty_slots) +
+          " frame times have no frame" +
+          (tl.doubled ? ", " + std::to_string(tl.doubled) + " frames share a time and are left out" : ""));
     missing += tl.empty_slots;
     if (i == 0) { fps_n = fn; fps_d = fd; }
     else if (fn != fps_n || fd != fps_d) throw Error(videos[i] + ": frame rate differs from the first video");
@@ -156,17 +158,20 @@ Footage::Footage(const FootageOptions &o) {
       return slots;
     };
     // The speech first: a video without it fails before the landmarking pass.
-    s.audio = media::decode_audio(audios.empty() ? videos[i] : audios[i]);
-    s.sample_rate = media::kAnalysisRate;
+    s.audio = o.decode_audio(audios.empty() ? videos[i] : audios[i], o.audio_rate);
+    s.sample_rate = o.audio_rate;
     LandmarkTrack track;
     if (!marks.empty()) {
       const std::string &lm = marks[i];
-      const bool dir = g_file_test(lm.c_str(), G_FILE_TEST_IS_DIR);
+      struct stat st;
+      const bool dir = ::stat(lm.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
       track = dir ? read_pts_dir(lm, fps) : read_landmarks_csv(lm);
       track.shapes = to_slots(track.shapes, lm);
     } else {
 #ifdef SPEECHFACE_HAVE_LANDMARKS
-      Progress lbar(quiet);
+      auto lbar = [&](const char *stage, double f) {
+        if (o.progress) o.progress(stage, f);
+      };
       TrackerOptions topt;
       topt.mouth_window = o.mouth_window;
       topt.rigid_window = o.rigid_window;
@@ -177,7 +182,7 @@ Footage::Footage(const FootageOptions &o) {
       track.times.resize(track.shapes.size());
       for (size_t k = 0; k < track.times.size(); ++k) track.times[k] = double(k) * tl.interval_s;
       const TrackerStats &st = vl.stats;
-      if (!quiet) std::printf("%s: %s\n", videos[i].c_str(), st.to_string().c_str());
+      say(videos[i] + ": " + st.to_string());
       notes.push_back(videos[i] + ": " + st.to_string() + ".");
       landmarked += st.ok;
       landmark_frames += st.frames;
@@ -185,7 +190,7 @@ Footage::Footage(const FootageOptions &o) {
       if (!o.save_landmarks.empty()) {
         const std::string path = o.save_landmarks + (i ? "." + std::to_string(i + 1) : "");
         write_landmarks_csv(path, track);
-        if (!quiet) std::printf("wrote %s\n", path.c_str());
+        say("wrote " + path);
       }
       if (st.frames == 0) throw Error(videos[i] + ": the video has no frames");
       if (st.ok < std::max(kMinTrainingFrames, st.frames / 2)) {
@@ -214,3 +219,5 @@ Footage::Footage(const FootageOptions &o) {
     seqs.push_back(std::move(s));
   }
 }
+
+}  // namespace speechface
