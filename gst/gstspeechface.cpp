@@ -31,7 +31,7 @@
 #include "gstspeechfacemeta.h"
 #include "frame_meta.h"
 #include "model_cache.h"
-#include "option_enum.h"
+#include "synth_props.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 
@@ -43,36 +43,11 @@ using namespace speechface;
 enum {
   PROP_0,
   PROP_MODEL,
-  PROP_SMOOTHING,
-  PROP_MAPPING,
-  PROP_SELECTION,
-  PROP_CLAMP_SD,
-  PROP_FEATHER,
-  PROP_REST_POSE,
-  PROP_EYES,
-  PROP_BLINK_SEED,
-  PROP_INTENSITY_MATCH,
-  PROP_GATE_DB,
-  PROP_NOISE_MARGIN_DB,
-  PROP_ENERGY_DRIVE,
   PROP_NORMALISATION,
   PROP_LATENCY,
 };
 
 #define DEFAULT_MODEL nullptr
-// The synthesis properties' defaults are the library's (SynthOptions).
-#define DEFAULT_SMOOTHING (SynthOptions{}.smoothing)
-#define DEFAULT_MAPPING int(SynthOptions{}.mapping)
-#define DEFAULT_SELECTION int(SynthOptions{}.selection)
-#define DEFAULT_CLAMP_SD (SynthOptions{}.clamp_sd)
-#define DEFAULT_FEATHER gboolean(SynthOptions{}.feather)
-#define DEFAULT_REST_POSE gboolean(SynthOptions{}.rest_pose)
-#define DEFAULT_EYES int(SynthOptions{}.eyes)
-#define DEFAULT_BLINK_SEED guint(SynthOptions{}.blink_seed)
-#define DEFAULT_INTENSITY_MATCH gboolean(SynthOptions{}.intensity_match)
-#define DEFAULT_GATE_DB (SynthOptions{}.gate_db)
-#define DEFAULT_NOISE_MARGIN_DB (SynthOptions{}.noise_margin_db)
-#define DEFAULT_ENERGY_DRIVE (SynthOptions{}.energy_drive)
 
 #define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA, I420 }"
 
@@ -117,16 +92,7 @@ struct _GstSpeechface {
   /* < private > */
   GstPad *sinkpad, *srcpad;
   gchar *model;
-  gint smoothing;
-  gint mapping;
-  gint selection;
-  gdouble clamp_sd;
-  gboolean feather;
-  gboolean rest_pose;
-  gint eyes;
-  guint64 blink_seed;
-  gboolean intensity_match;
-  gdouble gate_db, noise_margin_db, energy_drive;
+  SynthOptions *synth;  // the synthesis properties (object lock); copied when a stream starts
   gint smoothing_applied;
   /* The synthesiser's latency, published under the object lock whenever the
    * streaming thread makes or changes the synthesiser: the latency property
@@ -139,20 +105,6 @@ G_DEFINE_TYPE_WITH_CODE(GstSpeechface, gst_speechface, GST_TYPE_ELEMENT,
                         GST_DEBUG_CATEGORY_INIT(gst_speechface_debug, "speechface", 0, "speech-driven face"));
 GST_ELEMENT_REGISTER_DEFINE(speechface, "speechface", GST_RANK_NONE, GST_TYPE_SPEECHFACE);
 
-static GType mapping_get_type(void) {
-  static GType t = 0;
-  return option_enum_type("GstSpeechfaceMapping", mapping_names(), &t);
-}
-
-static GType selection_get_type(void) {
-  static GType t = 0;
-  return option_enum_type("GstSpeechfaceSelection", selection_names(), &t);
-}
-
-static GType eyes_get_type(void) {
-  static GType t = 0;
-  return option_enum_type("GstSpeechfaceEyes", eyes_names(), &t);
-}
 
 static GstFlowReturn gst_speechface_chain(GstPad *pad, GstObject *parent, GstBuffer *buf);
 static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEvent *event);
@@ -231,20 +183,12 @@ static GstStateChangeReturn gst_speechface_change_state(GstElement *element, Gst
 static void gst_speechface_set_property(GObject *object, guint id, const GValue *value, GParamSpec *pspec) {
   GstSpeechface *self = GST_SPEECHFACE(object);
   GST_OBJECT_LOCK(self);
+  if (set_synth_prop(*self->synth, id, value)) {
+    GST_OBJECT_UNLOCK(self);
+    return;
+  }
   switch (id) {
     case PROP_MODEL: g_free(self->model); self->model = g_value_dup_string(value); break;
-    case PROP_SMOOTHING: self->smoothing = g_value_get_int(value); break;
-    case PROP_MAPPING: self->mapping = g_value_get_enum(value); break;
-    case PROP_SELECTION: self->selection = g_value_get_enum(value); break;
-    case PROP_CLAMP_SD: self->clamp_sd = g_value_get_double(value); break;
-    case PROP_FEATHER: self->feather = g_value_get_boolean(value); break;
-    case PROP_REST_POSE: self->rest_pose = g_value_get_boolean(value); break;
-    case PROP_EYES: self->eyes = g_value_get_enum(value); break;
-    case PROP_BLINK_SEED: self->blink_seed = g_value_get_uint64(value); break;
-    case PROP_INTENSITY_MATCH: self->intensity_match = g_value_get_boolean(value); break;
-    case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
-    case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
-    case PROP_ENERGY_DRIVE: self->energy_drive = g_value_get_double(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -253,20 +197,12 @@ static void gst_speechface_set_property(GObject *object, guint id, const GValue 
 static void gst_speechface_get_property(GObject *object, guint id, GValue *value, GParamSpec *pspec) {
   GstSpeechface *self = GST_SPEECHFACE(object);
   GST_OBJECT_LOCK(self);
+  if (get_synth_prop(*self->synth, id, value)) {
+    GST_OBJECT_UNLOCK(self);
+    return;
+  }
   switch (id) {
     case PROP_MODEL: g_value_set_string(value, self->model); break;
-    case PROP_SMOOTHING: g_value_set_int(value, self->smoothing); break;
-    case PROP_MAPPING: g_value_set_enum(value, self->mapping); break;
-    case PROP_SELECTION: g_value_set_enum(value, self->selection); break;
-    case PROP_CLAMP_SD: g_value_set_double(value, self->clamp_sd); break;
-    case PROP_FEATHER: g_value_set_boolean(value, self->feather); break;
-    case PROP_REST_POSE: g_value_set_boolean(value, self->rest_pose); break;
-    case PROP_EYES: g_value_set_enum(value, self->eyes); break;
-    case PROP_BLINK_SEED: g_value_set_uint64(value, self->blink_seed); break;
-    case PROP_INTENSITY_MATCH: g_value_set_boolean(value, self->intensity_match); break;
-    case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
-    case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
-    case PROP_ENERGY_DRIVE: g_value_set_double(value, self->energy_drive); break;
     case PROP_NORMALISATION:
       g_value_set_string(value, self->state && self->state->model
                                     ? to_string(self->state->model->speech.features.norm) : nullptr);
@@ -280,6 +216,7 @@ static void gst_speechface_get_property(GObject *object, guint id, GValue *value
 static void gst_speechface_finalize(GObject *object) {
   GstSpeechface *self = GST_SPEECHFACE(object);
   delete self->state;
+  delete self->synth;
   g_free(self->model);
   G_OBJECT_CLASS(gst_speechface_parent_class)->finalize(object);
 }
@@ -296,66 +233,12 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
       g_param_spec_string("model", "Model",
                           "Path of the speaker model (*.sfm); unset = $SPEECHFACE_MODEL or the installed default model",
                           DEFAULT_MODEL, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_SMOOTHING,
-      g_param_spec_int("smoothing", "Smoothing",
-                       "Local averaging window in frames (section 4.5; odd, 1 = off, 0 = the model's default). "
-                       "Changes while playing take effect on the next frame",
-                       0, 25, DEFAULT_SMOOTHING, GParamFlags(rw | GST_PARAM_MUTABLE_PLAYING)));
-  g_object_class_install_property(
-      gobject_class, PROP_MAPPING,
-      g_param_spec_enum("mapping", "Mapping", "How speech parameters become appearance parameters within a cluster",
-                        mapping_get_type(), DEFAULT_MAPPING, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_SELECTION,
-      g_param_spec_enum("selection", "Selection", "How the cluster is chosen for each frame", selection_get_type(),
-                        DEFAULT_SELECTION, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_CLAMP_SD,
-      g_param_spec_double("clamp-sd", "Clamp",
-                          "Clamp appearance parameters to +- this many s.d. of their cluster (0 = off)", 0.0, 100.0,
-                          DEFAULT_CLAMP_SD, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_FEATHER,
-      g_param_spec_boolean("feather", "Feather", "Blend the mouth patch with a feathered seam (off = the paper)",
-                           DEFAULT_FEATHER, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_REST_POSE,
-      g_param_spec_boolean("rest-pose", "Rest pose",
-                           "Show the model's rest pose (lips together) in the frames the silence gate marks silent "
-                           "(off = the paper: silence goes through the clusters like speech)",
-                           DEFAULT_REST_POSE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_EYES,
-      g_param_spec_enum("eyes", "Eyes", "What moves the eyelids", eyes_get_type(), DEFAULT_EYES,
-                        GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_BLINK_SEED,
-      g_param_spec_uint64("blink-seed", "Blink seed", "Seed of the blink timing (eyes=blink): the same seed, the same "
-                          "blinks", 0, G_MAXUINT64, DEFAULT_BLINK_SEED, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_INTENSITY_MATCH,
-      g_param_spec_boolean("intensity-match", "Intensity match",
-                           "Match the mouth patch's mean and variance to the face (section 5)",
-                           DEFAULT_INTENSITY_MATCH, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_GATE_DB,
-      g_param_spec_double("gate-db", "Silence gate",
-                          "Frames this many dB below the running speech peak count as silence (mouth closed); "
-                          "-1 = the model's setting, 0 = no gate (the paper). Lower it if noise opens the mouth",
-                          -1.0, 120.0, DEFAULT_GATE_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_NOISE_MARGIN_DB,
-      g_param_spec_double("noise-margin-db", "Noise margin",
-                          "Frames within this many dB of the noise floor count as silence; -1 = the model's setting. "
-                          "Raise it for noisy input",
-                          -1.0, 60.0, DEFAULT_NOISE_MARGIN_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_ENERGY_DRIVE,
-      g_param_spec_double("energy-drive", "Energy drive",
-                          "The voice band's envelope over its running peak, times this, added to the mouth's opening "
-                          "(inner-lip gap over eye-corner distance); 0 = off (the paper)",
-                          0.0, 1.0, DEFAULT_ENERGY_DRIVE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  install_synth_props(gobject_class,
+                      {SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_CLAMP_SD,
+                       SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_EYES, SYNTH_PROP_BLINK_SEED,
+                       SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB, SYNTH_PROP_NOISE_MARGIN_DB,
+                       SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_ENERGY_DRIVE},
+                      true);
   g_object_class_install_property(
       gobject_class, PROP_NORMALISATION,
       g_param_spec_string("normalisation", "Feature normalisation",
@@ -372,9 +255,7 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   element_class->change_state = gst_speechface_change_state;
-  gst_type_mark_as_plugin_api(mapping_get_type(), GstPluginAPIFlags(0));
-  gst_type_mark_as_plugin_api(selection_get_type(), GstPluginAPIFlags(0));
-  gst_type_mark_as_plugin_api(eyes_get_type(), GstPluginAPIFlags(0));
+  mark_synth_prop_types();
 }
 
 static void gst_speechface_init(GstSpeechface *self) {
@@ -388,18 +269,7 @@ static void gst_speechface_init(GstSpeechface *self) {
   gst_pad_use_fixed_caps(self->srcpad);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
   self->model = nullptr;
-  self->smoothing = DEFAULT_SMOOTHING;
-  self->mapping = DEFAULT_MAPPING;
-  self->selection = DEFAULT_SELECTION;
-  self->clamp_sd = DEFAULT_CLAMP_SD;
-  self->feather = DEFAULT_FEATHER;
-  self->rest_pose = DEFAULT_REST_POSE;
-  self->eyes = DEFAULT_EYES;
-  self->blink_seed = DEFAULT_BLINK_SEED;
-  self->intensity_match = DEFAULT_INTENSITY_MATCH;
-  self->gate_db = DEFAULT_GATE_DB;
-  self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
-  self->energy_drive = DEFAULT_ENERGY_DRIVE;
+  self->synth = new SynthOptions();  // the library's defaults
   self->smoothing_applied = -1;
   self->latency = 0;
   self->state = nullptr;
@@ -482,21 +352,9 @@ static gboolean negotiate_output(GstSpeechface *self) {
     gst_caps_unref(peer);
     return FALSE;
   }
-  SynthOptions o;
   GST_OBJECT_LOCK(self);
-  o.smoothing = self->smoothing;
-  o.mapping = Mapping(self->mapping);
-  o.selection = Selection(self->selection);
-  o.clamp_sd = self->clamp_sd;
-  o.feather = self->feather;
-  o.rest_pose = self->rest_pose;
-  o.eyes = Eyes(self->eyes);
-  o.blink_seed = self->blink_seed;
-  o.intensity_match = self->intensity_match;
-  o.gate_db = self->gate_db;
-  o.noise_margin_db = self->noise_margin_db;
-  o.energy_drive = self->energy_drive;
-  self->smoothing_applied = self->smoothing;
+  SynthOptions o = *self->synth;
+  self->smoothing_applied = o.smoothing;
   GST_OBJECT_UNLOCK(self);
   o.width = GST_VIDEO_INFO_WIDTH(&vi);
   o.height = GST_VIDEO_INFO_HEIGHT(&vi);
@@ -609,7 +467,7 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
   }
   Synthesizer &syn = *st->syn;
   GST_OBJECT_LOCK(self);
-  const gint want_smoothing = self->smoothing;
+  const gint want_smoothing = self->synth->smoothing;
   GST_OBJECT_UNLOCK(self);
   if (want_smoothing != self->smoothing_applied) {
     syn.set_smoothing(want_smoothing);

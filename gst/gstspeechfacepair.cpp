@@ -10,6 +10,7 @@
  * its rate whatever the audio does: late audio is dropped, missing audio is
  * silence, bursts within buffer-time are absorbed.
  */
+#include "synth_props.h"
 #include "gstspeechfacepair.h"
 
 #include <gst/video/video.h>
@@ -188,12 +189,6 @@ enum {
   SRC_PROP_0,
   SRC_PROP_CHANNEL,
   SRC_PROP_MODEL,
-  SRC_PROP_SMOOTHING,
-  SRC_PROP_REST_POSE,
-  SRC_PROP_GATE_DB,
-  SRC_PROP_NOISE_MARGIN_DB,
-  SRC_PROP_ENERGY_DRIVE,
-  SRC_PROP_BLINK_SEED,
   SRC_PROP_BUFFER_TIME,
   SRC_PROP_IS_LIVE,
   SRC_PROP_LATENCY,
@@ -223,10 +218,7 @@ struct _GstSpeechfaceSrc {
   GstPushSrc parent;
   /* settings (object lock) */
   gchar *channel_name, *model;
-  gint smoothing;
-  gboolean rest_pose;
-  gdouble gate_db, noise_margin_db, energy_drive;
-  guint64 blink_seed;
+  SynthOptions *synth;  // the synthesis properties; copied when caps are set
   GstClockTime buffer_time;
   GstClockTime latency;  // published by the streaming thread
   GstClockID wait;       // the clock wait in progress (unscheduled on unlock)
@@ -288,14 +280,8 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
   if (!st) return FALSE;
   GstVideoInfo vi;
   if (!gst_video_info_from_caps(&vi, caps) || GST_VIDEO_INFO_FPS_N(&vi) <= 0) return FALSE;
-  SynthOptions o;  // the product's defaults
   GST_OBJECT_LOCK(self);
-  o.smoothing = self->smoothing;
-  o.rest_pose = self->rest_pose;
-  o.gate_db = self->gate_db;
-  o.noise_margin_db = self->noise_margin_db;
-  o.energy_drive = self->energy_drive;
-  o.blink_seed = self->blink_seed;
+  SynthOptions o = *self->synth;
   const GstClockTime buffer_time = self->buffer_time;
   GST_OBJECT_UNLOCK(self);
   o.width = GST_VIDEO_INFO_WIDTH(&vi);
@@ -438,15 +424,13 @@ static void src_set_property(GObject *o, guint id, const GValue *v, GParamSpec *
     return;
   }
   GST_OBJECT_LOCK(self);
+  if (set_synth_prop(*self->synth, id, v)) {
+    GST_OBJECT_UNLOCK(self);
+    return;
+  }
   switch (id) {
     case SRC_PROP_CHANNEL: g_free(self->channel_name); self->channel_name = g_value_dup_string(v); break;
     case SRC_PROP_MODEL: g_free(self->model); self->model = g_value_dup_string(v); break;
-    case SRC_PROP_SMOOTHING: self->smoothing = g_value_get_int(v); break;
-    case SRC_PROP_REST_POSE: self->rest_pose = g_value_get_boolean(v); break;
-    case SRC_PROP_GATE_DB: self->gate_db = g_value_get_double(v); break;
-    case SRC_PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(v); break;
-    case SRC_PROP_ENERGY_DRIVE: self->energy_drive = g_value_get_double(v); break;
-    case SRC_PROP_BLINK_SEED: self->blink_seed = g_value_get_uint64(v); break;
     case SRC_PROP_BUFFER_TIME: self->buffer_time = g_value_get_uint64(v); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p); break;
   }
@@ -460,15 +444,13 @@ static void src_get_property(GObject *o, guint id, GValue *v, GParamSpec *p) {
     return;
   }
   GST_OBJECT_LOCK(self);
+  if (get_synth_prop(*self->synth, id, v)) {
+    GST_OBJECT_UNLOCK(self);
+    return;
+  }
   switch (id) {
     case SRC_PROP_CHANNEL: g_value_set_string(v, self->channel_name); break;
     case SRC_PROP_MODEL: g_value_set_string(v, self->model); break;
-    case SRC_PROP_SMOOTHING: g_value_set_int(v, self->smoothing); break;
-    case SRC_PROP_REST_POSE: g_value_set_boolean(v, self->rest_pose); break;
-    case SRC_PROP_GATE_DB: g_value_set_double(v, self->gate_db); break;
-    case SRC_PROP_NOISE_MARGIN_DB: g_value_set_double(v, self->noise_margin_db); break;
-    case SRC_PROP_ENERGY_DRIVE: g_value_set_double(v, self->energy_drive); break;
-    case SRC_PROP_BLINK_SEED: g_value_set_uint64(v, self->blink_seed); break;
     case SRC_PROP_BUFFER_TIME: g_value_set_uint64(v, self->buffer_time); break;
     case SRC_PROP_LATENCY: g_value_set_uint64(v, self->latency); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p); break;
@@ -480,6 +462,7 @@ static void src_finalize(GObject *o) {
   GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(o);
   g_free(self->channel_name);
   g_free(self->model);
+  delete self->synth;
   delete self->st;
   G_OBJECT_CLASS(gst_speechface_src_parent_class)->finalize(o);
 }
@@ -503,30 +486,11 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
       g_param_spec_string("model", "Model",
                           "Path of the speaker model (*.sfm); unset = $SPEECHFACE_MODEL or the installed default model",
                           nullptr, rw));
-  g_object_class_install_property(
-      gc, SRC_PROP_SMOOTHING,
-      g_param_spec_int("smoothing", "Smoothing", "Local averaging window in frames (odd; 1 = off, 0 = the model's)", 0,
-                       25, SynthOptions{}.smoothing, rw));
-  g_object_class_install_property(
-      gc, SRC_PROP_REST_POSE,
-      g_param_spec_boolean("rest-pose", "Rest pose", "Silent frames show the model's rest pose, lips together",
-                           gboolean(SynthOptions{}.rest_pose), rw));
-  g_object_class_install_property(
-      gc, SRC_PROP_GATE_DB,
-      g_param_spec_double("gate-db", "Silence gate", "As on speechface; -1 = the model's setting", -1.0, 120.0,
-                          SynthOptions{}.gate_db, rw));
-  g_object_class_install_property(
-      gc, SRC_PROP_NOISE_MARGIN_DB,
-      g_param_spec_double("noise-margin-db", "Noise margin", "As on speechface; -1 = the model's setting", -1.0, 60.0,
-                          SynthOptions{}.noise_margin_db, rw));
-  g_object_class_install_property(
-      gc, SRC_PROP_ENERGY_DRIVE,
-      g_param_spec_double("energy-drive", "Energy drive", "As on speechface; 0 = off (the paper)", 0.0, 1.0,
-                          SynthOptions{}.energy_drive, rw));
-  g_object_class_install_property(
-      gc, SRC_PROP_BLINK_SEED,
-      g_param_spec_uint64("blink-seed", "Blink seed", "Seed of the blink times", 0, G_MAXUINT64,
-                          SynthOptions{}.blink_seed, rw));
+  // The synthesis properties of speechface, all of them.
+  install_synth_props(gc, {SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_CLAMP_SD,
+                           SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_EYES, SYNTH_PROP_BLINK_SEED,
+                           SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB, SYNTH_PROP_NOISE_MARGIN_DB,
+                           SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_ENERGY_DRIVE});
   g_object_class_install_property(
       gc, SRC_PROP_BUFFER_TIME,
       g_param_spec_uint64("buffer-time", "Buffer time",
@@ -560,13 +524,7 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
 static void gst_speechface_src_init(GstSpeechfaceSrc *self) {
   self->channel_name = g_strdup(DEFAULT_CHANNEL);
   self->model = nullptr;
-  const SynthOptions defaults;
-  self->smoothing = defaults.smoothing;
-  self->rest_pose = defaults.rest_pose;
-  self->gate_db = defaults.gate_db;
-  self->noise_margin_db = defaults.noise_margin_db;
-  self->energy_drive = defaults.energy_drive;
-  self->blink_seed = defaults.blink_seed;
+  self->synth = new SynthOptions();  // the library's defaults
   self->buffer_time = DEFAULT_BUFFER_TIME;
   self->latency = 0;
   self->wait = nullptr;

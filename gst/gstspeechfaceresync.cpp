@@ -22,6 +22,7 @@
  * at EOS, or, live, the aggregator's deadline passes: the missing speech is
  * then silence, so the video never stalls.
  */
+#include "synth_props.h"
 #include "gstspeechfaceresync.h"
 
 #include <gst/audio/audio.h>
@@ -45,22 +46,12 @@ using namespace speechface;
 enum {
   PROP_0,
   PROP_MODEL,
-  PROP_SMOOTHING,
-  PROP_REST_POSE,
-  PROP_GATE_DB,
-  PROP_NOISE_MARGIN_DB,
-  PROP_ENERGY_DRIVE,
   PROP_REDETECT_INTERVAL,
   PROP_SYNTHESIS_LATENCY,
   PROP_FRAMES_RESYNCED,
   PROP_FRAMES_PASSED,
 };
 
-#define DEFAULT_SMOOTHING (SynthOptions{}.smoothing)
-#define DEFAULT_REST_POSE gboolean(SynthOptions{}.rest_pose)
-#define DEFAULT_GATE_DB (SynthOptions{}.gate_db)
-#define DEFAULT_NOISE_MARGIN_DB (SynthOptions{}.noise_margin_db)
-#define DEFAULT_ENERGY_DRIVE (SynthOptions{}.energy_drive)
 #define DEFAULT_REDETECT_INTERVAL 10
 
 static GstStaticPadTemplate video_template =
@@ -91,9 +82,7 @@ struct _GstSpeechfaceResync {
   GstAggregatorPad *vpad, *apad;
   /* settings (object lock) */
   gchar *model;
-  gint smoothing;
-  gboolean rest_pose;
-  gdouble gate_db, noise_margin_db, energy_drive;
+  SynthOptions *synth;  // the synthesis properties; copied when a stream starts
   gint redetect_interval;
   guint64 resynced, passed;
   GstClockTime latency;
@@ -113,13 +102,8 @@ G_DEFINE_TYPE_WITH_CODE(GstSpeechfaceResync, gst_speechface_resync, GST_TYPE_AGG
 GST_ELEMENT_REGISTER_DEFINE(speechfaceresync, "speechfaceresync", GST_RANK_NONE, GST_TYPE_SPEECHFACE_RESYNC);
 
 static SynthOptions synth_options(GstSpeechfaceResync *self) {
-  SynthOptions o;  // the product's defaults
   GST_OBJECT_LOCK(self);
-  o.smoothing = self->smoothing;
-  o.rest_pose = self->rest_pose;
-  o.gate_db = self->gate_db;
-  o.noise_margin_db = self->noise_margin_db;
-  o.energy_drive = self->energy_drive;
+  SynthOptions o = *self->synth;
   GST_OBJECT_UNLOCK(self);
   o.eyes = Eyes::Open;  // the eyes are the footage's; only the mouth node is drawn
   return o;
@@ -438,13 +422,12 @@ static void gst_speechface_resync_set_property(GObject *object, guint prop_id, c
                                                GParamSpec *pspec) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(object);
   GST_OBJECT_LOCK(self);
+  if (set_synth_prop(*self->synth, prop_id, value)) {
+    GST_OBJECT_UNLOCK(self);
+    return;
+  }
   switch (prop_id) {
     case PROP_MODEL: g_free(self->model); self->model = g_value_dup_string(value); break;
-    case PROP_SMOOTHING: self->smoothing = g_value_get_int(value); break;
-    case PROP_REST_POSE: self->rest_pose = g_value_get_boolean(value); break;
-    case PROP_GATE_DB: self->gate_db = g_value_get_double(value); break;
-    case PROP_NOISE_MARGIN_DB: self->noise_margin_db = g_value_get_double(value); break;
-    case PROP_ENERGY_DRIVE: self->energy_drive = g_value_get_double(value); break;
     case PROP_REDETECT_INTERVAL: self->redetect_interval = g_value_get_int(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, prop_id, pspec); break;
   }
@@ -454,13 +437,12 @@ static void gst_speechface_resync_set_property(GObject *object, guint prop_id, c
 static void gst_speechface_resync_get_property(GObject *object, guint prop_id, GValue *value, GParamSpec *pspec) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(object);
   GST_OBJECT_LOCK(self);
+  if (get_synth_prop(*self->synth, prop_id, value)) {
+    GST_OBJECT_UNLOCK(self);
+    return;
+  }
   switch (prop_id) {
     case PROP_MODEL: g_value_set_string(value, self->model); break;
-    case PROP_SMOOTHING: g_value_set_int(value, self->smoothing); break;
-    case PROP_REST_POSE: g_value_set_boolean(value, self->rest_pose); break;
-    case PROP_GATE_DB: g_value_set_double(value, self->gate_db); break;
-    case PROP_NOISE_MARGIN_DB: g_value_set_double(value, self->noise_margin_db); break;
-    case PROP_ENERGY_DRIVE: g_value_set_double(value, self->energy_drive); break;
     case PROP_REDETECT_INTERVAL: g_value_set_int(value, self->redetect_interval); break;
     case PROP_SYNTHESIS_LATENCY: g_value_set_uint64(value, self->latency); break;
     case PROP_FRAMES_RESYNCED: g_value_set_uint64(value, self->resynced); break;
@@ -473,6 +455,7 @@ static void gst_speechface_resync_get_property(GObject *object, guint prop_id, G
 static void gst_speechface_resync_finalize(GObject *object) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(object);
   g_free(self->model);
+  delete self->synth;
   drop_stream(self);
   self->loaded.~shared_ptr();
   self->predictor.~shared_ptr();
@@ -495,31 +478,11 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
                           "Path of the speaker's model (*.sfm), trained on this person's footage (speechface-train); "
                           "unset = $SPEECHFACE_MODEL or the installed default model",
                           nullptr, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_SMOOTHING,
-      g_param_spec_int("smoothing", "Smoothing",
-                       "Local averaging window in frames (section 4.5; odd, 1 = off, 0 = the model's default)", 0, 25,
-                       DEFAULT_SMOOTHING, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_REST_POSE,
-      g_param_spec_boolean("rest-pose", "Rest pose",
-                           "Silent frames show the model's rest pose, lips together (off = the paper)",
-                           DEFAULT_REST_POSE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_GATE_DB,
-      g_param_spec_double("gate-db", "Silence gate",
-                          "Frames this many dB below the running speech peak are silence; -1 = the model's setting, "
-                          "0 = no gate (the paper)",
-                          -1.0, 120.0, DEFAULT_GATE_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_NOISE_MARGIN_DB,
-      g_param_spec_double("noise-margin-db", "Noise margin",
-                          "Frames within this many dB of the noise floor are silence; -1 = the model's setting", -1.0,
-                          60.0, DEFAULT_NOISE_MARGIN_DB, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  g_object_class_install_property(
-      gobject_class, PROP_ENERGY_DRIVE,
-      g_param_spec_double("energy-drive", "Energy drive", "As on speechface; 0 = off (the paper)", 0.0, 1.0,
-                          DEFAULT_ENERGY_DRIVE, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  // The synthesis properties of speechface, but the eyes: they are the footage's.
+  install_synth_props(gobject_class,
+                      {SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_CLAMP_SD,
+                       SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB,
+                       SYNTH_PROP_NOISE_MARGIN_DB, SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_ENERGY_DRIVE});
   g_object_class_install_property(
       gobject_class, PROP_REDETECT_INTERVAL,
       g_param_spec_int("redetect-interval", "Re-detection interval",
@@ -582,11 +545,7 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   for (GstAggregatorPad *p : {self->vpad, self->apad})
     gst_pad_add_probe(GST_PAD(p), GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM, refuse_reverse, self, nullptr);
   self->model = nullptr;
-  self->smoothing = DEFAULT_SMOOTHING;
-  self->rest_pose = DEFAULT_REST_POSE;
-  self->gate_db = DEFAULT_GATE_DB;
-  self->noise_margin_db = DEFAULT_NOISE_MARGIN_DB;
-  self->energy_drive = DEFAULT_ENERGY_DRIVE;
+  self->synth = new SynthOptions();  // the library's defaults
   self->redetect_interval = DEFAULT_REDETECT_INTERVAL;
   self->resynced = self->passed = 0;
   self->latency = 0;

@@ -261,7 +261,6 @@ static std::vector<double> drift_hour(double ppm, long frames, long *made, bool 
   gst_harness_play(hv);
   const std::vector<float> &clip = speech16k();
   const double rate = 16000.0 * (1.0 + ppm * 1e-6);  // device samples per clock second
-  const long every = 60 * 25;                         // a sentence every 60 s (in frames)
   long buffers = 0;                                   // 10 ms audio buffers pushed
   std::vector<float> x;
   std::vector<float> open(size_t(frames), 0.0f);
@@ -336,6 +335,58 @@ TEST(a_simulated_hour_with_the_audio_clock_off_by_100_ppm_keeps_its_delay) {
     CHECK(hi < 200 && lo > -200);  // every sentence reached the face, in step with its sound
     CHECK(hi - lo <= 40.0);   // and its delay did not grow: within one frame over the hour
   }
+}
+
+// The synthesis properties are defined once for the three elements: the
+// source has every one of speechface's, the re-sync element all but the eyes
+// (which are the footage's), each with the same type, range and default.
+TEST(the_elements_share_the_synthesis_properties) {
+  GstElement *f = gst_element_factory_make("speechface", nullptr);
+  GstElement *src = gst_element_factory_make("speechfacesrc", nullptr);
+  GstElement *rs = gst_element_factory_make("speechfaceresync", nullptr);  // absent without dlib
+  CHECK(f && src);
+  if (!f || !src) return;
+  const char *names[] = {"smoothing", "mapping", "selection", "clamp-sd", "feather", "rest-pose", "eyes",
+                         "blink-seed", "intensity-match", "gate-db", "noise-margin-db", "speech-hold-s",
+                         "energy-drive"};
+  int same = 0, in_resync = 0;
+  for (const char *n : names) {
+    GParamSpec *a = g_object_class_find_property(G_OBJECT_GET_CLASS(f), n);
+    CHECK(a != nullptr);
+    if (!a) continue;
+    auto alike = [&](GstElement *e) {
+      GParamSpec *b = g_object_class_find_property(G_OBJECT_GET_CLASS(e), n);
+      if (!b || G_PARAM_SPEC_VALUE_TYPE(a) != G_PARAM_SPEC_VALUE_TYPE(b)) return false;
+      if (g_param_values_cmp(a, g_param_spec_get_default_value(a), g_param_spec_get_default_value(b)) != 0)
+        return false;
+      if (G_IS_PARAM_SPEC_DOUBLE(a))
+        return G_PARAM_SPEC_DOUBLE(a)->minimum == G_PARAM_SPEC_DOUBLE(b)->minimum &&
+               G_PARAM_SPEC_DOUBLE(a)->maximum == G_PARAM_SPEC_DOUBLE(b)->maximum;
+      return true;
+    };
+    same += alike(src);
+    if (rs) in_resync += alike(rs);
+  }
+  std::printf("    speechfacesrc has %d of speechface's 13 synthesis properties%s\n", same,
+              rs ? (", speechfaceresync " + std::to_string(in_resync)).c_str() : "");
+  CHECK(same == 13);
+  if (rs) {
+    CHECK(in_resync == 11);
+    CHECK(!g_object_class_find_property(G_OBJECT_GET_CLASS(rs), "eyes"));
+    // A value set is the value read back, on each element.
+    g_object_set(rs, "speech-hold-s", 0.25, "mapping", 0, nullptr);
+    double hold = 0;
+    gint mapping = -1;
+    g_object_get(rs, "speech-hold-s", &hold, "mapping", &mapping, nullptr);
+    CHECK(hold == 0.25 && mapping == 0);
+    gst_object_unref(rs);
+  }
+  g_object_set(src, "energy-drive", 0.2, nullptr);
+  double w = 0;
+  g_object_get(src, "energy-drive", &w, nullptr);
+  CHECK(w == 0.2);
+  gst_object_unref(f);
+  gst_object_unref(src);
 }
 
 int main(int argc, char **argv) {

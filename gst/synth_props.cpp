@@ -1,0 +1,141 @@
+#include "synth_props.h"
+
+#include <gst/gst.h>
+
+#include "option_enum.h"
+
+using namespace speechface;
+
+namespace {
+
+GType mapping_get_type() {
+  static GType t = 0;
+  return option_enum_type("GstSpeechfaceMapping", mapping_names(), &t);
+}
+
+GType selection_get_type() {
+  static GType t = 0;
+  return option_enum_type("GstSpeechfaceSelection", selection_names(), &t);
+}
+
+GType eyes_get_type() {
+  static GType t = 0;
+  return option_enum_type("GstSpeechfaceEyes", eyes_names(), &t);
+}
+
+GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
+  const SynthOptions d;  // the defaults are the library's
+  const GParamFlags rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
+  switch (id) {
+    case SYNTH_PROP_SMOOTHING:
+      return smoothing_while_playing
+                 ? g_param_spec_int("smoothing", "Smoothing",
+                                    "Local averaging window in frames (section 4.5; odd, 1 = off, 0 = the model's "
+                                    "default). Changes while playing take effect on the next frame",
+                                    0, 25, d.smoothing, GParamFlags(rw | GST_PARAM_MUTABLE_PLAYING))
+                 : g_param_spec_int("smoothing", "Smoothing",
+                                    "Local averaging window in frames (section 4.5; odd, 1 = off, 0 = the model's "
+                                    "default)",
+                                    0, 25, d.smoothing, rw);
+    case SYNTH_PROP_MAPPING:
+      return g_param_spec_enum("mapping", "Mapping", "How speech parameters become appearance parameters within a "
+                               "cluster", mapping_get_type(), int(d.mapping), rw);
+    case SYNTH_PROP_SELECTION:
+      return g_param_spec_enum("selection", "Selection", "How the cluster is chosen for each frame",
+                               selection_get_type(), int(d.selection), rw);
+    case SYNTH_PROP_CLAMP_SD:
+      return g_param_spec_double("clamp-sd", "Clamp",
+                                 "Clamp appearance parameters to +- this many s.d. of their cluster (0 = off)", 0.0,
+                                 100.0, d.clamp_sd, rw);
+    case SYNTH_PROP_FEATHER:
+      return g_param_spec_boolean("feather", "Feather", "Blend the mouth patch with a feathered seam (off = the paper)",
+                                  gboolean(d.feather), rw);
+    case SYNTH_PROP_REST_POSE:
+      return g_param_spec_boolean("rest-pose", "Rest pose",
+                                  "Show the model's rest pose (lips together) in the frames the silence gate marks "
+                                  "silent (off = the paper: silence goes through the clusters like speech)",
+                                  gboolean(d.rest_pose), rw);
+    case SYNTH_PROP_EYES:
+      return g_param_spec_enum("eyes", "Eyes", "What moves the eyelids", eyes_get_type(), int(d.eyes), rw);
+    case SYNTH_PROP_BLINK_SEED:
+      return g_param_spec_uint64("blink-seed", "Blink seed",
+                                 "Seed of the blink timing (eyes=blink): the same seed, the same blinks", 0,
+                                 G_MAXUINT64, d.blink_seed, rw);
+    case SYNTH_PROP_INTENSITY_MATCH:
+      return g_param_spec_boolean("intensity-match", "Intensity match",
+                                  "Match the mouth patch's mean and variance to the face (section 5)",
+                                  gboolean(d.intensity_match), rw);
+    case SYNTH_PROP_GATE_DB:
+      return g_param_spec_double("gate-db", "Silence gate",
+                                 "Frames this many dB below the running speech peak count as silence (mouth closed); "
+                                 "-1 = the model's setting, 0 = no gate (the paper). Lower it if noise opens the mouth",
+                                 -1.0, 120.0, d.gate_db, rw);
+    case SYNTH_PROP_NOISE_MARGIN_DB:
+      return g_param_spec_double("noise-margin-db", "Noise margin",
+                                 "Frames within this many dB of the noise floor count as silence; -1 = the model's "
+                                 "setting. Raise it for noisy input",
+                                 -1.0, 60.0, d.noise_margin_db, rw);
+    case SYNTH_PROP_SPEECH_HOLD_S:
+      return g_param_spec_double("speech-hold-s", "Speech hold",
+                                 "Over a noise floor, frames less than 15 dB above it that come this many seconds "
+                                 "after the last louder one count as silence (breaths and room noise in pauses); "
+                                 "0 = off, -1 = the model's setting",
+                                 -1.0, 10.0, d.speech_hold_s, rw);
+    case SYNTH_PROP_ENERGY_DRIVE:
+      return g_param_spec_double("energy-drive", "Energy drive",
+                                 "The voice band's envelope over its running peak, times this, added to the mouth's "
+                                 "opening (inner-lip gap over eye-corner distance); 0 = off (the paper)",
+                                 0.0, 1.0, d.energy_drive, rw);
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+void install_synth_props(GObjectClass *klass, std::initializer_list<SynthProp> which, bool smoothing_while_playing) {
+  for (SynthProp id : which) g_object_class_install_property(klass, id, spec(id, smoothing_while_playing));
+}
+
+bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
+  switch (id) {
+    case SYNTH_PROP_SMOOTHING: o.smoothing = g_value_get_int(v); return true;
+    case SYNTH_PROP_MAPPING: o.mapping = Mapping(g_value_get_enum(v)); return true;
+    case SYNTH_PROP_SELECTION: o.selection = Selection(g_value_get_enum(v)); return true;
+    case SYNTH_PROP_CLAMP_SD: o.clamp_sd = g_value_get_double(v); return true;
+    case SYNTH_PROP_FEATHER: o.feather = g_value_get_boolean(v); return true;
+    case SYNTH_PROP_REST_POSE: o.rest_pose = g_value_get_boolean(v); return true;
+    case SYNTH_PROP_EYES: o.eyes = Eyes(g_value_get_enum(v)); return true;
+    case SYNTH_PROP_BLINK_SEED: o.blink_seed = g_value_get_uint64(v); return true;
+    case SYNTH_PROP_INTENSITY_MATCH: o.intensity_match = g_value_get_boolean(v); return true;
+    case SYNTH_PROP_GATE_DB: o.gate_db = g_value_get_double(v); return true;
+    case SYNTH_PROP_NOISE_MARGIN_DB: o.noise_margin_db = g_value_get_double(v); return true;
+    case SYNTH_PROP_SPEECH_HOLD_S: o.speech_hold_s = g_value_get_double(v); return true;
+    case SYNTH_PROP_ENERGY_DRIVE: o.energy_drive = g_value_get_double(v); return true;
+    default: return false;
+  }
+}
+
+bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
+  switch (id) {
+    case SYNTH_PROP_SMOOTHING: g_value_set_int(v, o.smoothing); return true;
+    case SYNTH_PROP_MAPPING: g_value_set_enum(v, int(o.mapping)); return true;
+    case SYNTH_PROP_SELECTION: g_value_set_enum(v, int(o.selection)); return true;
+    case SYNTH_PROP_CLAMP_SD: g_value_set_double(v, o.clamp_sd); return true;
+    case SYNTH_PROP_FEATHER: g_value_set_boolean(v, o.feather); return true;
+    case SYNTH_PROP_REST_POSE: g_value_set_boolean(v, o.rest_pose); return true;
+    case SYNTH_PROP_EYES: g_value_set_enum(v, int(o.eyes)); return true;
+    case SYNTH_PROP_BLINK_SEED: g_value_set_uint64(v, o.blink_seed); return true;
+    case SYNTH_PROP_INTENSITY_MATCH: g_value_set_boolean(v, o.intensity_match); return true;
+    case SYNTH_PROP_GATE_DB: g_value_set_double(v, o.gate_db); return true;
+    case SYNTH_PROP_NOISE_MARGIN_DB: g_value_set_double(v, o.noise_margin_db); return true;
+    case SYNTH_PROP_SPEECH_HOLD_S: g_value_set_double(v, o.speech_hold_s); return true;
+    case SYNTH_PROP_ENERGY_DRIVE: g_value_set_double(v, o.energy_drive); return true;
+    default: return false;
+  }
+}
+
+void mark_synth_prop_types() {
+  gst_type_mark_as_plugin_api(mapping_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(selection_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(eyes_get_type(), GstPluginAPIFlags(0));
+}
