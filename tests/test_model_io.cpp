@@ -156,6 +156,36 @@ TEST(huge_claimed_sizes_fail_before_allocating) {
   CHECK_THROWS_WITH(load_model_from_memory(d, "wrap.sfm"), "wrap.sfm: section 'SPCH': feature mean claims 4611686018427387904");
 }
 
+// An empty matrix takes no bytes, so the byte check cannot bound its other
+// side: a 0 x (2^32 - 1) matrix made the reader loop 4e9 times (found by the
+// libFuzzer run as a 262-byte model that took 13 s to load). Forged here as
+// the speech PCA's basis P, after the scalars and the feature mean, s.d. and
+// PCA mean vecs of SPCH.
+TEST(an_empty_matrix_with_a_huge_side_is_refused) {
+  std::vector<uint8_t> d = serialize_model(*tiny_model());
+  size_t at = 24;
+  while (at + 12 <= d.size() && std::string(d.begin() + long(at), d.begin() + long(at) + 4) != "SPCH") {
+    uint64_t len = 0;
+    for (int i = 0; i < 8; ++i) len |= uint64_t(d[at + 4 + size_t(i)]) << (8 * i);
+    at += 12 + len;
+  }
+  size_t p = at + 12 + 120;
+  for (int v = 0; v < 3; ++v) {  // feature mean, feature s.d., the PCA's mean
+    CHECK(p + 8 <= d.size());
+    uint64_t n = 0;
+    for (int i = 0; i < 8; ++i) n |= uint64_t(d[p + size_t(i)]) << (8 * i);
+    p += 8 + 4 * n;
+  }
+  CHECK(p + 8 <= d.size());
+  for (int i = 0; i < 4; ++i) d[p + size_t(i)] = 0;                 // rows 0
+  for (int i = 0; i < 4; ++i) d[p + 4 + size_t(i)] = 0xFF;          // columns 2^32 - 1
+  set_crc(d);
+  const auto t0 = std::chrono::steady_clock::now();
+  CHECK_THROWS_WITH(load_model_from_memory(d, "empty.sfm"), "empty.sfm: section 'SPCH': ");
+  CHECK_THROWS_WITH(load_model_from_memory(d, "empty.sfm"), "claims a 0 x 4294967295 matrix");
+  std::printf("    refused in %.3f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
 TEST(kill_9_while_saving_leaves_a_whole_model) {
   // A child saves model B over model A in a loop, telling the parent after
   // each save, and is killed with SIGKILL at a random moment: before its

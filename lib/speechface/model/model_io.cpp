@@ -114,6 +114,10 @@ public:
   MatF mat(const char *what) {
     const uint64_t r = u32(what), c = u32(what);
     need4(r * c, what);
+    // An empty matrix takes no bytes, so its other side is not bounded by the
+    // file: a 0 x 4e9 one would cost seconds of loops here and after.
+    if ((r == 0 || c == 0) && std::max(r, c) > (uint64_t(1) << 24))
+      fail(std::string(what) + " claims a " + std::to_string(r) + " x " + std::to_string(c) + " matrix");
     MatF m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
     for (uint64_t j = 0; j < c; ++j)
       for (uint64_t i = 0; i < r; ++i) m(Eigen::Index(i), Eigen::Index(j)) = f32(what);
