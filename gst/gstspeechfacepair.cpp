@@ -209,6 +209,7 @@ struct SrcState {
   GstVideoInfo vinfo;
   guint64 n = 0;             // next frame
   guint64 pushed = 0;        // samples given to the synthesiser (sample 0 = running time 0)
+  guint64 skipped = 0;       // frames skipped because the source was late for them
   std::vector<float> chunk;  // scratch
   FrameInfo info;
 };
@@ -358,29 +359,13 @@ static gboolean wait_until(GstSpeechfaceSrc *self, GstClockTime t) {
   return r != GST_CLOCK_UNSCHEDULED;
 }
 
-static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
-  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(ps);
-  GstBaseSrc *bs = GST_BASE_SRC(ps);
-  SrcState *st = self->st;
-  if (!st || !st->syn) return GST_FLOW_NOT_NEGOTIATED;
+/* Gives the synthesiser the channel's speech up to what frame st->n needs
+ * (silence where there is none). */
+static void feed(GstSpeechfaceSrc *self, SrcState *st, GstClockTime base) {
   Synthesizer &syn = *st->syn;
   const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
-  const GstClockTime pts = gst_util_uint64_scale(st->n, GST_SECOND * guint64(fd), guint64(fn));
-  const GstClockTime next = gst_util_uint64_scale(st->n + 1, GST_SECOND * guint64(fd), guint64(fn));
-  const GstClockTime base = gst_element_get_base_time(GST_ELEMENT(self));
-  GST_OBJECT_LOCK(self);
-  const GstClockTime buffer_time = self->buffer_time;
-  GST_OBJECT_UNLOCK(self);
-  const guint64 lat_samples = guint64(syn.latency_samples());
-  if (gst_base_src_is_live(bs)) {
-    // The speech for this frame is due at pts + synthesis latency; half the
-    // jitter buffer is waited for stragglers, the other half is for rendering.
-    const GstClockTime due = base + pts + gst_util_uint64_scale(lat_samples, GST_SECOND, kChannelRate) + buffer_time / 2;
-    if (!wait_until(self, due)) return GST_FLOW_FLUSHING;
-  }
-  // Speech up to what frame n needs, from the channel (silence where there is none).
   const guint64 need = gst_util_uint64_scale_ceil(st->n, guint64(kChannelRate) * guint64(fd), guint64(fn)) +
-                       lat_samples + 1;
+                       guint64(syn.latency_samples()) + 1;
   while (syn.frames_ready() <= 0) {
     const size_t k = size_t(std::max<guint64>(1, std::min<guint64>(need > st->pushed ? need - st->pushed : 1, 4096)));
     if (st->chunk.size() < k) st->chunk.resize(k);
@@ -391,6 +376,61 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
     syn.push(st->chunk.data(), k);
     st->pushed += k;
   }
+}
+
+/* The source's frame times, frame n. */
+static GstClockTime frame_time(const SrcState *st, guint64 n) {
+  const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
+  return gst_util_uint64_scale(n, GST_SECOND * guint64(fd), guint64(fn));
+}
+
+static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(ps);
+  GstBaseSrc *bs = GST_BASE_SRC(ps);
+  SrcState *st = self->st;
+  if (!st || !st->syn) return GST_FLOW_NOT_NEGOTIATED;
+  Synthesizer &syn = *st->syn;
+  const GstClockTime base = gst_element_get_base_time(GST_ELEMENT(self));
+  GST_OBJECT_LOCK(self);
+  const GstClockTime buffer_time = self->buffer_time;
+  GST_OBJECT_UNLOCK(self);
+  const GstClockTime lead =
+      gst_util_uint64_scale(guint64(syn.latency_samples()), GST_SECOND, kChannelRate) + buffer_time / 2;
+  bool discont = false;
+  if (gst_base_src_is_live(bs)) {
+    // Late by a whole frame or more (the streaming thread was held up, or
+    // downstream blocked): the frames already past are skipped, not sent in
+    // a burst. Their speech still goes through the synthesiser, so its
+    // state stays continuous; after more than 10 s it starts again instead.
+    GstClock *clock = gst_element_get_clock(GST_ELEMENT(self));
+    const GstClockTime now = clock ? gst_clock_get_time(clock) : GST_CLOCK_TIME_NONE;
+    if (clock) gst_object_unref(clock);
+    const GstClockTime period = frame_time(st, st->n + 1) - frame_time(st, st->n);
+    const GstClockTime due = base + frame_time(st, st->n) + lead;
+    if (GST_CLOCK_TIME_IS_VALID(now) && period > 0 && now > due + period) {
+      const guint64 behind = (now - due) / period;
+      GST_DEBUG_OBJECT(self, "%" G_GUINT64_FORMAT " frames late: skipped", behind);
+      if (behind > 10 * GST_SECOND / period) {
+        st->n += behind;
+        st->syn->reset();
+        st->pushed = gst_util_uint64_scale(frame_time(st, st->n), kChannelRate, GST_SECOND);
+      } else {
+        for (guint64 k = 0; k < behind; ++k, ++st->n) {
+          feed(self, st, base);
+          syn.skip(nullptr);
+        }
+      }
+      st->skipped += behind;
+      discont = true;
+    }
+  }
+  const GstClockTime pts = frame_time(st, st->n), next = frame_time(st, st->n + 1);
+  if (gst_base_src_is_live(bs)) {
+    // The speech for this frame is due at pts + synthesis latency; half the
+    // jitter buffer is waited for stragglers, the other half is for rendering.
+    if (!wait_until(self, base + pts + lead)) return GST_FLOW_FLUSHING;
+  }
+  feed(self, st, base);
   GstVideoFrame vf;
   if (!gst_video_frame_map(&vf, &st->vinfo, buf, GST_MAP_WRITE)) {
     GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an output buffer."), (nullptr));
@@ -412,6 +452,7 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
   GST_BUFFER_DURATION(buf) = next - pts;
   GST_BUFFER_OFFSET(buf) = st->n;
   GST_BUFFER_OFFSET_END(buf) = st->n + 1;
+  if (discont) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_DISCONT);
   attach_frame_meta(buf, st->n, st->info);
   ++st->n;
   return GST_FLOW_OK;

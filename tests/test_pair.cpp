@@ -4,6 +4,7 @@
 #include <gst/app/gstappsink.h>
 #include <gst/app/gstappsrc.h>
 #include <gst/check/gstharness.h>
+#include <gst/check/gsttestclock.h>
 #include <gst/gst.h>
 
 #include <chrono>
@@ -335,6 +336,50 @@ TEST(a_simulated_hour_with_the_audio_clock_off_by_100_ppm_keeps_its_delay) {
     CHECK(hi < 200 && lo > -200);  // every sentence reached the face, in step with its sound
     CHECK(hi - lo <= 40.0);   // and its delay did not grow: within one frame over the hour
   }
+}
+
+// A source held up for 2 s (here: its clock jumps 2 s while it waits) does
+// not catch up by sending the 50 frames it missed as fast as it can: it skips
+// them and goes on from the present, marking the gap DISCONT. (On the test
+// clock a wait for a time already past still waits for a crank, so a burst
+// shows as frames whose times lag the clock, one per crank.)
+TEST(a_late_source_skips_ahead_instead_of_bursting) {
+  GstHarness *hv = gst_harness_new_parse(("speechfacesrc channel=late model=" + g_model).c_str());
+  gst_harness_use_testclock(hv);
+  gst_harness_set_sink_caps_str(hv, "video/x-raw,format=RGB,width=32,height=32,framerate=25/1");
+  gst_harness_play(hv);
+  for (int k = 0; k < 3; ++k) {  // three frames on the clock
+    CHECK(gst_harness_crank_single_clock_wait(hv));
+    gst_buffer_unref(gst_harness_pull(hv));
+  }
+  // The source waits for frame 3; the clock jumps 2 s past that, then the wait ends.
+  CHECK(gst_harness_wait_for_clock_id_waits(hv, 1, 10));
+  GstTestClock *tc = gst_harness_get_testclock(hv);
+  gst_test_clock_set_time(tc, gst_clock_get_time(GST_CLOCK(tc)) + 2 * GST_SECOND);
+  CHECK(gst_harness_crank_single_clock_wait(hv));
+  gst_buffer_unref(gst_harness_pull(hv));  // frame 3, rendered after the hold-up
+  // The next frame is the present one, not frame 4.
+  CHECK(gst_harness_crank_single_clock_wait(hv));
+  GstBuffer *x = gst_harness_pull(hv);
+  const GstClockTime now = gst_clock_get_time(GST_CLOCK(tc));
+  CHECK(x != nullptr);
+  if (x) {
+    std::printf("    after a 2 s hold-up at 0.12 s: the next frame is at %.2f s (clock %.2f s)%s\n",
+                double(GST_BUFFER_PTS(x)) / GST_SECOND, double(now) / GST_SECOND,
+                GST_BUFFER_FLAG_IS_SET(x, GST_BUFFER_FLAG_DISCONT) ? ", DISCONT" : "");
+    CHECK(GST_BUFFER_FLAG_IS_SET(x, GST_BUFFER_FLAG_DISCONT));
+    CHECK(GST_BUFFER_PTS(x) >= GST_SECOND + GST_SECOND / 2 && GST_BUFFER_PTS(x) <= now);
+    // And on from there: the next frame one period later, when the clock gets there.
+    CHECK(gst_harness_crank_single_clock_wait(hv));
+    GstBuffer *y = gst_harness_pull(hv);
+    CHECK(y && GST_BUFFER_PTS(y) == GST_BUFFER_PTS(x) + GST_SECOND / 25 &&
+          !GST_BUFFER_FLAG_IS_SET(y, GST_BUFFER_FLAG_DISCONT));
+    CHECK(gst_clock_get_time(GST_CLOCK(tc)) > now);
+    if (y) gst_buffer_unref(y);
+    gst_buffer_unref(x);
+  }
+  gst_object_unref(tc);
+  gst_harness_teardown(hv);
 }
 
 // The synthesis properties are defined once for the three elements: the
