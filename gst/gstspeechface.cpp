@@ -49,12 +49,16 @@ enum {
 
 #define DEFAULT_MODEL nullptr
 
-#define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA, I420 }"
+// Mono F32 in, packed RGB out: what the synthesiser reads and writes. The
+// conversions around it (sample formats, downmixing, YUV) are audioconvert's
+// and videoconvert's job, done better there (dithering, matrices, SIMD);
+// docs/element.md says why.
+#define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA }"
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
     "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
-    GST_STATIC_CAPS("audio/x-raw, format = (string) { F32LE, S16LE }, rate = (int) [ 8000, 384000 ], "
-                    "channels = (int) [ 1, 2 ], layout = (string) interleaved"));
+    GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) [ 8000, 384000 ], "
+                    "channels = (int) 1, layout = (string) interleaved"));
 
 static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
     "src", GST_PAD_SRC, GST_PAD_ALWAYS,
@@ -72,8 +76,6 @@ struct State {
   GstSegment segment;
   GstClockTime base_ts = GST_CLOCK_TIME_NONE;  // PTS of frame 0
   guint64 samples_in = 0;                      // input samples since base_ts
-  std::vector<float> mono;
-  std::vector<uint8_t> rgb;                    // I420 output: rendered RGB first
   GstBufferPool *pool = nullptr;
   FrameInfo info;
   GstClockTime earliest = GST_CLOCK_TIME_NONE; // QoS
@@ -359,7 +361,7 @@ static gboolean negotiate_output(GstSpeechface *self) {
   o.width = GST_VIDEO_INFO_WIDTH(&vi);
   o.height = GST_VIDEO_INFO_HEIGHT(&vi);
   const GstVideoFormat f = GST_VIDEO_INFO_FORMAT(&vi);
-  o.channels = (f == GST_VIDEO_FORMAT_RGB || f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_I420) ? 3 : 4;
+  o.channels = (f == GST_VIDEO_FORMAT_RGB || f == GST_VIDEO_FORMAT_BGR) ? 3 : 4;
   o.bgr = f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_BGRx || f == GST_VIDEO_FORMAT_BGRA;
   try {
     st->syn = std::make_unique<Synthesizer>(st->model, o, GST_AUDIO_INFO_RATE(&st->ainfo), GST_VIDEO_INFO_FPS_N(&vi),
@@ -370,7 +372,6 @@ static gboolean negotiate_output(GstSpeechface *self) {
     return FALSE;
   }
   st->vinfo = vi;
-  st->rgb.assign(f == GST_VIDEO_FORMAT_I420 ? size_t(o.width) * o.height * 3 : 0, 0);
   publish_latency(self);
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT ", latency %.1f ms", peer, 1e3 * st->syn->latency_seconds());
   gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(peer));
@@ -429,35 +430,6 @@ static gboolean renegotiate(GstSpeechface *self) {
   return TRUE;
 }
 
-/* BT.601 limited-range RGB -> I420 into the frame's planes. */
-static void rgb_to_i420(const uint8_t *rgb, int w, int h, GstVideoFrame *vf) {
-  uint8_t *Y = static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(vf, 0));
-  uint8_t *U = static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(vf, 1));
-  uint8_t *V = static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(vf, 2));
-  const int sy = GST_VIDEO_FRAME_PLANE_STRIDE(vf, 0), su = GST_VIDEO_FRAME_PLANE_STRIDE(vf, 1),
-            sv = GST_VIDEO_FRAME_PLANE_STRIDE(vf, 2);
-  for (int y = 0; y < h; ++y) {
-    const uint8_t *p = rgb + size_t(y) * w * 3;
-    uint8_t *yr = Y + size_t(y) * sy;
-    for (int x = 0; x < w; ++x) yr[x] = uint8_t((66 * p[3 * x] + 129 * p[3 * x + 1] + 25 * p[3 * x + 2] + 128 + 4096) >> 8);
-  }
-  for (int y = 0; y < h / 2 + (h & 1); ++y) {
-    uint8_t *ur = U + size_t(y) * su, *vr = V + size_t(y) * sv;
-    for (int x = 0; x < w / 2 + (w & 1); ++x) {
-      int r = 0, g = 0, b = 0, n = 0;
-      for (int dy = 0; dy < 2; ++dy)
-        for (int dx = 0; dx < 2; ++dx) {
-          const int xx = std::min(w - 1, 2 * x + dx), yy = std::min(h - 1, 2 * y + dy);
-          const uint8_t *p = rgb + (size_t(yy) * w + xx) * 3;
-          r += p[0]; g += p[1]; b += p[2]; ++n;
-        }
-      r /= n; g /= n; b /= n;
-      ur[x] = uint8_t((-38 * r - 74 * g + 112 * b + 128 + 32768) >> 8);
-      vr[x] = uint8_t((112 * r - 94 * g - 18 * b + 128 + 32768) >> 8);
-    }
-  }
-}
-
 /* Renders and pushes every ready frame. */
 static GstFlowReturn push_ready(GstSpeechface *self) {
   State *st = self->state;
@@ -503,15 +475,9 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
     }
     const SynthOptions &o = syn.options();
     try {
-      if (GST_VIDEO_INFO_FORMAT(&st->vinfo) == GST_VIDEO_FORMAT_I420) {
-        ImageView v{st->rgb.data(), syn.width(), syn.height(), size_t(syn.width()) * 3, 3, false};
-        syn.render(v, &st->info);
-        rgb_to_i420(st->rgb.data(), syn.width(), syn.height(), &vf);
-      } else {
-        ImageView v{static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(&vf, 0)), syn.width(), syn.height(),
-                    size_t(GST_VIDEO_FRAME_PLANE_STRIDE(&vf, 0)), o.channels, o.bgr};
-        syn.render(v, &st->info);
-      }
+      ImageView v{static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(&vf, 0)), syn.width(), syn.height(),
+                  size_t(GST_VIDEO_FRAME_PLANE_STRIDE(&vf, 0)), o.channels, o.bgr};
+      syn.render(v, &st->info);
     } catch (const std::exception &e) {
       gst_video_frame_unmap(&vf);
       gst_buffer_unref(out);
@@ -527,6 +493,10 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
     if (n == 0) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_DISCONT);
     attach_frame_meta(out, n, st->info);
     ++st->pushed;
+    // No frame before a segment: when upstream's segment never reached us
+    // (it was queued behind caps we refused), downstream gets ours.
+    if (GstEvent *seg = gst_pad_get_sticky_event(self->srcpad, GST_EVENT_SEGMENT, 0)) gst_event_unref(seg);
+    else gst_pad_push_event(self->srcpad, gst_event_new_segment(&st->segment));
     fr = gst_pad_push(self->srcpad, out);
     if (fr != GST_FLOW_OK) return fr;
   }
@@ -599,35 +569,20 @@ static GstFlowReturn gst_speechface_chain(GstPad *, GstObject *parent, GstBuffer
     GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an input buffer."), (nullptr));
     return GST_FLOW_ERROR;
   }
-  const int ch = GST_AUDIO_INFO_CHANNELS(&st->ainfo);
-  const bool s16 = GST_AUDIO_INFO_FORMAT(&st->ainfo) == GST_AUDIO_FORMAT_S16LE;
-  const size_t frames = mi.size / size_t(GST_AUDIO_INFO_BPF(&st->ainfo));
-  if (st->mono.size() < frames) st->mono.resize(frames);  // grows to the largest buffer, then stays
-  if (s16) {
-    const int16_t *p = reinterpret_cast<const int16_t *>(mi.data);
-    for (size_t i = 0; i < frames; ++i) {
-      float v = 0;
-      for (int c = 0; c < ch; ++c) v += p[i * size_t(ch) + size_t(c)];
-      st->mono[i] = v / (32768.0f * float(ch));
-    }
-  } else {
-    const float *p = reinterpret_cast<const float *>(mi.data);
-    for (size_t i = 0; i < frames; ++i) {
-      float v = 0;
-      for (int c = 0; c < ch; ++c) v += p[i * size_t(ch) + size_t(c)];
-      st->mono[i] = v / float(ch);  // NaN/Inf/clipping are sanitised by the synthesiser
-    }
-  }
-  gst_buffer_unmap(buf, &mi);
-  gst_buffer_unref(buf);
-  // Push in frame-sized pieces so frames leave as soon as they are ready.
+  // The samples go to the synthesiser straight from the buffer (NaN, Inf and
+  // clipping are sanitised there), in frame-sized pieces so that frames
+  // leave as soon as they are ready.
+  const float *x = reinterpret_cast<const float *>(mi.data);
+  const size_t frames = mi.size / sizeof(float);
   const size_t piece = size_t(std::max(1, rate / 50));
   for (size_t i = 0; i < frames && ret == GST_FLOW_OK; i += piece) {
     const size_t k = std::min(piece, frames - i);
-    st->syn->push(st->mono.data() + i, k);
+    st->syn->push(x + i, k);
     st->samples_in += k;
     ret = push_ready(self);
   }
+  gst_buffer_unmap(buf, &mi);
+  gst_buffer_unref(buf);
   return ret;
 }
 

@@ -93,8 +93,9 @@ std::string audio_caps(std::mt19937_64 &rng, const char **fmt, int *rate, int *c
          ",channels=" + std::to_string(*channels) + ",layout=interleaved";
 }
 
-// Mono F32LE, as speechfacesink (16 kHz) and speechfaceresync's audio pad
-// (any rate) take it, most of the time; anything else they must refuse.
+// Mono F32LE, as speechfacesink (16 kHz), speechface and speechfaceresync's
+// audio pad (any rate) take it, most of the time; anything else they must
+// refuse.
 std::string mono_f32_caps(std::mt19937_64 &rng, bool any_rate, const char **fmt, int *rate, int *channels) {
   if (rng() % 5 == 0) return audio_caps(rng, fmt, rate, channels);
   *fmt = "F32LE";
@@ -107,7 +108,8 @@ std::string mono_f32_caps(std::mt19937_64 &rng, bool any_rate, const char **fmt,
 // accepted): refusing caps is the element's right.
 void push_caps(GstHarness *h, const std::string &c) {
   GstCaps *caps = gst_caps_from_string(c.c_str());
-  gst_harness_push_event(h, gst_event_new_caps(caps));
+  const gboolean ok = gst_harness_push_event(h, gst_event_new_caps(caps));
+  if (std::getenv("FUZZ_TRACE")) std::printf("  caps %s -> %s\n", c.c_str(), ok ? "accepted" : "refused");
   gst_caps_unref(caps);
 }
 
@@ -306,7 +308,7 @@ Outcome run_stream(long seed, const std::string &model, bool pair) {
   const char *fmt;
   int rate, channels;
   auto new_caps = [&] {
-    return pair ? mono_f32_caps(rng, false, &fmt, &rate, &channels) : audio_caps(rng, &fmt, &rate, &channels);
+    return mono_f32_caps(rng, !pair, &fmt, &rate, &channels);
   };
   const gboolean ok0 = gst_harness_push_event(h, gst_event_new_stream_start("fuzz"));
   push_caps(h, new_caps());

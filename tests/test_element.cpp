@@ -122,7 +122,7 @@ TEST(an_hour_at_ntsc_rate_does_not_drift) {
 }
 
 TEST(caps_for_each_format_and_a_forced_size) {
-  for (const char *f : {"RGB", "BGR", "RGBx", "BGRx", "RGBA", "BGRA", "I420"}) {
+  for (const char *f : {"RGB", "BGR", "RGBx", "BGRx", "RGBA", "BGRA"}) {
     GstHarness *h = make(std::string("video/x-raw,format=") + f);
     push_audio(h, 0.2, 16000, 800);
     GstBuffer *b = gst_harness_pull(h);
@@ -150,21 +150,84 @@ TEST(caps_for_each_format_and_a_forced_size) {
   gst_harness_teardown(h);
 }
 
-TEST(stereo_s16_input_and_other_rates) {
-  GstHarness *h = make("video/x-raw,format=RGB", 44100, 2, "S16LE");
+// Mono F32 at any rate in, packed RGB out: sample formats, downmixing and
+// YUV are audioconvert's and videoconvert's (docs/element.md).
+TEST(mono_f32_at_other_rates_in_and_conversions_left_to_convert_elements) {
+  GstHarness *h = make("video/x-raw,format=RGB", 44100);
   const long n = 44100;
-  GstBuffer *b = gst_buffer_new_allocate(nullptr, size_t(n) * 4, nullptr);
-  GstMapInfo mi;
-  gst_buffer_map(b, &mi, GST_MAP_WRITE);
-  int16_t *s = reinterpret_cast<int16_t *>(mi.data);
-  for (long i = 0; i < n; ++i) s[2 * i] = s[2 * i + 1] = int16_t(20000 * sample(i, 44100));
-  gst_buffer_unmap(b, &mi);
+  GstBuffer *b = audio_buffer(0, n, 44100);
   GST_BUFFER_PTS(b) = 0;
   CHECK(gst_harness_push(h, b) == GST_FLOW_OK);
   gst_harness_push_event(h, gst_event_new_eos());
   bool timing;
   CHECK(check_output(h, 25, 1, &timing) == 25);
   CHECK(timing);
+  gst_harness_teardown(h);
+  GstElement *e = gst_element_factory_make("speechface", nullptr);
+  GstPad *sink = gst_element_get_static_pad(e, "sink"), *src = gst_element_get_static_pad(e, "src");
+  auto accepts = [](GstPad *pad, const char *caps) {
+    GstCaps *c = gst_caps_from_string(caps);
+    const bool ok = gst_pad_query_accept_caps(pad, c);
+    gst_caps_unref(c);
+    return ok;
+  };
+  CHECK(accepts(sink, "audio/x-raw,format=F32LE,rate=48000,channels=1,layout=interleaved"));
+  CHECK(!accepts(sink, "audio/x-raw,format=S16LE,rate=48000,channels=1,layout=interleaved"));
+  CHECK(!accepts(sink, "audio/x-raw,format=F32LE,rate=48000,channels=2,layout=interleaved"));
+  GstCaps *tmpl = gst_pad_get_pad_template_caps(src);
+  GstCaps *i420 = gst_caps_from_string("video/x-raw,format=I420");
+  CHECK(!gst_caps_can_intersect(tmpl, i420));
+  gst_caps_unref(i420);
+  gst_caps_unref(tmpl);
+  gst_object_unref(sink);
+  gst_object_unref(src);
+  gst_object_unref(e);
+  // With the converters, as the README's pipelines have them, all of those work.
+  GstElement *p = gst_parse_launch(("audiotestsrc num-buffers=10 ! audio/x-raw,format=S16LE,channels=2,rate=44100 ! "
+                                    "audioconvert ! speechface model=" + g_model +
+                                    " ! videoconvert ! video/x-raw,format=I420 ! fakesink").c_str(), nullptr);
+  CHECK(p != nullptr);
+  if (p) {
+    gst_element_set_state(p, GST_STATE_PLAYING);
+    GstMessage *m = gst_bus_timed_pop_filtered(GST_ELEMENT_BUS(p), 60 * GST_SECOND,
+                                               GstMessageType(GST_MESSAGE_EOS | GST_MESSAGE_ERROR));
+    CHECK(m && GST_MESSAGE_TYPE(m) == GST_MESSAGE_EOS);
+    if (m) gst_message_unref(m);
+    gst_element_set_state(p, GST_STATE_NULL);
+    gst_object_unref(p);
+  }
+}
+
+// Upstream's segment can be held up behind caps the element refuses (here
+// stereo S16, then good caps): the frames still go out after a segment. Found
+// by the stream fuzzer when the template was narrowed; GStreamer raised
+// "Got data flow before segment event" criticals.
+TEST(frames_follow_a_segment_even_after_refused_caps) {
+  GstHarness *h = gst_harness_new_parse(("speechface model=" + g_model).c_str());
+  gst_harness_set_sink_caps_str(h, "video/x-raw,format=RGB");
+  gst_harness_push_event(h, gst_event_new_stream_start("refused"));
+  for (const char *c : {"audio/x-raw,format=S16LE,rate=16000,channels=2,layout=interleaved",
+                        "audio/x-raw,format=F32LE,rate=24000,channels=1,layout=interleaved"}) {
+    GstCaps *caps = gst_caps_from_string(c);
+    gst_harness_push_event(h, gst_event_new_caps(caps));
+    gst_caps_unref(caps);
+    if (c[20] == 'S') {
+      GstSegment seg;
+      gst_segment_init(&seg, GST_FORMAT_TIME);
+      gst_harness_push_event(h, gst_event_new_segment(&seg));
+    }
+  }
+  GstBuffer *b = audio_buffer(0, 24000, 24000);
+  GST_BUFFER_PTS(b) = 0;
+  gst_harness_push(h, b);
+  gst_harness_push_event(h, gst_event_new_eos());
+  GstEvent *seg = gst_pad_get_sticky_event(h->sinkpad, GST_EVENT_SEGMENT, 0);
+  CHECK(seg != nullptr);
+  if (seg) gst_event_unref(seg);
+  int frames = 0;
+  while (GstBuffer *o = gst_harness_try_pull(h)) { ++frames; gst_buffer_unref(o); }
+  std::printf("    %d frames out, %s segment\n", frames, seg ? "after a" : "with no");
+  CHECK(frames > 0);
   gst_harness_teardown(h);
 }
 
