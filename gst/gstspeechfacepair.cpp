@@ -10,7 +10,6 @@
  * its rate whatever the audio does: late audio is dropped, missing audio is
  * silence, bursts within buffer-time are absorbed.
  */
-#include "synth_props.h"
 #include "gstspeechfacepair.h"
 
 #include <gst/video/video.h>
@@ -26,6 +25,7 @@
 #include "model_cache.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
+#include "synth_props.h"
 
 GST_DEBUG_CATEGORY_STATIC(gst_speechface_pair_debug);
 #define GST_CAT_DEFAULT gst_speechface_pair_debug
@@ -254,6 +254,9 @@ static gboolean src_start(GstBaseSrc *bs) {
 
 static gboolean src_stop(GstBaseSrc *bs) {
   GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  if (self->st && self->st->skipped)
+    GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames skipped because the source was late for them",
+                    self->st->skipped);
   delete self->st;
   self->st = nullptr;
   GST_OBJECT_LOCK(self);

@@ -22,7 +22,6 @@
  * at EOS, or, live, the aggregator's deadline passes: the missing speech is
  * then silence, so the video never stalls.
  */
-#include "synth_props.h"
 #include "gstspeechfaceresync.h"
 
 #include <gst/audio/audio.h>
@@ -37,6 +36,7 @@
 #include "model_cache.h"
 #include "speechface/error.h"
 #include "speechface/resync/resync.h"
+#include "synth_props.h"
 
 GST_DEBUG_CATEGORY_STATIC(gst_speechface_resync_debug);
 #define GST_CAT_DEFAULT gst_speechface_resync_debug
