@@ -18,9 +18,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <vector>
 
@@ -28,9 +26,9 @@
 #include <gst/video/video.h>
 #include <gst/video/gstvideopool.h>
 
-#include "gstspeechfacemeta.h"
 #include "frame_meta.h"
-#include "model_cache.h"
+#include "gstspeechfacemeta.h"
+#include "synth_core.h"
 #include "synth_props.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
@@ -67,25 +65,34 @@ static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
                     "pixel-aspect-ratio = (fraction) 1/1"));
 
 namespace {
-// Per-stream state, created in start (NULL -> READY) and deleted in stop.
+// Streaming state: made when the element goes to READY (the model is loaded
+// then), the stream's timeline reset on every new segment and flush, the
+// synthesiser and pool made when caps are set. Only the streaming thread
+// touches it, and the state changes when streaming is stopped.
 struct State {
   std::shared_ptr<const Model> model;
   std::unique_ptr<Synthesizer> syn;
   GstAudioInfo ainfo;
   GstVideoInfo vinfo;
   GstSegment segment;
-  GstClockTime base_ts = GST_CLOCK_TIME_NONE;  // PTS of frame 0
-  guint64 samples_in = 0;                      // input samples since base_ts
+  FrameTiming timing;          // timing.base: PTS of frame 0, none until the first buffer
+  guint64 samples_in = 0;      // input samples since timing.base
+  gint smoothing_applied = -1;
   GstBufferPool *pool = nullptr;
   FrameInfo info;
-  GstClockTime earliest = GST_CLOCK_TIME_NONE; // QoS
-  guint64 dropped = 0, pushed = 0;
-  ~State() {
-    if (pool) {
-      gst_buffer_pool_set_active(pool, FALSE);
-      gst_object_unref(pool);
-    }
+  Qos qos;
+  State() { timing.base = GST_CLOCK_TIME_NONE; }
+  // The time the audio received so far reaches.
+  GstClockTime audio_end() const {
+    return timing.base + gst_util_uint64_scale(samples_in, GST_SECOND, guint64(GST_AUDIO_INFO_RATE(&ainfo)));
   }
+  void drop_pool() {
+    if (!pool) return;
+    gst_buffer_pool_set_active(pool, FALSE);
+    gst_object_unref(pool);
+    pool = nullptr;
+  }
+  ~State() { drop_pool(); }
 };
 }  // namespace
 
@@ -93,13 +100,13 @@ struct _GstSpeechface {
   GstElement parent;
   /* < private > */
   GstPad *sinkpad, *srcpad;
+  /* settings (object lock), copied out when a stream starts */
   gchar *model;
-  SynthOptions *synth;  // the synthesis properties (object lock); copied when a stream starts
-  gint smoothing_applied;
-  /* The synthesiser's latency, published under the object lock whenever the
-   * streaming thread makes or changes the synthesiser: the latency property
-   * and query read it from any thread, never the synthesiser itself. */
-  GstClockTime latency;
+  SynthOptions *synth;  // the synthesis properties; smoothing also applies while playing
+  /* published by the streaming thread, read from any other */
+  PublishedLatency *latency;
+  const char *normalisation;  // the loaded model's (a static string; object lock), null before READY
+  /* streaming state */
   State *state;
 };
 
@@ -114,49 +121,45 @@ static gboolean gst_speechface_src_event(GstPad *pad, GstObject *parent, GstEven
 static gboolean gst_speechface_src_query(GstPad *pad, GstObject *parent, GstQuery *query);
 
 /* Streaming thread: after the synthesiser was made or its smoothing changed. */
-static void publish_latency(GstSpeechface *self) {
+static void update_latency(GstSpeechface *self) {
   const State *st = self->state;
-  const GstClockTime l = st && st->syn ? gst_util_uint64_scale(guint64(st->syn->latency_samples()), GST_SECOND,
-                                                               guint64(GST_AUDIO_INFO_RATE(&st->ainfo)))
-                                       : 0;
-  GST_OBJECT_LOCK(self);
-  self->latency = l;
-  GST_OBJECT_UNLOCK(self);
+  publish_latency(GST_ELEMENT(self), *self->latency,
+                  st && st->syn ? gst_util_uint64_scale(guint64(st->syn->latency_samples()), GST_SECOND,
+                                                        guint64(GST_AUDIO_INFO_RATE(&st->ainfo)))
+                                : 0);
 }
 
+/* A new stream on the same caps: a new segment, a flush, a restart. */
 static void reset_stream(GstSpeechface *self) {
   State *st = self->state;
   if (!st) return;
   if (st->syn) st->syn->reset();
-  st->base_ts = GST_CLOCK_TIME_NONE;
+  st->timing.base = GST_CLOCK_TIME_NONE;
   st->samples_in = 0;
-  GST_OBJECT_LOCK(self);
-  st->earliest = GST_CLOCK_TIME_NONE;
-  GST_OBJECT_UNLOCK(self);
+  st->qos.reset();
 }
 
 static gboolean start(GstSpeechface *self) {
   GST_OBJECT_LOCK(self);
-  std::string path = self->model ? self->model : "";
+  gchar *path = g_strdup(self->model);
   GST_OBJECT_UNLOCK(self);
-  if (path.empty()) path = default_model_path();
+  auto model = load_model_or_post_error(GST_ELEMENT(self), path);
+  g_free(path);
+  if (!model) return FALSE;
   auto *st = new State;
-  try {
-    st->model = shared_model(path);
-  } catch (const std::exception &e) {
-    delete st;
-    GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load speechface model \"%s\".", path.c_str()),
-                      ("%s", e.what()));
-    return FALSE;
-  }
+  st->model = std::move(model);
   gst_segment_init(&st->segment, GST_FORMAT_TIME);
   self->state = st;
-  GST_INFO_OBJECT(self, "loaded model %s (%dx%d at %g fps)", path.c_str(), st->model->frame_width,
-                  st->model->frame_height, st->model->fps());
+  GST_OBJECT_LOCK(self);
+  self->normalisation = to_string(st->model->speech.features.norm);
+  GST_OBJECT_UNLOCK(self);
   return TRUE;
 }
 
 static void stop(GstSpeechface *self) {
+  GST_OBJECT_LOCK(self);
+  self->normalisation = nullptr;
+  GST_OBJECT_UNLOCK(self);
   delete self->state;
   self->state = nullptr;
 }
@@ -168,15 +171,9 @@ static GstStateChangeReturn gst_speechface_change_state(GstElement *element, Gst
   GstStateChangeReturn ret = GST_ELEMENT_CLASS(gst_speechface_parent_class)->change_state(element, transition);
   if (ret == GST_STATE_CHANGE_FAILURE) return ret;
   if (transition == GST_STATE_CHANGE_PAUSED_TO_READY && self->state) {
-    GST_OBJECT_LOCK(self);
-    self->latency = 0;
-    GST_OBJECT_UNLOCK(self);
+    self->latency->publish(0);
     self->state->syn.reset();
-    if (self->state->pool) {
-      gst_buffer_pool_set_active(self->state->pool, FALSE);
-      gst_object_unref(self->state->pool);
-      self->state->pool = nullptr;
-    }
+    self->state->drop_pool();
   }
   if (transition == GST_STATE_CHANGE_READY_TO_NULL) stop(self);
   return ret;
@@ -205,11 +202,8 @@ static void gst_speechface_get_property(GObject *object, guint id, GValue *value
   }
   switch (id) {
     case PROP_MODEL: g_value_set_string(value, self->model); break;
-    case PROP_NORMALISATION:
-      g_value_set_string(value, self->state && self->state->model
-                                    ? to_string(self->state->model->speech.features.norm) : nullptr);
-      break;
-    case PROP_LATENCY: g_value_set_uint64(value, self->latency); break;
+    case PROP_NORMALISATION: g_value_set_string(value, self->normalisation); break;
+    case PROP_LATENCY: g_value_set_uint64(value, self->latency->get()); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -219,6 +213,7 @@ static void gst_speechface_finalize(GObject *object) {
   GstSpeechface *self = GST_SPEECHFACE(object);
   delete self->state;
   delete self->synth;
+  delete self->latency;
   g_free(self->model);
   G_OBJECT_CLASS(gst_speechface_parent_class)->finalize(object);
 }
@@ -272,57 +267,26 @@ static void gst_speechface_init(GstSpeechface *self) {
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
   self->model = nullptr;
   self->synth = new SynthOptions();  // the library's defaults
-  self->smoothing_applied = -1;
-  self->latency = 0;
+  self->latency = new PublishedLatency();
+  self->normalisation = nullptr;
   self->state = nullptr;
 }
 
-/* The output buffer pool: downstream's, when the allocation query offers
- * one whose configuration takes our caps (with GstVideoMeta when downstream
- * can read it, so its strides are honoured), else our own video pool. */
+/* The output buffer pool, from downstream's answer to the allocation query
+ * (synth_core: downstream's pool when it takes our caps, else ours). */
 static gboolean setup_pool(GstSpeechface *self, GstCaps *caps) {
   State *st = self->state;
-  if (st->pool) {
-    gst_buffer_pool_set_active(st->pool, FALSE);
-    gst_object_unref(st->pool);
-    st->pool = nullptr;
-  }
-  const guint vsize = guint(GST_VIDEO_INFO_SIZE(&st->vinfo));
+  st->drop_pool();
   GstQuery *q = gst_query_new_allocation(caps, TRUE);
-  GstBufferPool *pool = nullptr;
-  guint size = vsize, min = 2, max = 0;
-  gboolean video_meta = FALSE;
-  if (gst_pad_peer_query(self->srcpad, q)) {
-    if (gst_query_get_n_allocation_pools(q) > 0) {
-      gst_query_parse_nth_allocation_pool(q, 0, &pool, &size, &min, &max);
-      size = std::max(size, vsize);
-      min = std::max(min, 2u);
-    }
-    video_meta = gst_query_find_allocation_meta(q, GST_VIDEO_META_API_TYPE, nullptr);
-  }
+  if (!gst_pad_peer_query(self->srcpad, q)) GST_DEBUG_OBJECT(self, "downstream did not answer the allocation query");
+  guint size, min, max;
+  GstBufferPool *pool = configure_output_pool(GST_OBJECT(self), q, caps, st->vinfo, &size, &min, &max);
   gst_query_unref(q);
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    if (!pool) pool = gst_video_buffer_pool_new();
-    GstStructure *cfg = gst_buffer_pool_get_config(pool);
-    gst_buffer_pool_config_set_params(cfg, caps, size, min, max);
-    if (video_meta) gst_buffer_pool_config_add_option(cfg, GST_BUFFER_POOL_OPTION_VIDEO_META);
-    gboolean ok = gst_buffer_pool_set_config(pool, cfg);
-    if (!ok) {  // the pool changed the configuration: accept it if it still fits
-      cfg = gst_buffer_pool_get_config(pool);
-      ok = gst_buffer_pool_config_validate_params(cfg, caps, vsize, min, max) && gst_buffer_pool_set_config(pool, cfg);
-      if (!ok && cfg) gst_structure_free(cfg);
-    }
-    if (ok && gst_buffer_pool_set_active(pool, TRUE)) {
-      GST_DEBUG_OBJECT(self, "output pool %" GST_PTR_FORMAT " (%s)", pool, attempt == 0 && size != vsize ? "downstream's" : "ours");
-      st->pool = pool;
-      return TRUE;
-    }
-    gst_object_unref(pool);
-    pool = nullptr;  // fall back to our own pool
-    size = vsize;
-    min = 2;
-    max = 0;
+  if (pool && gst_buffer_pool_set_active(pool, TRUE)) {
+    st->pool = pool;
+    return TRUE;
   }
+  if (pool) gst_object_unref(pool);
   GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("Cannot set up an output buffer pool."), (nullptr));
   return FALSE;
 }
@@ -332,7 +296,6 @@ static gboolean setup_pool(GstSpeechface *self, GstCaps *caps) {
  * output pool. */
 static gboolean negotiate_output(GstSpeechface *self) {
   State *st = self->state;
-  const Model &m = *st->model;
   GstCaps *tmpl = gst_pad_get_pad_template_caps(self->srcpad);
   GstCaps *peer = gst_pad_peer_query_caps(self->srcpad, tmpl);
   gst_caps_unref(tmpl);
@@ -341,28 +304,15 @@ static gboolean negotiate_output(GstSpeechface *self) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Downstream accepts no raw video speechface can produce."), (nullptr));
     return FALSE;
   }
-  peer = gst_caps_make_writable(peer);
-  peer = gst_caps_truncate(peer);
-  GstStructure *s = gst_caps_get_structure(peer, 0);
-  gst_structure_fixate_field_nearest_int(s, "width", m.frame_width);
-  gst_structure_fixate_field_nearest_int(s, "height", m.frame_height);
-  gst_structure_fixate_field_nearest_fraction(s, "framerate", m.fps_n, m.fps_d);
-  gst_structure_fixate_field_string(s, "format", "RGB");
-  peer = gst_caps_fixate(peer);
+  peer = fixate_output_caps(peer, st->model.get());
   GstVideoInfo vi;
   if (!gst_video_info_from_caps(&vi, peer)) {
     gst_caps_unref(peer);
     return FALSE;
   }
   GST_OBJECT_LOCK(self);
-  SynthOptions o = *self->synth;
-  self->smoothing_applied = o.smoothing;
+  SynthOptions o = options_for_output(*self->synth, vi);
   GST_OBJECT_UNLOCK(self);
-  o.width = GST_VIDEO_INFO_WIDTH(&vi);
-  o.height = GST_VIDEO_INFO_HEIGHT(&vi);
-  const GstVideoFormat f = GST_VIDEO_INFO_FORMAT(&vi);
-  o.channels = (f == GST_VIDEO_FORMAT_RGB || f == GST_VIDEO_FORMAT_BGR) ? 3 : 4;
-  o.bgr = f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_BGRx || f == GST_VIDEO_FORMAT_BGRA;
   try {
     st->syn = std::make_unique<Synthesizer>(st->model, o, GST_AUDIO_INFO_RATE(&st->ainfo), GST_VIDEO_INFO_FPS_N(&vi),
                                             GST_VIDEO_INFO_FPS_D(&vi));
@@ -371,13 +321,14 @@ static gboolean negotiate_output(GstSpeechface *self) {
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("Cannot synthesise for these caps."), ("%s", e.what()));
     return FALSE;
   }
+  st->smoothing_applied = o.smoothing;
   st->vinfo = vi;
-  publish_latency(self);
+  st->timing.set_rate(vi);
+  update_latency(self);
   GST_INFO_OBJECT(self, "output %" GST_PTR_FORMAT ", latency %.1f ms", peer, 1e3 * st->syn->latency_seconds());
   gboolean ok = gst_pad_push_event(self->srcpad, gst_event_new_caps(peer));
   ok = ok && setup_pool(self, peer);
   gst_caps_unref(peer);
-  gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
   return ok;
 }
 
@@ -393,15 +344,15 @@ static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
   // the audio so far go out, and a new synthesiser starts where that audio
   // ends, so the video's timestamps go on instead of starting over.
   GstClockTime t = GST_CLOCK_TIME_NONE;
-  if (st->syn && GST_CLOCK_TIME_IS_VALID(st->base_ts)) {
-    t = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(GST_AUDIO_INFO_RATE(&st->ainfo)));
+  if (st->syn && GST_CLOCK_TIME_IS_VALID(st->timing.base)) {
+    t = st->audio_end();
     st->syn->finish();
     push_ready(self);
   }
   st->ainfo = ai;
   if (!negotiate_output(self)) return FALSE;
   if (GST_CLOCK_TIME_IS_VALID(t)) {
-    st->base_ts = t;
+    st->timing.base = t;
     st->samples_in = 0;
   }
   return TRUE;
@@ -421,11 +372,10 @@ static gboolean renegotiate(GstSpeechface *self) {
   if (cur) gst_caps_unref(cur);
   // The new stream starts where the audio received so far ends; the frames
   // still inside the old synthesiser's latency window (a frame or two) are lost.
-  const GstClockTime t =
-      st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(GST_AUDIO_INFO_RATE(&st->ainfo)));
+  const GstClockTime t = st->audio_end();
   if (!negotiate_output(self)) return FALSE;
   GST_INFO_OBJECT(self, "renegotiated; the new stream starts at %" GST_TIME_FORMAT, GST_TIME_ARGS(t));
-  st->base_ts = t;
+  st->timing.base = t;
   st->samples_in = 0;
   return TRUE;
 }
@@ -441,58 +391,31 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
   GST_OBJECT_LOCK(self);
   const gint want_smoothing = self->synth->smoothing;
   GST_OBJECT_UNLOCK(self);
-  if (want_smoothing != self->smoothing_applied) {
+  if (want_smoothing != st->smoothing_applied) {  // a wider window is more latency: announced
     syn.set_smoothing(want_smoothing);
-    self->smoothing_applied = want_smoothing;
-    publish_latency(self);
-    // A wider window is more latency: let the pipeline re-query it.
-    gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+    st->smoothing_applied = want_smoothing;
+    update_latency(self);
   }
-  const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
   while (syn.frames_ready() > 0) {
     const guint64 n = guint64(syn.next_frame());
-    const GstClockTime pts = st->base_ts + gst_util_uint64_scale(n, GST_SECOND * guint64(fd), guint64(fn));
-    const GstClockTime next = st->base_ts + gst_util_uint64_scale(n + 1, GST_SECOND * guint64(fd), guint64(fn));
     // QoS: a frame already late downstream is dropped (its parameters still advance).
-    GST_OBJECT_LOCK(self);
-    const GstClockTime earliest = st->earliest;
-    GST_OBJECT_UNLOCK(self);
-    const GstClockTime rt = gst_segment_to_running_time(&st->segment, GST_FORMAT_TIME, next);
-    if (GST_CLOCK_TIME_IS_VALID(earliest) && GST_CLOCK_TIME_IS_VALID(rt) && rt < earliest) {
+    const GstClockTime pts = st->timing.pts(n), dur = st->timing.duration(n);
+    if (st->qos.late(gst_segment_to_running_time(&st->segment, GST_FORMAT_TIME, pts + dur))) {
       syn.skip(&st->info);
-      ++st->dropped;
       GST_DEBUG_OBJECT(self, "dropping late frame %" G_GUINT64_FORMAT, n);
+      st->qos.dropped(GST_ELEMENT(self), false, gst_segment_to_running_time(&st->segment, GST_FORMAT_TIME, pts),
+                      gst_segment_to_stream_time(&st->segment, GST_FORMAT_TIME, pts), pts, dur);
       continue;
     }
     GstBuffer *out = nullptr;
     GstFlowReturn fr = gst_buffer_pool_acquire_buffer(st->pool, &out, nullptr);
     if (fr != GST_FLOW_OK) return fr;
-    GstVideoFrame vf;
-    if (!gst_video_frame_map(&vf, &st->vinfo, out, GST_MAP_WRITE)) {
+    fr = render_frame(GST_ELEMENT(self), syn, st->vinfo, out, st->timing, n, n == 0, &st->info);
+    if (fr != GST_FLOW_OK) {
       gst_buffer_unref(out);
-      GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an output buffer."), (nullptr));
-      return GST_FLOW_ERROR;
+      return fr;
     }
-    const SynthOptions &o = syn.options();
-    try {
-      ImageView v{static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(&vf, 0)), syn.width(), syn.height(),
-                  size_t(GST_VIDEO_FRAME_PLANE_STRIDE(&vf, 0)), o.channels, o.bgr};
-      syn.render(v, &st->info);
-    } catch (const std::exception &e) {
-      gst_video_frame_unmap(&vf);
-      gst_buffer_unref(out);
-      GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Synthesis failed."), ("%s", e.what()));
-      return GST_FLOW_ERROR;
-    }
-    gst_video_frame_unmap(&vf);
-    GST_BUFFER_PTS(out) = pts;
-    GST_BUFFER_DTS(out) = GST_CLOCK_TIME_NONE;
-    GST_BUFFER_DURATION(out) = next - pts;
-    GST_BUFFER_OFFSET(out) = n;
-    GST_BUFFER_OFFSET_END(out) = n + 1;
-    if (n == 0) GST_BUFFER_FLAG_SET(out, GST_BUFFER_FLAG_DISCONT);
-    attach_frame_meta(out, n, st->info);
-    ++st->pushed;
+    st->qos.processed();
     // No frame before a segment: when upstream's segment never reached us
     // (it was queued behind caps we refused), downstream gets ours.
     if (GstEvent *seg = gst_pad_get_sticky_event(self->srcpad, GST_EVENT_SEGMENT, 0)) gst_event_unref(seg);
@@ -527,7 +450,7 @@ static const GstClockTime kMaxSilenceFill = 10 * GST_SECOND;
 static GstFlowReturn resume_at(GstSpeechface *self, GstClockTime to) {
   State *st = self->state;
   const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
-  const GstClockTime have = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(rate));
+  const GstClockTime have = st->audio_end();
   if (to <= have) return GST_FLOW_OK;
   if (to - have <= kMaxSilenceFill)
     return push_silence(self, gst_util_uint64_scale(to - have, guint64(rate), GST_SECOND));
@@ -538,7 +461,7 @@ static GstFlowReturn resume_at(GstSpeechface *self, GstClockTime to) {
   st->syn->finish();
   const GstFlowReturn r = push_ready(self);
   reset_stream(self);
-  st->base_ts = to;
+  st->timing.base = to;
   return r;
 }
 
@@ -551,12 +474,12 @@ static GstFlowReturn gst_speechface_chain(GstPad *, GstObject *parent, GstBuffer
     return GST_FLOW_NOT_NEGOTIATED;
   }
   const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
-  if (!GST_CLOCK_TIME_IS_VALID(st->base_ts))
-    st->base_ts = GST_BUFFER_PTS_IS_VALID(buf) ? GST_BUFFER_PTS(buf) : st->segment.start;
+  if (!GST_CLOCK_TIME_IS_VALID(st->timing.base))
+    st->timing.base = GST_BUFFER_PTS_IS_VALID(buf) ? GST_BUFFER_PTS(buf) : st->segment.start;
   GstFlowReturn ret = GST_FLOW_OK;
   // A discontinuity with a hole: fill the hole with silence (mouth closed).
   if (GST_BUFFER_IS_DISCONT(buf) && GST_BUFFER_PTS_IS_VALID(buf) && st->samples_in > 0) {
-    const GstClockTime expected = st->base_ts + gst_util_uint64_scale(st->samples_in, GST_SECOND, guint64(rate));
+    const GstClockTime expected = st->audio_end();
     if (GST_BUFFER_PTS(buf) > expected + GST_SECOND / 50) {
       GST_DEBUG_OBJECT(self, "discontinuity: %" GST_TIME_FORMAT " of silence", GST_TIME_ARGS(GST_BUFFER_PTS(buf) - expected));
       ret = resume_at(self, GST_BUFFER_PTS(buf));
@@ -625,7 +548,7 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
       if (!st || !st->syn) break;
       GstClockTime ts, dur;
       gst_event_parse_gap(event, &ts, &dur);
-      if (!GST_CLOCK_TIME_IS_VALID(st->base_ts)) st->base_ts = ts;
+      if (!GST_CLOCK_TIME_IS_VALID(st->timing.base)) st->timing.base = ts;
       if (GST_CLOCK_TIME_IS_VALID(ts) && GST_CLOCK_TIME_IS_VALID(dur) && ts <= G_MAXUINT64 - dur)
         resume_at(self, ts + dur);
       gst_event_unref(event);
@@ -636,7 +559,7 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
         st->syn->finish();
         push_ready(self);
         GST_INFO_OBJECT(self, "end of stream: %" G_GUINT64_FORMAT " frames pushed, %" G_GUINT64_FORMAT
-                        " dropped as late (QoS)", st->pushed, st->dropped);
+                        " dropped as late (QoS)", st->qos.processed_count(), st->qos.dropped_count());
       }
       break;
     case GST_EVENT_FLUSH_STOP:
@@ -650,17 +573,7 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
 
 static gboolean gst_speechface_src_event(GstPad *pad, GstObject *parent, GstEvent *event) {
   GstSpeechface *self = GST_SPEECHFACE(parent);
-  if (GST_EVENT_TYPE(event) == GST_EVENT_QOS && self->state) {
-    GstQOSType type;
-    gdouble proportion;
-    GstClockTimeDiff diff;
-    GstClockTime ts;
-    gst_event_parse_qos(event, &type, &proportion, &diff, &ts);
-    GST_OBJECT_LOCK(self);
-    if (diff > 0 && GST_CLOCK_TIME_IS_VALID(ts)) self->state->earliest = ts + 2 * GstClockTime(diff);
-    else self->state->earliest = GST_CLOCK_TIME_NONE;
-    GST_OBJECT_UNLOCK(self);
-  }
+  if (GST_EVENT_TYPE(event) == GST_EVENT_QOS && self->state) self->state->qos.on_event(event);
   return gst_pad_event_default(pad, parent, event);
 }
 
@@ -671,9 +584,7 @@ static gboolean gst_speechface_src_query(GstPad *pad, GstObject *parent, GstQuer
     gboolean live;
     GstClockTime min, max;
     gst_query_parse_latency(query, &live, &min, &max);
-    GST_OBJECT_LOCK(self);
-    const GstClockTime ours = self->latency;
-    GST_OBJECT_UNLOCK(self);
+    const GstClockTime ours = self->latency->get();
     min += ours;
     if (GST_CLOCK_TIME_IS_VALID(max)) max += ours;
     gst_query_set_latency(query, live, min, max);

@@ -20,11 +20,10 @@
 #include <vector>
 
 #include "channel.h"
-#include "gstspeechfacemeta.h"
 #include "frame_meta.h"
-#include "model_cache.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
+#include "synth_core.h"
 #include "synth_props.h"
 
 GST_DEBUG_CATEGORY_STATIC(gst_speechface_pair_debug);
@@ -202,16 +201,18 @@ static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
                     "pixel-aspect-ratio = (fraction) 1/1"));
 
 namespace {
+// Streaming state: made in start, the synthesiser when caps are set.
 struct SrcState {
   std::shared_ptr<const Model> model;
   std::shared_ptr<AudioChannel> channel;
   std::unique_ptr<Synthesizer> syn;
   GstVideoInfo vinfo;
+  FrameTiming timing;        // base 0: frame n at running time n / fps
   guint64 n = 0;             // next frame
   guint64 pushed = 0;        // samples given to the synthesiser (sample 0 = running time 0)
-  guint64 skipped = 0;       // frames skipped because the source was late for them
   std::vector<float> chunk;  // scratch
   FrameInfo info;
+  Qos qos;                   // frames skipped because they were late (clock or QoS events)
 };
 }  // namespace
 
@@ -221,8 +222,8 @@ struct _GstSpeechfaceSrc {
   gchar *channel_name, *model;
   SynthOptions *synth;  // the synthesis properties; copied when caps are set
   GstClockTime buffer_time;
-  GstClockTime latency;  // published by the streaming thread
-  GstClockID wait;       // the clock wait in progress (unscheduled on unlock)
+  PublishedLatency *latency;  // published by the streaming thread
+  GstClockID wait;            // the clock wait in progress (unscheduled on unlock)
   gboolean flushing;
   SrcState *st;
 };
@@ -233,20 +234,15 @@ GST_ELEMENT_REGISTER_DEFINE(speechfacesrc, "speechfacesrc", GST_RANK_NONE, GST_T
 static gboolean src_start(GstBaseSrc *bs) {
   GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
   GST_OBJECT_LOCK(self);
-  std::string path = self->model ? self->model : "";
+  gchar *path = g_strdup(self->model);
   const std::string name = self->channel_name ? self->channel_name : DEFAULT_CHANNEL;
   self->flushing = FALSE;
   GST_OBJECT_UNLOCK(self);
-  if (path.empty()) path = default_model_path();
+  auto model = load_model_or_post_error(GST_ELEMENT(self), path);
+  g_free(path);
+  if (!model) return FALSE;
   auto *st = new SrcState;
-  try {
-    st->model = shared_model(path);
-  } catch (const std::exception &e) {
-    delete st;
-    GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load speechface model \"%s\".", path.c_str()),
-                      ("%s", e.what()));
-    return FALSE;
-  }
+  st->model = std::move(model);
   st->channel = audio_channel(name);
   self->st = st;
   return TRUE;
@@ -254,27 +250,18 @@ static gboolean src_start(GstBaseSrc *bs) {
 
 static gboolean src_stop(GstBaseSrc *bs) {
   GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
-  if (self->st && self->st->skipped)
+  if (self->st && self->st->qos.dropped_count())
     GST_INFO_OBJECT(self, "%" G_GUINT64_FORMAT " frames skipped because the source was late for them",
-                    self->st->skipped);
+                    self->st->qos.dropped_count());
   delete self->st;
   self->st = nullptr;
-  GST_OBJECT_LOCK(self);
-  self->latency = 0;
-  GST_OBJECT_UNLOCK(self);
+  self->latency->publish(0);
   return TRUE;
 }
 
 static GstCaps *src_fixate(GstBaseSrc *bs, GstCaps *caps) {
   GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
-  caps = gst_caps_make_writable(caps);
-  GstStructure *s = gst_caps_get_structure(caps, 0);
-  const int w = self->st ? self->st->model->frame_width : 320, h = self->st ? self->st->model->frame_height : 320;
-  const int fn = self->st ? self->st->model->fps_n : 25, fd = self->st ? self->st->model->fps_d : 1;
-  gst_structure_fixate_field_nearest_int(s, "width", w);
-  gst_structure_fixate_field_nearest_int(s, "height", h);
-  gst_structure_fixate_field_nearest_fraction(s, "framerate", fn, fd);
-  gst_structure_fixate_field_string(s, "format", "RGB");
+  caps = fixate_output_caps(caps, self->st ? self->st->model.get() : nullptr);
   return GST_BASE_SRC_CLASS(gst_speechface_src_parent_class)->fixate(bs, caps);
 }
 
@@ -285,14 +272,9 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
   GstVideoInfo vi;
   if (!gst_video_info_from_caps(&vi, caps) || GST_VIDEO_INFO_FPS_N(&vi) <= 0) return FALSE;
   GST_OBJECT_LOCK(self);
-  SynthOptions o = *self->synth;
+  const SynthOptions o = options_for_output(*self->synth, vi);
   const GstClockTime buffer_time = self->buffer_time;
   GST_OBJECT_UNLOCK(self);
-  o.width = GST_VIDEO_INFO_WIDTH(&vi);
-  o.height = GST_VIDEO_INFO_HEIGHT(&vi);
-  const GstVideoFormat f = GST_VIDEO_INFO_FORMAT(&vi);
-  o.channels = (f == GST_VIDEO_FORMAT_RGB || f == GST_VIDEO_FORMAT_BGR) ? 3 : 4;
-  o.bgr = f == GST_VIDEO_FORMAT_BGR || f == GST_VIDEO_FORMAT_BGRx || f == GST_VIDEO_FORMAT_BGRA;
   try {
     st->syn = std::make_unique<Synthesizer>(st->model, o, kChannelRate, GST_VIDEO_INFO_FPS_N(&vi),
                                             GST_VIDEO_INFO_FPS_D(&vi));
@@ -301,22 +283,46 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
     return FALSE;
   }
   st->vinfo = vi;
+  st->timing.set_rate(vi);
   st->n = st->pushed = 0;
   gst_base_src_set_blocksize(bs, guint(GST_VIDEO_INFO_SIZE(&vi)));
-  const GstClockTime l = GstClockTime(st->syn->latency_seconds() * GST_SECOND) + buffer_time;
-  GST_OBJECT_LOCK(self);
-  self->latency = l;
-  GST_OBJECT_UNLOCK(self);
-  gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+  publish_latency(GST_ELEMENT(self), *self->latency,
+                  gst_util_uint64_scale(guint64(st->syn->latency_samples()), GST_SECOND, kChannelRate) + buffer_time);
   return TRUE;
+}
+
+/* The output pool, chosen as speechface chooses its own (synth_core):
+ * downstream's when it takes our caps, else a video pool; video meta when
+ * downstream reads it. GstBaseSrc activates it and fill() draws into it. */
+static gboolean src_decide_allocation(GstBaseSrc *bs, GstQuery *q) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  GstCaps *caps = nullptr;
+  gst_query_parse_allocation(q, &caps, nullptr);
+  GstVideoInfo vi;
+  if (!caps || !gst_video_info_from_caps(&vi, caps)) return FALSE;
+  guint size, min, max;
+  GstBufferPool *pool = configure_output_pool(GST_OBJECT(self), q, caps, vi, &size, &min, &max);
+  if (!pool) {
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("Cannot set up an output buffer pool."), (nullptr));
+    return FALSE;
+  }
+  if (gst_query_get_n_allocation_pools(q) > 0) gst_query_set_nth_allocation_pool(q, 0, pool, size, min, max);
+  else gst_query_add_allocation_pool(q, pool, size, min, max);
+  gst_object_unref(pool);
+  return TRUE;
+}
+
+/* QoS events from downstream: frames it would get too late are skipped. */
+static gboolean src_event(GstBaseSrc *bs, GstEvent *e) {
+  GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
+  if (GST_EVENT_TYPE(e) == GST_EVENT_QOS && self->st) self->st->qos.on_event(e);
+  return GST_BASE_SRC_CLASS(gst_speechface_src_parent_class)->event(bs, e);
 }
 
 static gboolean src_query(GstBaseSrc *bs, GstQuery *q) {
   GstSpeechfaceSrc *self = GST_SPEECHFACE_SRC(bs);
   if (GST_QUERY_TYPE(q) == GST_QUERY_LATENCY) {
-    GST_OBJECT_LOCK(self);
-    const GstClockTime l = self->latency;
-    GST_OBJECT_UNLOCK(self);
+    const GstClockTime l = self->latency->get();
     // Frames are made on demand: downstream may buffer as much as it likes.
     gst_query_set_latency(q, gst_base_src_is_live(bs), l, GST_CLOCK_TIME_NONE);
     return TRUE;
@@ -366,9 +372,7 @@ static gboolean wait_until(GstSpeechfaceSrc *self, GstClockTime t) {
  * (silence where there is none). */
 static void feed(GstSpeechfaceSrc *self, SrcState *st, GstClockTime base) {
   Synthesizer &syn = *st->syn;
-  const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
-  const guint64 need = gst_util_uint64_scale_ceil(st->n, guint64(kChannelRate) * guint64(fd), guint64(fn)) +
-                       guint64(syn.latency_samples()) + 1;
+  const guint64 need = st->timing.samples_before(st->n, kChannelRate) + guint64(syn.latency_samples()) + 1;
   while (syn.frames_ready() <= 0) {
     const size_t k = size_t(std::max<guint64>(1, std::min<guint64>(need > st->pushed ? need - st->pushed : 1, 4096)));
     if (st->chunk.size() < k) st->chunk.resize(k);
@@ -379,12 +383,6 @@ static void feed(GstSpeechfaceSrc *self, SrcState *st, GstClockTime base) {
     syn.push(st->chunk.data(), k);
     st->pushed += k;
   }
-}
-
-/* The source's frame times, frame n. */
-static GstClockTime frame_time(const SrcState *st, guint64 n) {
-  const int fn = GST_VIDEO_INFO_FPS_N(&st->vinfo), fd = GST_VIDEO_INFO_FPS_D(&st->vinfo);
-  return gst_util_uint64_scale(n, GST_SECOND * guint64(fd), guint64(fn));
 }
 
 static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
@@ -399,64 +397,47 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
   GST_OBJECT_UNLOCK(self);
   const GstClockTime lead =
       gst_util_uint64_scale(guint64(syn.latency_samples()), GST_SECOND, kChannelRate) + buffer_time / 2;
-  bool discont = false;
+  // Late by a whole frame or more (the streaming thread was held up,
+  // downstream blocked, or its QoS events say so): the frames already past
+  // are skipped, not sent in a burst, and reported in a QoS message. Their
+  // speech still goes through the synthesiser, so its state stays
+  // continuous; after more than 10 s it starts again instead.
+  const FrameTiming &tm = st->timing;
+  const GstClockTime period = tm.duration(st->n);
+  guint64 behind = 0;
   if (gst_base_src_is_live(bs)) {
-    // Late by a whole frame or more (the streaming thread was held up, or
-    // downstream blocked): the frames already past are skipped, not sent in
-    // a burst. Their speech still goes through the synthesiser, so its
-    // state stays continuous; after more than 10 s it starts again instead.
     GstClock *clock = gst_element_get_clock(GST_ELEMENT(self));
     const GstClockTime now = clock ? gst_clock_get_time(clock) : GST_CLOCK_TIME_NONE;
     if (clock) gst_object_unref(clock);
-    const GstClockTime period = frame_time(st, st->n + 1) - frame_time(st, st->n);
-    const GstClockTime due = base + frame_time(st, st->n) + lead;
-    if (GST_CLOCK_TIME_IS_VALID(now) && period > 0 && now > due + period) {
-      const guint64 behind = (now - due) / period;
-      GST_DEBUG_OBJECT(self, "%" G_GUINT64_FORMAT " frames late: skipped", behind);
-      if (behind > 10 * GST_SECOND / period) {
-        st->n += behind;
-        st->syn->reset();
-        st->pushed = gst_util_uint64_scale(frame_time(st, st->n), kChannelRate, GST_SECOND);
-      } else {
-        for (guint64 k = 0; k < behind; ++k, ++st->n) {
-          feed(self, st, base);
-          syn.skip(nullptr);
-        }
-      }
-      st->skipped += behind;
-      discont = true;
-    }
+    const GstClockTime due = base + tm.pts(st->n) + lead;
+    if (GST_CLOCK_TIME_IS_VALID(now) && period > 0 && now > due + period) behind = (now - due) / period;
   }
-  const GstClockTime pts = frame_time(st, st->n), next = frame_time(st, st->n + 1);
+  const guint64 limit = 10 * GST_SECOND / std::max<GstClockTime>(period, 1);
+  while (behind <= limit && st->qos.late(tm.pts(st->n + behind + 1))) ++behind;
+  if (behind > 0) {
+    GST_DEBUG_OBJECT(self, "%" G_GUINT64_FORMAT " frames late: skipped", behind);
+    const GstClockTime from = tm.pts(st->n);
+    if (behind > limit) {
+      st->n += behind;
+      st->syn->reset();
+      st->pushed = gst_util_uint64_scale(tm.pts(st->n), kChannelRate, GST_SECOND);
+    } else {
+      for (guint64 k = 0; k < behind; ++k, ++st->n) {
+        feed(self, st, base);
+        syn.skip(nullptr);
+      }
+    }
+    st->qos.dropped(GST_ELEMENT(self), gst_base_src_is_live(bs), from, from, from, tm.pts(st->n) - from, behind);
+  }
   if (gst_base_src_is_live(bs)) {
     // The speech for this frame is due at pts + synthesis latency; half the
     // jitter buffer is waited for stragglers, the other half is for rendering.
-    if (!wait_until(self, base + pts + lead)) return GST_FLOW_FLUSHING;
+    if (!wait_until(self, base + tm.pts(st->n) + lead)) return GST_FLOW_FLUSHING;
   }
   feed(self, st, base);
-  GstVideoFrame vf;
-  if (!gst_video_frame_map(&vf, &st->vinfo, buf, GST_MAP_WRITE)) {
-    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map an output buffer."), (nullptr));
-    return GST_FLOW_ERROR;
-  }
-  try {
-    const SynthOptions &o = syn.options();
-    ImageView v{static_cast<uint8_t *>(GST_VIDEO_FRAME_PLANE_DATA(&vf, 0)), syn.width(), syn.height(),
-                size_t(GST_VIDEO_FRAME_PLANE_STRIDE(&vf, 0)), o.channels, o.bgr};
-    syn.render(v, &st->info);
-  } catch (const std::exception &e) {
-    gst_video_frame_unmap(&vf);
-    GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Synthesis failed."), ("%s", e.what()));
-    return GST_FLOW_ERROR;
-  }
-  gst_video_frame_unmap(&vf);
-  GST_BUFFER_PTS(buf) = pts;
-  GST_BUFFER_DTS(buf) = GST_CLOCK_TIME_NONE;
-  GST_BUFFER_DURATION(buf) = next - pts;
-  GST_BUFFER_OFFSET(buf) = st->n;
-  GST_BUFFER_OFFSET_END(buf) = st->n + 1;
-  if (discont) GST_BUFFER_FLAG_SET(buf, GST_BUFFER_FLAG_DISCONT);
-  attach_frame_meta(buf, st->n, st->info);
+  const GstFlowReturn r = render_frame(GST_ELEMENT(self), syn, st->vinfo, buf, tm, st->n, behind > 0, &st->info);
+  if (r != GST_FLOW_OK) return r;
+  st->qos.processed();
   ++st->n;
   return GST_FLOW_OK;
 }
@@ -496,7 +477,7 @@ static void src_get_property(GObject *o, guint id, GValue *v, GParamSpec *p) {
     case SRC_PROP_CHANNEL: g_value_set_string(v, self->channel_name); break;
     case SRC_PROP_MODEL: g_value_set_string(v, self->model); break;
     case SRC_PROP_BUFFER_TIME: g_value_set_uint64(v, self->buffer_time); break;
-    case SRC_PROP_LATENCY: g_value_set_uint64(v, self->latency); break;
+    case SRC_PROP_LATENCY: g_value_set_uint64(v, self->latency->get()); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(o, id, p); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -507,6 +488,7 @@ static void src_finalize(GObject *o) {
   g_free(self->channel_name);
   g_free(self->model);
   delete self->synth;
+  delete self->latency;
   delete self->st;
   G_OBJECT_CLASS(gst_speechface_src_parent_class)->finalize(o);
 }
@@ -560,6 +542,8 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
   bc->fixate = GST_DEBUG_FUNCPTR(src_fixate);
   bc->set_caps = GST_DEBUG_FUNCPTR(src_set_caps);
   bc->query = GST_DEBUG_FUNCPTR(src_query);
+  bc->event = GST_DEBUG_FUNCPTR(src_event);
+  bc->decide_allocation = GST_DEBUG_FUNCPTR(src_decide_allocation);
   bc->unlock = GST_DEBUG_FUNCPTR(src_unlock);
   bc->unlock_stop = GST_DEBUG_FUNCPTR(src_unlock_stop);
   pc->fill = GST_DEBUG_FUNCPTR(src_fill);
@@ -570,7 +554,7 @@ static void gst_speechface_src_init(GstSpeechfaceSrc *self) {
   self->model = nullptr;
   self->synth = new SynthOptions();  // the library's defaults
   self->buffer_time = DEFAULT_BUFFER_TIME;
-  self->latency = 0;
+  self->latency = new PublishedLatency();
   self->wait = nullptr;
   self->flushing = FALSE;
   self->st = nullptr;

@@ -33,9 +33,9 @@
 #include <string>
 #include <vector>
 
-#include "model_cache.h"
 #include "speechface/error.h"
 #include "speechface/resync/resync.h"
+#include "synth_core.h"
 #include "synth_props.h"
 
 GST_DEBUG_CATEGORY_STATIC(gst_speechface_resync_debug);
@@ -71,9 +71,10 @@ namespace {
 // Streaming state: made when both caps are known, reset on flush.
 struct Stream {
   std::unique_ptr<Resyncer> rs;
-  GstClockTime t0 = GST_CLOCK_TIME_NONE;  // running time of synthesiser frame 0
-  guint64 pushed = 0;                     // samples given to the synthesiser since t0
+  FrameTiming timing;  // timing.base: running time of synthesiser frame 0, none until the first video frame
+  guint64 pushed = 0;  // samples given to the synthesiser since timing.base
   bool warned = false;
+  Stream() { timing.base = GST_CLOCK_TIME_NONE; }
 };
 }  // namespace
 
@@ -85,7 +86,7 @@ struct _GstSpeechfaceResync {
   SynthOptions *synth;  // the synthesis properties; copied when a stream starts
   gint redetect_interval;
   guint64 resynced, passed;
-  GstClockTime latency;
+  PublishedLatency *latency;
   /* streaming thread */
   std::shared_ptr<const Model> loaded;
   std::shared_ptr<const void> predictor;  // the tracker's landmark model, loaded in start()
@@ -111,12 +112,8 @@ static SynthOptions synth_options(GstSpeechfaceResync *self) {
 
 static void set_latency(GstSpeechfaceResync *self, double seconds) {
   const GstClockTime l = GstClockTime(std::llround(seconds * GST_SECOND));
-  GST_OBJECT_LOCK(self);
-  const bool changed = l != self->latency;
-  self->latency = l;
-  GST_OBJECT_UNLOCK(self);
   gst_aggregator_set_latency(GST_AGGREGATOR(self), l, l);
-  if (changed) gst_element_post_message(GST_ELEMENT(self), gst_message_new_latency(GST_OBJECT(self)));
+  publish_latency(GST_ELEMENT(self), *self->latency, l);
 }
 
 static void drop_stream(GstSpeechfaceResync *self) {
@@ -138,6 +135,7 @@ static gboolean make_stream(GstSpeechfaceResync *self) {
   try {
     s->rs = std::make_unique<Resyncer>(self->loaded, synth_options(self), to, self->rate,
                                        GST_VIDEO_INFO_FPS_N(&self->vinfo), GST_VIDEO_INFO_FPS_D(&self->vinfo));
+    s->timing.set_rate(self->vinfo);
   } catch (const std::exception &e) {
     delete s;
     GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Cannot set up lip re-sync."), ("%s", e.what()));
@@ -151,19 +149,25 @@ static gboolean make_stream(GstSpeechfaceResync *self) {
 static gboolean gst_speechface_resync_start(GstAggregator *agg) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
   GST_OBJECT_LOCK(self);
-  std::string path = self->model ? self->model : "";
+  gchar *path = g_strdup(self->model);
   self->resynced = self->passed = 0;
   GST_OBJECT_UNLOCK(self);
-  if (path.empty()) path = default_model_path();
+  self->loaded = load_model_or_post_error(GST_ELEMENT(self), path);
+  g_free(path);
+  if (!self->loaded) return FALSE;
+  if (self->loaded->nodes.size() < 2) {
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("The speechface model has no mouth node to re-sync."),
+                      ("a model trained with speechface-train has one; this one has %zu node(s)",
+                       self->loaded->nodes.size()));
+    self->loaded.reset();
+    return FALSE;
+  }
   try {
-    self->loaded = shared_model(path);
-    if (self->loaded->nodes.size() < 2) throw Error("the model has no mouth node");
     // The latency before caps are known: the model's frame rate, 48 kHz.
     Synthesizer probe(self->loaded, synth_options(self), 48000);
     set_latency(self, probe.latency_seconds());
   } catch (const std::exception &e) {
-    GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load speechface model \"%s\".", path.c_str()),
-                      ("%s", e.what()));
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Cannot set up lip re-sync."), ("%s", e.what()));
     return FALSE;
   }
   try {
@@ -191,7 +195,7 @@ static GstFlowReturn gst_speechface_resync_flush(GstAggregator *agg) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
   if (self->stream) {
     self->stream->rs->reset();
-    self->stream->t0 = GST_CLOCK_TIME_NONE;
+    self->stream->timing.base = GST_CLOCK_TIME_NONE;
     self->stream->pushed = 0;
   }
   return GST_FLOW_OK;
@@ -260,13 +264,14 @@ static GstFlowReturn gst_speechface_resync_update_src_caps(GstAggregator *agg, G
 static gint64 audio_start(GstSpeechfaceResync *self, GstBuffer *buf) {
   const Stream &s = *self->stream;
   const GstClockTime pts = GST_BUFFER_PTS(buf);
-  if (!GST_CLOCK_TIME_IS_VALID(pts) || !GST_CLOCK_TIME_IS_VALID(s.t0)) return G_MININT64;
+  const GstClockTime t0 = s.timing.base;
+  if (!GST_CLOCK_TIME_IS_VALID(pts) || !GST_CLOCK_TIME_IS_VALID(t0)) return G_MININT64;
   const GstClockTime rt = gst_segment_to_running_time(&self->apad->segment, GST_FORMAT_TIME, pts);
   if (!GST_CLOCK_TIME_IS_VALID(rt)) return G_MININT64;
-  const guint64 d = rt >= s.t0 ? rt - s.t0 : s.t0 - rt;
-  if (d > 1000 * 3600 * GST_SECOND) return rt >= s.t0 ? G_MAXINT64 / 2 : -(G_MAXINT64 / 2);  // a millennium and more
+  const guint64 d = rt >= t0 ? rt - t0 : t0 - rt;
+  if (d > 1000 * 3600 * GST_SECOND) return rt >= t0 ? G_MAXINT64 / 2 : -(G_MAXINT64 / 2);  // a millennium and more
   const gint64 pos = gint64(gst_util_uint64_scale_round(d, guint64(self->rate), GST_SECOND));
-  return rt >= s.t0 ? pos : -pos;
+  return rt >= t0 ? pos : -pos;
 }
 
 /* Gives the synthesiser one audio buffer, placed on its timeline at pos
@@ -329,23 +334,23 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
   Stream &s = *self->stream;
   Synthesizer &syn = s.rs->synth();
   const GstClockTime rt = gst_segment_to_running_time(&self->vpad->segment, GST_FORMAT_TIME, GST_BUFFER_PTS(vb));
-  if (!GST_CLOCK_TIME_IS_VALID(s.t0)) s.t0 = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
+  if (!GST_CLOCK_TIME_IS_VALID(s.timing.base)) s.timing.base = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
   // The synthesiser frame for this video frame.
-  const int fn = GST_VIDEO_INFO_FPS_N(&self->vinfo), fd = GST_VIDEO_INFO_FPS_D(&self->vinfo);
+  const int fn = s.timing.fn, fd = s.timing.fd;
   long target = syn.next_frame();
-  if (GST_CLOCK_TIME_IS_VALID(rt) && rt > s.t0)
-    target = std::max(target, long(gst_util_uint64_scale_round(rt - s.t0, guint64(fn), guint64(fd) * GST_SECOND)));
+  if (GST_CLOCK_TIME_IS_VALID(rt) && rt > s.timing.base)
+    target = std::max(target, long(s.timing.nearest_frame(rt - s.timing.base)));
   // Speech until that frame is ready.
   // A video jump of more than 10 s (a DISCONT, a new segment far on) starts
   // the synthesiser's timeline again there, rather than rendering the hole.
   if (target - syn.next_frame() > 10L * fn / std::max(1, fd)) {
     GST_DEBUG_OBJECT(self, "video jumped %ld frames ahead: the timeline starts again", target - syn.next_frame());
     s.rs->reset();
-    s.t0 = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
+    s.timing.base = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
     s.pushed = 0;
     target = 0;
   }
-  const size_t frame_samples = size_t(gst_util_uint64_scale_ceil(guint64(self->rate), guint64(fd), guint64(fn)));
+  const size_t frame_samples = size_t(s.timing.samples_before(1, self->rate));
   while (syn.frames_ready() <= target - syn.next_frame()) {
     GstBuffer *ab = gst_aggregator_pad_peek_buffer(self->apad);
     if (ab) {
@@ -444,7 +449,7 @@ static void gst_speechface_resync_get_property(GObject *object, guint prop_id, G
   switch (prop_id) {
     case PROP_MODEL: g_value_set_string(value, self->model); break;
     case PROP_REDETECT_INTERVAL: g_value_set_int(value, self->redetect_interval); break;
-    case PROP_SYNTHESIS_LATENCY: g_value_set_uint64(value, self->latency); break;
+    case PROP_SYNTHESIS_LATENCY: g_value_set_uint64(value, self->latency->get()); break;
     case PROP_FRAMES_RESYNCED: g_value_set_uint64(value, self->resynced); break;
     case PROP_FRAMES_PASSED: g_value_set_uint64(value, self->passed); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, prop_id, pspec); break;
@@ -456,6 +461,7 @@ static void gst_speechface_resync_finalize(GObject *object) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(object);
   g_free(self->model);
   delete self->synth;
+  delete self->latency;
   drop_stream(self);
   self->loaded.~shared_ptr();
   self->predictor.~shared_ptr();
@@ -548,7 +554,7 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   self->synth = new SynthOptions();  // the library's defaults
   self->redetect_interval = DEFAULT_REDETECT_INTERVAL;
   self->resynced = self->passed = 0;
-  self->latency = 0;
+  self->latency = new PublishedLatency();
   new (&self->loaded) std::shared_ptr<const Model>();
   new (&self->predictor) std::shared_ptr<const void>();
   self->have_vinfo = FALSE;

@@ -4,7 +4,7 @@ plugins_install_dir = get_option('libdir') / 'gstreamer-1.0'
 gstbase_dep = dependency('gstreamer-base-1.0', version : '>= 1.20')
 gstspeechface = shared_library('gstspeechface',
   'plugin.cpp', 'gstspeechface.cpp', 'gstspeechfacemeta.cpp', 'model_cache.cpp', 'gstspeechfacepair.cpp',
-  'channel.cpp', 'frame_meta.cpp', 'option_enum.cpp', 'synth_props.cpp',
+  'channel.cpp', 'frame_meta.cpp', 'option_enum.cpp', 'synth_props.cpp', 'synth_core.cpp',
   dependencies : [speechface_dep, gst_dep, gstvideo_dep, gstaudio_dep, gstbase_dep],
   install : true,
   install_dir : plugins_install_dir)
@@ -15,6 +15,7 @@ if dlib_dep.found()
   # cannot run the CPU probes of libhwy that libjxl brings).
   gstspeechfaceresync = shared_library('gstspeechfaceresync',
     'plugin_resync.cpp', 'gstspeechfaceresync.cpp', 'model_cache.cpp', 'synth_props.cpp', 'option_enum.cpp',
+    'synth_core.cpp',
     dependencies : [speechface_dep, detect_dep, gst_dep, gstvideo_dep, gstaudio_dep, gstbase_dep],
     install : true,
     install_dir : plugins_install_dir)

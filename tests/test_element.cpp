@@ -13,6 +13,7 @@
 
 #include "../gst/gstspeechfacemeta.h"
 #include "check.h"
+#include "propose_pool.h"
 
 static std::string g_model;
 
@@ -368,18 +369,6 @@ TEST(an_audio_rate_change_mid_stream_keeps_the_timeline) {
   gst_harness_teardown(h);
 }
 
-static GstPadProbeReturn propose_pool(GstPad *, GstPadProbeInfo *info, gpointer pool) {
-  GstQuery *q = GST_PAD_PROBE_INFO_QUERY(info);
-  if (GST_QUERY_TYPE(q) != GST_QUERY_ALLOCATION) return GST_PAD_PROBE_OK;
-  GstCaps *caps = nullptr;
-  gboolean need = FALSE;
-  gst_query_parse_allocation(q, &caps, &need);
-  GstVideoInfo vi;
-  if (!caps || !gst_video_info_from_caps(&vi, caps)) return GST_PAD_PROBE_OK;
-  gst_query_add_allocation_pool(q, GST_BUFFER_POOL(pool), guint(GST_VIDEO_INFO_SIZE(&vi)), 3, 0);
-  gst_query_add_allocation_meta(q, GST_VIDEO_META_API_TYPE, nullptr);
-  return GST_PAD_PROBE_HANDLED;
-}
 
 TEST(downstream_buffer_pool_is_used) {
   GstBufferPool *pool = gst_video_buffer_pool_new();
@@ -472,6 +461,57 @@ TEST(changing_smoothing_while_playing_announces_the_new_latency) {
               double(after) / GST_MSECOND, latency_messages);
   CHECK(after > before);
   CHECK(latency_messages >= 1);
+  gst_element_set_bus(e, nullptr);
+  gst_object_unref(bus);
+  gst_object_unref(e);
+  gst_harness_teardown(h);
+}
+
+// QoS: downstream says it is late (a QoS event); the frames that would end
+// before its earliest useful time are dropped, not rendered, the stream goes
+// on with exact timestamps after them, and each drop is reported to the
+// application as a QoS message with the counts.
+TEST(frames_late_downstream_are_dropped_and_reported) {
+  GstHarness *h = make("video/x-raw,format=RGB,width=64,height=64,framerate=25/1");
+  GstElement *e = gst_harness_find_element(h, "speechface");
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
+  gst_harness_push(h, audio_buffer(0, 1600, 16000));  // caps, segment, the first frames
+  // Frame 10 (0.40 s) reached the sink 0.2 s late: frames ending before
+  // 0.40 + 2 x 0.2 = 0.80 s are not worth making.
+  CHECK(gst_harness_push_upstream_event(
+      h, gst_event_new_qos(GST_QOS_TYPE_UNDERFLOW, 0.5, GstClockTimeDiff(GST_SECOND / 5), 2 * GST_SECOND / 5)));
+  for (int i = 1; i < 20; ++i) CHECK(gst_harness_push(h, audio_buffer(i * 1600, 1600, 16000)) == GST_FLOW_OK);
+  gst_harness_push_event(h, gst_event_new_eos());
+  std::vector<GstClockTime> pts;
+  while (GstBuffer *b = gst_harness_try_pull(h)) {
+    pts.push_back(GST_BUFFER_PTS(b));
+    gst_buffer_unref(b);
+  }
+  int late_out = 0;
+  for (GstClockTime t : pts) late_out += t + GST_SECOND / 25 < 4 * GST_SECOND / 5 && t >= GST_SECOND / 10 + GST_SECOND / 25;
+  guint64 processed = 0, dropped = 0, messages = 0;
+  GstClockTime first_drop = GST_CLOCK_TIME_NONE;
+  while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_QOS)) {
+    GstFormat f;
+    gst_message_parse_qos_stats(m, &f, &processed, &dropped);
+    GstClockTime ts;
+    gst_message_parse_qos(m, nullptr, nullptr, nullptr, &ts, nullptr);
+    if (!GST_CLOCK_TIME_IS_VALID(first_drop)) first_drop = ts;
+    ++messages;
+    gst_message_unref(m);
+  }
+  std::printf("    %zu frames out of 50, %d of them late; %" G_GUINT64_FORMAT " QoS messages, the last: %" G_GUINT64_FORMAT
+              " processed, %" G_GUINT64_FORMAT " dropped, the first drop at %.2f s\n",
+              pts.size(), late_out, messages, processed, dropped, double(first_drop) / GST_SECOND);
+  CHECK(late_out == 0);
+  // Each message counts the drops so far and the frames made before it.
+  CHECK(messages > 0 && dropped == messages && pts.size() + dropped == 50 && processed <= pts.size());
+  CHECK(first_drop != GST_CLOCK_TIME_NONE && first_drop < 4 * GST_SECOND / 5);
+  // The frames after the late ones keep the exact timeline.
+  bool exact = !pts.empty() && pts.back() == 49 * GST_SECOND / 25;
+  for (size_t k = 1; k < pts.size(); ++k) exact = exact && pts[k] > pts[k - 1] && pts[k] % (GST_SECOND / 25) == 0;
+  CHECK(exact);
   gst_element_set_bus(e, nullptr);
   gst_object_unref(bus);
   gst_object_unref(e);

@@ -5,6 +5,7 @@
 #include <gst/app/gstappsrc.h>
 #include <gst/check/gstharness.h>
 #include <gst/check/gsttestclock.h>
+#include <gst/video/video.h>
 #include <gst/gst.h>
 
 #include <chrono>
@@ -17,6 +18,7 @@
 
 #include "../gst/gstspeechfacemeta.h"
 #include "check.h"
+#include "propose_pool.h"
 #include "gst_bus.h"
 #include "speechface/corpus/corpus.h"
 
@@ -345,6 +347,9 @@ TEST(a_simulated_hour_with_the_audio_clock_off_by_100_ppm_keeps_its_delay) {
 // shows as frames whose times lag the clock, one per crank.)
 TEST(a_late_source_skips_ahead_instead_of_bursting) {
   GstHarness *hv = gst_harness_new_parse(("speechfacesrc channel=late model=" + g_model).c_str());
+  GstElement *e = gst_harness_find_element(hv, "speechfacesrc");
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(e, bus);
   gst_harness_use_testclock(hv);
   gst_harness_set_sink_caps_str(hv, "video/x-raw,format=RGB,width=32,height=32,framerate=25/1");
   gst_harness_play(hv);
@@ -376,10 +381,75 @@ TEST(a_late_source_skips_ahead_instead_of_bursting) {
           !GST_BUFFER_FLAG_IS_SET(y, GST_BUFFER_FLAG_DISCONT));
     CHECK(gst_clock_get_time(GST_CLOCK(tc)) > now);
     if (y) gst_buffer_unref(y);
+    // The application hears of the skip: one QoS message, its frames counted.
+    int messages = 0;
+    guint64 processed = 0, dropped = 0;
+    GstClockTime from = 0, dur = 0;
+    while (GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_QOS)) {
+      GstFormat f;
+      gst_message_parse_qos_stats(m, &f, &processed, &dropped);
+      gst_message_parse_qos(m, nullptr, nullptr, nullptr, &from, &dur);
+      ++messages;
+      gst_message_unref(m);
+    }
+    std::printf("    %d QoS message: %" G_GUINT64_FORMAT " frames skipped from %.2f s (%.2f s), %" G_GUINT64_FORMAT
+                " made before\n", messages, dropped, double(from) / GST_SECOND, double(dur) / GST_SECOND, processed);
+    CHECK(messages == 1 && processed == 4 && dropped * (GST_SECOND / 25) == dur &&
+          from + dur == GST_BUFFER_PTS(x) && from == 4 * GST_SECOND / 25);
     gst_buffer_unref(x);
   }
+  gst_element_set_bus(e, nullptr);
+  gst_object_unref(bus);
+  gst_object_unref(e);
   gst_object_unref(tc);
   gst_harness_teardown(hv);
+}
+
+// Downstream's QoS events make the source skip the frames downstream would
+// get too late, as speechface drops them; and the source draws into
+// downstream's buffer pool, with its video meta, when downstream offers one.
+TEST(the_source_uses_downstreams_pool_and_its_qos_events) {
+  GstBufferPool *pool = gst_video_buffer_pool_new();
+  GstHarness *hv = gst_harness_new_parse(("speechfacesrc channel=qos model=" + g_model).c_str());
+  gst_harness_use_testclock(hv);  // one frame per tick, so the event lands at a known frame
+  gst_pad_add_probe(hv->sinkpad, GST_PAD_PROBE_TYPE_QUERY_DOWNSTREAM, propose_pool, pool, nullptr);
+  gst_harness_set_sink_caps_str(hv, "video/x-raw,format=RGBx,width=48,height=32,framerate=25/1");
+  gst_harness_play(hv);
+  int from_pool = 0, with_meta = 0;
+  std::vector<GstClockTime> pts;
+  for (int k = 0; k < 5; ++k) {
+    if (!gst_harness_crank_single_clock_wait(hv)) break;
+    GstBuffer *b = gst_harness_pull(hv);
+    if (!b) break;
+    from_pool += b->pool == pool;
+    with_meta += gst_buffer_get_video_meta(b) != nullptr;
+    pts.push_back(GST_BUFFER_PTS(b));
+    gst_buffer_unref(b);
+  }
+  // Downstream: frame 4 came 0.5 s late; frames ending before 0.16 + 1.0 s are not worth making.
+  CHECK(gst_harness_push_upstream_event(
+      hv, gst_event_new_qos(GST_QOS_TYPE_UNDERFLOW, 0.5, GstClockTimeDiff(GST_SECOND / 2), 4 * GST_SECOND / 25)));
+  // The source was already waiting for frame 5 when the event came; the
+  // frame after it starts where the QoS says.
+  GstClockTime next = GST_CLOCK_TIME_NONE;
+  bool discont = false;
+  for (int k = 0; k < 3 && !GST_CLOCK_TIME_IS_VALID(next); ++k) {
+    if (!gst_harness_crank_single_clock_wait(hv)) break;
+    GstBuffer *b = gst_harness_pull(hv);
+    if (!b) break;
+    if (GST_BUFFER_PTS(b) > pts.back() + GST_SECOND / 25) {
+      next = GST_BUFFER_PTS(b);
+      discont = GST_BUFFER_FLAG_IS_SET(b, GST_BUFFER_FLAG_DISCONT);
+    }
+    pts.push_back(GST_BUFFER_PTS(b));
+    gst_buffer_unref(b);
+  }
+  std::printf("    %d of 5 frames from downstream's pool, %d with video meta; after the QoS event the next new "
+              "frame is at %.2f s%s\n", from_pool, with_meta, double(next) / GST_SECOND, discont ? ", DISCONT" : "");
+  CHECK(from_pool == 5 && with_meta == 5);
+  CHECK(next + GST_SECOND / 25 >= 4 * GST_SECOND / 25 + GST_SECOND && next <= 4 * GST_SECOND / 25 + GST_SECOND && discont);
+  gst_harness_teardown(hv);
+  gst_object_unref(pool);
 }
 
 // The synthesis properties are defined once for the three elements: the
