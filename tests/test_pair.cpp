@@ -317,6 +317,70 @@ static std::vector<double> drift_hour(double ppm, long frames, long *made, bool 
   return lags;
 }
 
+// The audio stops for 10 s (a muted microphone: the sink receives nothing at
+// all) and comes back. On a test clock: a frame for every tick throughout,
+// with exact timestamps; the mouth closed through the silence; and the
+// returning speech opens it again as quickly as the first time.
+TEST(audio_that_stops_for_10_s_and_returns) {
+  GstHarness *hs = gst_harness_new_parse("speechfacesink sync=false channel=mute");
+  gst_harness_set_src_caps_str(hs, kAudioCaps);
+  GstHarness *hv = gst_harness_new_parse(("speechfacesrc channel=mute model=" + g_model).c_str());
+  gst_harness_use_testclock(hv);
+  gst_harness_set_sink_caps_str(hv, "video/x-raw,format=RGB,width=32,height=32,framerate=25/1");
+  gst_harness_play(hv);
+  const std::vector<float> &clip = speech16k();
+  const long clip_frames = long(clip.size() / 640);           // the sentence, in 40 ms frames
+  const long resume = clip_frames + 250;                      // 10 s of nothing after it
+  const long frames = resume + clip_frames + 25;
+  std::vector<float> open;
+  bool exact = true;
+  long pushed = 0;  // 40 ms audio buffers pushed, of the sentence now playing
+  for (long n = 0; n < frames; ++n) {
+    // The sentence from frame 0 and again from frame `resume`, 120 ms ahead
+    // of the frame as a live device delivers it; nothing in between.
+    const long start = n < resume ? 0 : resume;
+    if (n == resume) pushed = 0;
+    while (pushed < clip_frames && start + pushed < n + 3) {
+      GstBuffer *b = gst_buffer_new_allocate(nullptr, 640 * sizeof(float), nullptr);
+      gst_buffer_fill(b, 0, clip.data() + pushed * 640, 640 * sizeof(float));
+      GST_BUFFER_PTS(b) = GstClockTime(start + pushed) * GST_SECOND / 25;
+      GST_BUFFER_DURATION(b) = GST_SECOND / 25;
+      if (pushed == 0 && start > 0) GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+      CHECK(gst_harness_push(hs, b) == GST_FLOW_OK);
+      ++pushed;
+    }
+    if (!gst_harness_crank_single_clock_wait(hv)) break;
+    GstBuffer *b = gst_harness_pull(hv);
+    if (!b) break;
+    if (GST_BUFFER_PTS(b) != GstClockTime(n) * GST_SECOND / 25) exact = false;
+    const GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+    open.push_back(m ? m->openness : -1.0f);
+    gst_buffer_unref(b);
+  }
+  auto widest = [&](long a, long b) {
+    float w = 0;
+    for (long k = a; k < b && k < long(open.size()); ++k) w = std::max(w, open[size_t(k)]);
+    return w;
+  };
+  auto first_open = [&](long a) {
+    long k = a;
+    while (k < long(open.size()) && !(open[size_t(k)] > 0.03f)) ++k;
+    return k - a;
+  };
+  const float silent = widest(clip_frames + 13, resume);  // from 0.5 s after the sentence ended
+  std::printf("    %zu frames of %ld, exact timestamps %s; widest mouth: first sentence %.3f, the 10 s without "
+              "audio %.3f, the sentence again %.3f; mouth open %ld / %ld frames after each sentence began\n",
+              open.size(), frames, exact ? "yes" : "no", double(widest(0, clip_frames)), double(silent),
+              double(widest(resume, resume + clip_frames)), first_open(0), first_open(resume));
+  CHECK(long(open.size()) == frames && exact);
+  CHECK(widest(0, clip_frames) > 0.05);
+  CHECK(silent < 0.03);
+  CHECK(widest(resume, resume + clip_frames) > 0.05);
+  CHECK(std::labs(first_open(resume) - first_open(0)) <= 2);
+  gst_harness_teardown(hv);
+  gst_harness_teardown(hs);
+}
+
 TEST(a_simulated_hour_with_the_audio_clock_off_by_100_ppm_keeps_its_delay) {
   // PAIR_HOUR_FRAMES: a shorter run (the full hour is 90 000 frames).
   const long frames = std::getenv("PAIR_HOUR_FRAMES") ? std::atol(std::getenv("PAIR_HOUR_FRAMES")) : 90000;
