@@ -153,6 +153,49 @@ TEST(speech_that_stops_leaves_the_video_running_with_the_mouth_closed) {
   gst_object_unref(a);
 }
 
+// As a user tries it: the face runs live while the audio pipeline is
+// started, stopped (set to NULL, as when the speech application quits) and
+// started again. The video never stops, keeps its rate and its exact
+// timestamps, and the mouth follows each run of speech and closes between.
+TEST(the_audio_pipeline_stopped_and_restarted_while_the_face_runs) {
+  const std::string audio = "appsrc name=in is-live=true do-timestamp=true format=time caps=" + std::string(kAudioCaps) +
+                            " ! speechfacesink channel=restart";
+  GstElement *v = launch("speechfacesrc channel=restart num-buffers=200 model=" + g_model +
+                         " ! appsink name=out sync=true max-buffers=400");
+  gst_element_set_state(v, GST_STATE_PLAYING);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::thread t([&] {
+    for (int run = 0; run < 2; ++run) {
+      // Speech from 0.5 s to 2.5 s, then again from 5 s to 7 s.
+      std::this_thread::sleep_until(t0 + std::chrono::milliseconds(run == 0 ? 500 : 5000));
+      GstElement *a = launch(audio);
+      gst_element_set_state(a, GST_STATE_PLAYING);
+      GstElement *in = gst_bin_get_by_name(GST_BIN(a), "in");
+      feed(in, 2.0);
+      gst_object_unref(in);
+      gst_element_set_state(a, GST_STATE_NULL);  // the speech application quits
+      gst_object_unref(a);
+    }
+  });
+  const Frames f = pull(v, 200);
+  t.join();
+  // Frames by time since the video started (the first frame is at 0).
+  auto widest = [&](double a, double b) {
+    float w = 0;
+    for (size_t k = size_t(a * 25); k < size_t(b * 25) && k < f.openness.size(); ++k) w = std::max(w, f.openness[k]);
+    return w;
+  };
+  const float first = widest(0.5, 2.6), gap = widest(3.4, 5.0), second = widest(5.0, 7.1), after = widest(7.5, 8.0);
+  std::printf("    %zu frames in %.2f s; widest mouth: first speech %.3f, audio pipeline stopped %.3f, restarted "
+              "%.3f, after %.3f\n", f.pts.size(), f.seconds, double(first), double(gap), double(second), double(after));
+  CHECK(exact_times(f, 200));
+  CHECK(f.seconds > 7.4);  // 199 frame periods = 7.96 s: no burst
+  CHECK(first > 0.05 && second > 0.05);
+  CHECK(gap < 0.03 && after < 0.03);
+  gst_element_set_state(v, GST_STATE_NULL);
+  gst_object_unref(v);
+}
+
 TEST(channels_are_separate) {
   GstElement *a = launch("appsrc name=in is-live=true do-timestamp=true format=time caps=" + std::string(kAudioCaps) +
                          " ! speechfacesink channel=one");
