@@ -18,6 +18,7 @@
 #include "speechface/eval/lipsync.h"
 #include "speechface/geometry/landmark_io.h"
 #include "speechface/resync/resync.h"
+#include "speechface/video/frozen.h"
 #include "synth_args.h"
 
 static std::string usage() {
@@ -190,26 +191,23 @@ int main(int argc, char **argv) {
     double process_s = 0;
     std::vector<double> open_out, open_placed, open_truth, corner_err, psnr_frames, seam_ratio;
     long changed_outside = 0;
-    cv::Mat bgr, rgb, before, prev;
+    cv::Mat bgr, rgb, before;
     // A picture repeated exactly for half a second: the video froze, or its
     // frame size changed and OpenCV's reader keeps giving the last frame.
-    const int frozen_run = frozen_run_frames(double(fps_n) / fps_d);
-    long repeats = 0, frozen = 0, frozen_from = -1;
+    RepeatWatch watch(double(fps_n) / fps_d);
+    long frozen = 0, frozen_from = -1;
     const std::vector<int> &mouth_points = model->nodes[1].points;
     for (;; ++n) {
       if (!cap.read(bgr)) break;
       if (bgr.cols != W || bgr.rows != H || bgr.type() != CV_8UC3)
         throw Error(video + ": frame " + std::to_string(n) + " changes size or format");
-    const bool same = n > 0 && bgr.isContinuous() && prev.isContinuous() && bgr.size() == prev.size() &&
-                      std::memcmp(bgr.data, prev.data, bgr.total() * bgr.elemSize()) == 0;
-    repeats = same ? repeats + 1 : 0;
-    if (repeats == frozen_run) {
-      frozen += repeats;
-      if (frozen_from < 0) frozen_from = n - repeats + 1;
-    } else if (repeats > frozen_run) {
-      ++frozen;
-    }
-    bgr.copyTo(prev);
+      const int repeats = watch.see(bgr);
+      if (watch.became_frozen()) {
+        frozen += repeats;
+        if (frozen_from < 0) frozen_from = n - repeats + 1;
+      } else if (watch.frozen()) {
+        ++frozen;
+      }
       cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
       if (stats) rgb.copyTo(before);
       // The frame's own time (variable-frame-rate footage keeps its timing);

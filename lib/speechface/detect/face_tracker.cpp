@@ -14,6 +14,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "speechface/error.h"
+#include "speechface/video/frozen.h"
 
 namespace speechface {
 
@@ -337,18 +338,14 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
   if (!(v.fps > 0 && v.fps < 1000)) throw Error(path + ": unknown frame rate");
   FaceTracker tracker(opt);
   v.track.n_points = kPoints;
-  const int frozen_run = frozen_run_frames(v.fps);
-  int repeats = 0;  // how many frames in a row were the previous picture again
+  RepeatWatch watch(v.fps);
   std::vector<char> frozen;
-  cv::Mat bgr, rgb, prev;
+  cv::Mat bgr, rgb;
   for (int i = 0; cap.read(bgr); ++i) {
     if (bgr.type() != CV_8UC3) throw Error(path + ": frame " + std::to_string(i) + " is not 8-bit colour");
-    const bool same = i > 0 && bgr.size() == prev.size() && bgr.isContinuous() && prev.isContinuous() &&
-                      std::memcmp(bgr.data, prev.data, bgr.total() * bgr.elemSize()) == 0;
-    repeats = same ? repeats + 1 : 0;
-    bgr.copyTo(prev);
+    const int repeats = watch.see(bgr);
     frozen.push_back(0);
-    if (repeats >= frozen_run) {  // this frame and the repeats before it
+    if (watch.frozen()) {  // this frame and the repeats before it
       for (int k = i - repeats + 1; k <= i; ++k) frozen[size_t(k)] = 1;
     }
     cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);

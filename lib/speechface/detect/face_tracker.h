@@ -57,7 +57,7 @@ struct FitResult {
 struct TrackerStats {
   int frames = 0, ok = 0, no_face = 0, too_small = 0, collapsed = 0, jump = 0, detections = 0;
   // Set by landmark_video, not by the tracker: frames with a face that were
-  // left out because the picture froze (see frozen_run_frames).
+  // left out because the picture froze (video/frozen.h).
   int frozen = 0;
   std::string to_string() const;
 };
@@ -96,17 +96,14 @@ void smooth_track(LandmarkTrack &track, int mouth_window = 5, int rigid_window =
 // cannot be opened.
 //
 // A picture repeated exactly for frozen_run_frames(fps) frames or more is
-// left out after its first frame (counted in stats.frozen): a camera never
-// gives identical frames, so the video froze there (a dropped video call), or
-// its frame size changed mid-stream, which OpenCV's reader cannot follow: it
-// keeps returning the last frame of the first size.
+// left out after its first frame (counted in stats.frozen): the video froze
+// there, or its frame size changed mid-stream (video/frozen.h).
 struct VideoLandmarks {
   LandmarkTrack track;
   TrackerStats stats;
   int width = 0, height = 0;
   double fps = 0;
 };
-inline int frozen_run_frames(double fps) { return fps > 6 ? int(std::ceil(0.5 * fps)) : 3; }  // half a second, at least 3 frames
 VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt = {},
                               const std::function<void(double)> &progress = nullptr);
 

@@ -12,7 +12,8 @@
 
 #include "speechface/error.h"
 #include "speechface/geometry/landmark_io.h"
-#include "speechface/detect/face_tracker.h"  // frozen_run_frames; the tracker only with landmarks
+#include "speechface/detect/face_tracker.h"  // landmark_video, with landmarks
+#include "speechface/video/frozen.h"
 
 namespace speechface {
 
@@ -77,9 +78,8 @@ struct Footage::Reader {
   std::string path;
   cv::VideoCapture cap;
   int position = 0;  // index of the next frame cap gives
-  int frozen_run = 3;
-  cv::Mat last;      // the last frame read, and its index
-  int last_index = -1, repeats = 0;
+  RepeatWatch watch{25};  // set to the footage's rate before reading
+  int last_index = -1;     // the last frame read
 
   // Source frame `index` as RGB into rgb (w x h). A picture repeated exactly
   // for a frozen run is an error here: the landmarks were given, so the
@@ -89,6 +89,7 @@ struct Footage::Reader {
       if (!cap.open(path)) return false;
       position = 0;
       last_index = -1;
+      watch.forget();
     }
     while (position < index) {
       if (!cap.grab()) return false;
@@ -98,12 +99,10 @@ struct Footage::Reader {
     if (!cap.read(bgr)) return false;
     ++position;
     if (bgr.cols != w || bgr.rows != h || bgr.type() != CV_8UC3 || !bgr.isContinuous()) return false;
-    const bool same = last_index == index - 1 && last.size() == bgr.size() &&
-                      std::memcmp(last.data, bgr.data, bgr.total() * bgr.elemSize()) == 0;
-    repeats = same ? repeats + 1 : 0;
+    if (last_index != index - 1) watch.forget();  // not the next frame: no run goes on
+    const int repeats = watch.see(bgr);
     last_index = index;
-    bgr.copyTo(last);
-    if (repeats >= frozen_run)
+    if (watch.frozen())
       throw Error(path + ": frames " + std::to_string(index - repeats) + "-" + std::to_string(index) +
                   " are one picture repeated: the video froze there, or its frame size changes "
                   "mid-stream, which the reader cannot follow. Cut that part out, or re-encode it at one "
@@ -211,7 +210,7 @@ Footage::Footage(const FootageOptions &o) {
 #endif
     }
     s.shapes = track.shapes;
-    reader.frozen_run = frozen_run_frames(fps);
+    reader.watch = RepeatWatch(fps);
     s.read_frame = [&reader, src_of = tl.src_of, w = s.width, h = s.height](int slot, std::vector<uint8_t> &rgb) {
       if (slot < 0 || slot >= int(src_of.size()) || src_of[size_t(slot)] < 0) return false;
       return reader.read(src_of[size_t(slot)], w, h, rgb);
