@@ -1,12 +1,15 @@
 #include "speechface/detect/face_tracker.h"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <thread>
 
 #include <dlib/image_processing.h>
 #include <dlib/image_processing/frontal_face_detector.h>
@@ -326,6 +329,50 @@ void smooth_track(LandmarkTrack &track, int mouth_window, int rigid_window) {
   }
 }
 
+namespace {
+
+// One stretch of a video, frames [first, last) (last < 0: to the end),
+// tracked from a fresh tracker: the shapes found, and for each frame whether
+// it repeats the picture before it (the frame before `first` is read for that).
+struct Span {
+  std::vector<Eigen::VectorXd> shapes;
+  std::vector<char> repeat;
+  TrackerStats stats;
+  std::exception_ptr error;
+};
+
+void track_span(const std::string &path, const TrackerOptions &opt, double fps, long first, long last, Span &out,
+                std::atomic<long> &done) {
+  try {
+    cv::VideoCapture cap(path);
+    if (!cap.isOpened()) throw Error(path + ": cannot open video");
+    // Frame by frame to `first` (grab decodes but does not convert): exact
+    // whatever the container, where seeking may land near the frame asked for.
+    for (long i = 0; i + 1 < first; ++i)
+      if (!cap.grab()) return;
+    RepeatWatch watch(fps);
+    FaceTracker tracker(opt);
+    cv::Mat bgr, rgb;
+    if (first > 0) {
+      if (!cap.read(bgr)) return;
+      watch.see(bgr);
+    }
+    for (long i = first; (last < 0 || i < last) && cap.read(bgr); ++i) {
+      if (bgr.type() != CV_8UC3) throw Error(path + ": frame " + std::to_string(i) + " is not 8-bit colour");
+      out.repeat.push_back(watch.see(bgr) > 0);
+      cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+      const FitResult r = tracker.track(rgb.data, rgb.cols, rgb.rows, rgb.step);
+      out.shapes.push_back(r.status == FitStatus::Ok ? r.shape : Eigen::VectorXd());
+      ++done;
+    }
+    out.stats = tracker.stats();
+  } catch (...) {
+    out.error = std::current_exception();
+  }
+}
+
+}  // namespace
+
 VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt,
                               const std::function<void(double)> &progress) {
   cv::VideoCapture cap(path);
@@ -335,31 +382,68 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
   v.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
   v.fps = cap.get(cv::CAP_PROP_FPS);
   const double count = cap.get(cv::CAP_PROP_FRAME_COUNT);
+  cap.release();
   if (!(v.fps > 0 && v.fps < 1000)) throw Error(path + ": unknown frame rate");
-  FaceTracker tracker(opt);
-  v.track.n_points = kPoints;
-  RepeatWatch watch(v.fps);
-  std::vector<char> frozen;
-  cv::Mat bgr, rgb;
-  for (int i = 0; cap.read(bgr); ++i) {
-    if (bgr.type() != CV_8UC3) throw Error(path + ": frame " + std::to_string(i) + " is not 8-bit colour");
-    const int repeats = watch.see(bgr);
-    frozen.push_back(0);
-    if (watch.frozen()) {  // this frame and the repeats before it
-      for (int k = i - repeats + 1; k <= i; ++k) frozen[size_t(k)] = 1;
-    }
-    cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-    const FitResult r = tracker.track(rgb.data, rgb.cols, rgb.rows, rgb.step);
-    v.track.times.push_back(i / v.fps);
-    v.track.shapes.push_back(r.status == FitStatus::Ok ? r.shape : Eigen::VectorXd());
-    if (progress && count > 0 && i % 10 == 0) progress(std::min(1.0, i / count));
+  FaceTracker::preload(opt);  // the landmark model, loaded once for both halves (throws if missing)
+  // Two halves on two threads when the machine has two cores: the tracker
+  // is sequential, but a fresh tracker starts with a full detection, so a
+  // split at a multiple of the redetection interval (where the one tracker
+  // would also detect afresh, the face being tracked) gives the same
+  // landmarks as one pass. The second half decodes its way to its first
+  // frame, so frame numbers are exact whatever the container.
+  const long n_est = count > 0 && count < 1e8 ? long(count) : 0;
+  const long step = std::max(1, opt.redetect_interval);
+  const long split = std::thread::hardware_concurrency() >= 2 && n_est >= 200 ? (n_est / 2 / step) * step : 0;
+  Span a, b;
+  std::atomic<long> done{0};
+  std::atomic<int> finished{0};
+  auto run_span = [&](long from, long to, Span &out) {
+    track_span(path, opt, v.fps, from, to, out, done);
+    ++finished;
+  };
+  std::thread second;
+  if (split > 0) second = std::thread(run_span, split, -1, std::ref(b));
+  std::thread first(run_span, 0, split > 0 ? split : -1, std::ref(a));
+  const int threads = split > 0 ? 2 : 1;
+  while (progress && n_est > 0 && finished.load() < threads) {  // the halves' frames together
+    progress(std::min(1.0, double(done.load()) / double(n_est)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  v.stats = tracker.stats();
-  for (size_t k = 0; k < frozen.size(); ++k) {
-    if (!frozen[k] || v.track.shapes[k].size() == 0) continue;
-    v.track.shapes[k] = Eigen::VectorXd();
-    --v.stats.ok;
-    ++v.stats.frozen;
+  first.join();
+  if (second.joinable()) second.join();
+  if (a.error) std::rethrow_exception(a.error);
+  if (b.error) std::rethrow_exception(b.error);
+  if (split > 0 && long(a.shapes.size()) < split && !b.shapes.empty())
+    throw Error(path + ": the video's frames could not be read in order");
+  v.track.n_points = kPoints;
+  std::vector<char> repeat = std::move(a.repeat);
+  repeat.insert(repeat.end(), b.repeat.begin(), b.repeat.end());
+  v.track.shapes = std::move(a.shapes);
+  for (auto &s : b.shapes) v.track.shapes.push_back(std::move(s));
+  for (size_t i = 0; i < v.track.shapes.size(); ++i) v.track.times.push_back(double(i) / v.fps);
+  v.stats = a.stats;
+  v.stats.frames += b.stats.frames;
+  v.stats.ok += b.stats.ok;
+  v.stats.no_face += b.stats.no_face;
+  v.stats.too_small += b.stats.too_small;
+  v.stats.collapsed += b.stats.collapsed;
+  v.stats.jump += b.stats.jump;
+  v.stats.detections += b.stats.detections;
+  // Frozen video: runs of repeats as long as RepeatWatch's (across the split
+  // too); the run's frames after its first are left out.
+  const int run = frozen_run_frames(v.fps);
+  for (size_t i = 0; i < repeat.size();) {
+    if (!repeat[i]) { ++i; continue; }
+    size_t j = i;
+    while (j < repeat.size() && repeat[j]) ++j;
+    if (long(j - i) >= run)
+      for (size_t k = i; k < j; ++k) {
+        if (v.track.shapes[k].size() == 0) continue;
+        v.track.shapes[k] = Eigen::VectorXd();
+        --v.stats.ok;
+        ++v.stats.frozen;
+      }
+    i = j;
   }
   smooth_track(v.track, opt.mouth_window, opt.rigid_window);
   return v;
