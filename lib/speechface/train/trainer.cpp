@@ -5,7 +5,9 @@
 #include <chrono>
 #include <memory>
 #include <cmath>
+#include <exception>
 #include <sstream>
+#include <thread>
 
 #include "speechface/error.h"
 #include "speechface/eval/lipsync.h"
@@ -371,14 +373,45 @@ size_t pca_frame(const Work &w, int r) {
   return size_t(double(r) * double(w.used.size()) / w.opt.max_pca_frames);
 }
 
+// Calls use(j, frame) for each used frame j of `order`, in order, while a
+// second thread reads (decodes, or renders for the virtual speaker) the next
+// one into the other of two buffers. The same reads and the same work in
+// the same order as one thread doing both: the model is the same bytes.
+template <class Read, class Use>
+void frames_read_ahead(const std::vector<size_t> &order, const Read &read, const Use &use) {
+  if (order.empty()) return;
+  std::vector<uint8_t> buf[2];
+  read(order[0], buf[0]);
+  for (size_t k = 0; k < order.size(); ++k) {
+    std::exception_ptr err;
+    std::thread next;
+    if (k + 1 < order.size())
+      next = std::thread([&, k] {
+        try {
+          read(order[k + 1], buf[(k + 1) % 2]);
+        } catch (...) {
+          err = std::current_exception();
+        }
+      });
+    try {
+      use(order[k], buf[k % 2]);
+    } catch (...) {
+      if (next.joinable()) next.join();
+      throw;
+    }
+    if (next.joinable()) next.join();
+    if (err) std::rethrow_exception(err);
+  }
+}
+
 // One pass over the footage: every used frame's shape-free texture per node
 // (section 4.1), photometrically normalised, and the plate.
 void texture_pass(Work &w, Observer &obs) {
   const int W = w.seqs[0].width, H = w.seqs[0].height;
   const size_t nn = w.m.nodes.size();
-  std::vector<uint8_t> rgb;
+  const std::vector<uint8_t> *frame = nullptr;  // the frame being sampled
   std::vector<float> pts, row;  // row: one texture, copied into the column-major matrix
-  auto read = [&](size_t j) {
+  auto read = [&](size_t j, std::vector<uint8_t> &rgb) {
     const int si = w.used[j].seq, fi = w.used[j].frame;
     rgb.assign(size_t(W) * H * 3, 0);
     if (!w.seqs[size_t(si)].read_frame(fi, rgb) || rgb.size() != size_t(W) * H * 3)
@@ -388,7 +421,7 @@ void texture_pass(Work &w, Observer &obs) {
   // normalised, into row; its mean and s.d. into mu, sd.
   auto texture = [&](size_t j, size_t ni, float *mu, float *sd) {
     const NodeModel &node = w.m.nodes[ni];
-    const ConstImageView img{rgb.data(), W, H, size_t(W) * 3, 3};
+    const ConstImageView img{frame->data(), W, H, size_t(W) * 3, 3};
     const Eigen::VectorXd sub = subset(w.shapes[j], node.points);
     pts.resize(size_t(sub.size()));
     for (Eigen::Index k = 0; k < sub.size(); ++k) pts[size_t(k)] = float(sub(k));
@@ -400,16 +433,19 @@ void texture_pass(Work &w, Observer &obs) {
   std::vector<Eigen::MatrixXf> P_f(nn);
   if (w.streamed) {
     // First pass: the texture PCA's frames only, then the texture model.
-    for (int r = 0; r < w.opt.max_pca_frames; ++r) {
-      const size_t j = pca_frame(w, r);
-      read(j);
+    std::vector<size_t> order;
+    for (int r = 0; r < w.opt.max_pca_frames; ++r) order.push_back(pca_frame(w, r));
+    int r = 0;
+    frames_read_ahead(order, read, [&](size_t j, const std::vector<uint8_t> &rgb) {
+      frame = &rgb;
       for (size_t ni = 0; ni < nn; ++ni) {
         float mu[3], sd[3];
         texture(j, ni, mu, sd);
         w.T[ni].row(r) = Eigen::Map<Eigen::RowVectorXf>(row.data(), Eigen::Index(row.size()));
       }
-      if (w.opt.progress) w.opt.progress("texture basis", double(r + 1) / w.opt.max_pca_frames);
-    }
+      ++r;
+      if (w.opt.progress) w.opt.progress("texture basis", double(r) / w.opt.max_pca_frames);
+    });
     for (size_t ni = 0; ni < nn; ++ni) {
       w.tex_fit[ni] = fit_pca(w.T[ni], w.opt.texture_keep, w.opt.max_texture_modes);
       w.T[ni].resize(0, 0);
@@ -418,13 +454,13 @@ void texture_pass(Work &w, Observer &obs) {
       w.Bg[ni].resize(Eigen::Index(w.used.size()), w.tex_fit[ni].P.cols());
     }
   }
-  size_t j = 0;
-  for (size_t si = 0; si < w.seqs.size(); ++si) {
-    for (; j < w.used.size() && w.used[j].seq == int(si); ++j) {
-      const int fi = w.used[j].frame;
-      read(j);
+  std::vector<size_t> all(w.used.size());
+  for (size_t j = 0; j < all.size(); ++j) all[j] = j;
+  frames_read_ahead(all, read, [&](size_t j, const std::vector<uint8_t> &rgb) {
+      const int si = w.used[j].seq, fi = w.used[j].frame;
+      frame = &rgb;
       if (j == w.plate_j) { w.m.plate.width = W; w.m.plate.height = H; w.m.plate.rgb = rgb; }
-      obs.texture_frame(j, int(si), fi, rgb, w.shapes[j]);
+      obs.texture_frame(j, si, fi, rgb, w.shapes[j]);
       for (size_t ni = 0; ni < nn; ++ni) {
         float mu[3], sd[3];
         texture(j, ni, mu, sd);
@@ -437,8 +473,7 @@ void texture_pass(Work &w, Observer &obs) {
           w.T[ni].row(Eigen::Index(j)) = g;
       }
       if (w.opt.progress) w.opt.progress("textures", double(j + 1) / w.used.size());
-    }
-  }
+  });
 }
 
 // The rest pose, lips together: the mean c of the frames whose lips touch
