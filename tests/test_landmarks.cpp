@@ -4,6 +4,9 @@
 #include <cmath>
 #include <cstdio>
 
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
 #include "check.h"
 #include "metrics.h"
 #include "speechface/corpus/corpus.h"
@@ -146,6 +149,46 @@ TEST(smoothing_has_no_lag_and_keeps_mouth_peaks) {
   CHECK(kept > 0.9);
   CHECK(jitter < 0.6);
   CHECK_THROWS_WITH(smooth_track(t, 4, 9), "odd");
+}
+
+// landmark_video tracks a long video's two halves on two threads: the same
+// landmarks and counts as one pass, and a frozen picture across the split is
+// still one run, left out.
+TEST(two_halves_on_two_threads_give_the_landmarks_of_one_pass) {
+  corpus::CorpusOptions o;
+  o.sentences = {corpus::heldout_sentences()[0], corpus::heldout_sentences()[1], corpus::heldout_sentences()[2]};
+  o.width = o.height = 240;
+  o.eye_px = 60;
+  const corpus::Corpus c = corpus::make_corpus(o);
+  const std::string path = "test-landmarks-halves.avi";
+  corpus::FaceRenderer r(o.width, o.height, o.eye_px, o.seed);
+  const int frames = c.frames(), split = (frames / 2 / 10) * 10;
+  {
+    cv::VideoWriter vw(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25, cv::Size(o.width, o.height));
+    CHECK(vw.isOpened());
+    std::vector<uint8_t> rgb;
+    cv::Mat bgr;
+    for (int n = 0; n < frames; ++n) {
+      // Frames split-10 .. split+9 repeat frame split-10's picture: frozen across the split.
+      const int m = n >= split - 10 && n < split + 10 ? split - 10 : n;
+      r.render(c.states[size_t(m)], c.shapes[size_t(m)], rgb);
+      cv::cvtColor(cv::Mat(o.height, o.width, CV_8UC3, rgb.data()), bgr, cv::COLOR_RGB2BGR);
+      vw.write(bgr);
+    }
+  }
+  TrackerOptions one, two;
+  one.threads = 1;
+  const VideoLandmarks a = landmark_video(path, one), b = landmark_video(path, two);
+  std::remove(path.c_str());
+  bool same = a.track.shapes.size() == b.track.shapes.size() && a.track.times == b.track.times;
+  for (size_t k = 0; same && k < a.track.shapes.size(); ++k) same = a.track.shapes[k] == b.track.shapes[k];
+  std::printf("  %d frames, split at %d: one pass %s; two halves %s; landmarks %s\n", frames, split,
+              a.stats.to_string().c_str(), b.stats.to_string().c_str(), same ? "identical" : "DIFFER");
+  CHECK(frames >= 200);
+  CHECK(same);
+  CHECK(a.stats.ok == b.stats.ok && a.stats.frozen == b.stats.frozen && a.stats.detections == b.stats.detections &&
+        a.stats.frames == b.stats.frames && b.stats.frames == frames);
+  CHECK(b.stats.frozen == 19);  // the run's frames after its first
 }
 
 TEST(a_missing_model_file_is_a_clear_error) {

@@ -393,7 +393,8 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
   // frame, so frame numbers are exact whatever the container.
   const long n_est = count > 0 && count < 1e8 ? long(count) : 0;
   const long step = std::max(1, opt.redetect_interval);
-  const long split = std::thread::hardware_concurrency() >= 2 && n_est >= 200 ? (n_est / 2 / step) * step : 0;
+  const long split =
+      opt.threads >= 2 && std::thread::hardware_concurrency() >= 2 && n_est >= 200 ? (n_est / 2 / step) * step : 0;
   Span a, b;
   std::atomic<long> done{0};
   std::atomic<int> finished{0};

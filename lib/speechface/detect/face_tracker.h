@@ -43,6 +43,7 @@ struct TrackerOptions {
   double max_jump = 0.35;        // mean landmark motion per frame / eye-corner distance
   int mouth_window = 5;          // smooth_track windows used by landmark_video (odd; 1 = off)
   int rigid_window = 9;
+  int threads = 2;               // landmark_video: a video of 200 frames or more in this many parts (1 or 2)
 };
 
 enum class FitStatus { Ok, NoFace, TooSmall, Collapsed, Jump };
