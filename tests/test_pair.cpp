@@ -90,17 +90,20 @@ bool exact_times(const Frames &f, size_t n) {
   return true;
 }
 
-// Pushes speech16k() into an appsrc in real time (0.1 s buffers, stamped on
-// arrival) for `seconds`, then stops: no EOS, the speech just ends.
-void feed(GstElement *appsrc, double seconds) {
+// Pushes speech16k() (times `gain`: 0 is silence) into an appsrc in real
+// time (0.1 s buffers, stamped on arrival) for `seconds`, then stops: no
+// EOS, the speech just ends.
+void feed(GstElement *appsrc, double seconds, float gain = 1.0f) {
   const std::vector<float> &a = speech16k();
   const size_t chunk = 1600;
   const size_t total = std::min(a.size(), size_t(seconds * 16000));
   const auto t0 = std::chrono::steady_clock::now();
   for (size_t i = 0; i + chunk <= total; i += chunk) {
     std::this_thread::sleep_until(t0 + std::chrono::microseconds(i * 1000000 / 16000));
+    std::vector<float> x(a.begin() + long(i), a.begin() + long(i + chunk));
+    for (float &v : x) v *= gain;
     GstBuffer *b = gst_buffer_new_allocate(nullptr, chunk * sizeof(float), nullptr);
-    gst_buffer_fill(b, 0, a.data() + i, chunk * sizeof(float));
+    gst_buffer_fill(b, 0, x.data(), chunk * sizeof(float));
     if (gst_app_src_push_buffer(GST_APP_SRC(appsrc), b) != GST_FLOW_OK) break;
   }
 }
@@ -196,31 +199,40 @@ TEST(the_audio_pipeline_stopped_and_restarted_while_the_face_runs) {
   gst_object_unref(v);
 }
 
+// Two channels in parallel, each with its own sink and source, in four
+// pipelines of one process: speech on one, silence on the other; each face
+// follows its own channel only.
 TEST(channels_are_separate) {
   GstElement *a = launch("appsrc name=in is-live=true do-timestamp=true format=time caps=" + std::string(kAudioCaps) +
                          " ! speechfacesink channel=one");
+  GstElement *b = launch("appsrc name=in is-live=true do-timestamp=true format=time caps=" + std::string(kAudioCaps) +
+                         " ! speechfacesink channel=two");
   GstElement *v = launch("speechfacesrc channel=one num-buffers=50 model=" + g_model +
                          " ! appsink name=out sync=true max-buffers=200");
   GstElement *w = launch("speechfacesrc channel=two num-buffers=50 model=" + g_model +
                          " ! appsink name=out sync=true max-buffers=200");
-  for (GstElement *e : {a, v, w}) gst_element_set_state(e, GST_STATE_PLAYING);
+  for (GstElement *e : {a, b, v, w}) gst_element_set_state(e, GST_STATE_PLAYING);
   GstElement *in = gst_bin_get_by_name(GST_BIN(a), "in");
+  GstElement *in2 = gst_bin_get_by_name(GST_BIN(b), "in");
   std::thread t([&] { feed(in, 2.0); });
+  std::thread t2([&] { feed(in2, 2.0, 0.0f); });
   std::thread u;
   Frames fw;
   u = std::thread([&] { fw = pull(w, 50); });
   const Frames fv = pull(v, 50);
   u.join();
   t.join();
+  t2.join();
   float vmax = 0, wmax = 0;
   for (float o : fv.openness) vmax = std::max(vmax, o);
   for (float o : fw.openness) wmax = std::max(wmax, o);
-  std::printf("    channel one (speech): widest mouth %.3f; channel two (no sink): %.3f\n", vmax, wmax);
+  std::printf("    channel one (speech): widest mouth %.3f; channel two (silence): %.3f\n", vmax, wmax);
   CHECK(exact_times(fv, 50) && exact_times(fw, 50));
   CHECK(vmax > 0.05);
   CHECK(wmax < 0.03);
   gst_object_unref(in);
-  for (GstElement *e : {a, v, w}) {
+  gst_object_unref(in2);
+  for (GstElement *e : {a, b, v, w}) {
     gst_element_set_state(e, GST_STATE_NULL);
     gst_object_unref(e);
   }
