@@ -13,6 +13,7 @@
 
 #include <dlib/image_processing.h>
 #include <dlib/image_processing/frontal_face_detector.h>
+#include <dlib/opencv/cv_image.h>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -119,8 +120,9 @@ struct FaceTracker::Impl {
   TrackerOptions opt;
   dlib::frontal_face_detector detector = new_detector();
   std::shared_ptr<const dlib::shape_predictor> predictor;
-  dlib::array2d<unsigned char> full, small;
-  cv::Mat grey, small_mat;
+  dlib::cv_image<unsigned char> full;  // the frame's grey picture, in place
+  dlib::array2d<unsigned char> small;
+  cv::Mat grey, rgb_grey, small_mat;
   Eigen::VectorXd prev;  // the last fitted shape (accepted or the reference after a jump)
   int since_prev = 1 << 20, since_detect = 1 << 20;
   static void to_dlib(const cv::Mat &m, dlib::array2d<unsigned char> &a) {
@@ -227,14 +229,19 @@ void FaceTracker::reset() {
 }
 
 FitResult FaceTracker::track(const uint8_t *rgb, int width, int height, size_t stride) {
+  const cv::Mat img(height, width, CV_8UC3, const_cast<uint8_t *>(rgb), stride);
+  cv::cvtColor(img, impl_->rgb_grey, cv::COLOR_RGB2GRAY);
+  return track_grey(impl_->rgb_grey.data, width, height, impl_->rgb_grey.step);
+}
+
+FitResult FaceTracker::track_grey(const uint8_t *grey, int width, int height, size_t stride) {
   Impl &m = *impl_;
   FitResult r;
   ++stats_.frames;
   ++m.since_prev;
   ++m.since_detect;
-  const cv::Mat img(height, width, CV_8UC3, const_cast<uint8_t *>(rgb), stride);
-  cv::cvtColor(img, m.grey, cv::COLOR_RGB2GRAY);
-  Impl::to_dlib(m.grey, m.full);
+  m.grey = cv::Mat(height, width, CV_8UC1, const_cast<uint8_t *>(grey), stride);
+  m.full = dlib::cv_image<unsigned char>(m.grey);
   auto check = [&](const Eigen::VectorXd &s) {
     FitStatus st = plausible(s, m.opt.min_eye_px);
     if (st == FitStatus::Ok && m.prev.size() && m.since_prev <= 2) {
@@ -352,7 +359,7 @@ void track_span(const std::string &path, const TrackerOptions &opt, double fps, 
       if (!cap.grab()) return;
     RepeatWatch watch(fps);
     FaceTracker tracker(opt);
-    cv::Mat bgr, rgb;
+    cv::Mat bgr, grey;
     if (first > 0) {
       if (!cap.read(bgr)) return;
       watch.see(bgr);
@@ -360,8 +367,9 @@ void track_span(const std::string &path, const TrackerOptions &opt, double fps, 
     for (long i = first; (last < 0 || i < last) && cap.read(bgr); ++i) {
       if (bgr.type() != CV_8UC3) throw Error(path + ": frame " + std::to_string(i) + " is not 8-bit colour");
       out.repeat.push_back(watch.see(bgr) > 0);
-      cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
-      const FitResult r = tracker.track(rgb.data, rgb.cols, rgb.rows, rgb.step);
+      // Grey straight from BGR: the same pixels as RGB to grey, one conversion fewer.
+      cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+      const FitResult r = tracker.track_grey(grey.data, grey.cols, grey.rows, grey.step);
       out.shapes.push_back(r.status == FitStatus::Ok ? r.shape : Eigen::VectorXd());
       ++done;
     }
@@ -393,8 +401,11 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
   // frame, so frame numbers are exact whatever the container.
   const long n_est = count > 0 && count < 1e8 ? long(count) : 0;
   const long step = std::max(1, opt.redetect_interval);
-  const long split =
-      opt.threads >= 2 && std::thread::hardware_concurrency() >= 2 && n_est >= 200 ? (n_est / 2 / step) * step : 0;
+  // The second half also decodes the first on its way: it gets a little
+  // less than half the frames (decoding a frame costs a fraction of tracking it).
+  const long split = opt.threads >= 2 && std::thread::hardware_concurrency() >= 2 && n_est >= 200
+                         ? (n_est * 11 / 20 / step) * step
+                         : 0;
   Span a, b;
   std::atomic<long> done{0};
   std::atomic<int> finished{0};

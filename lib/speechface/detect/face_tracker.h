@@ -74,6 +74,8 @@ public:
   // One frame, RGB8 with the given row stride. Frames are taken to follow
   // each other; reset() before an unrelated frame.
   FitResult track(const uint8_t *rgb, int width, int height, size_t stride);
+  // The same for a grey frame (8 bits a pixel), which the tracker works on.
+  FitResult track_grey(const uint8_t *grey, int width, int height, size_t stride);
   // Loads the shape predictor ahead of time (1-2 s): trackers made while the
   // handle is held share it and start at once. Throws Error like the constructor.
   static std::shared_ptr<const void> preload(const TrackerOptions &opt = {});
