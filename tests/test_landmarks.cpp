@@ -162,7 +162,7 @@ TEST(two_halves_on_two_threads_give_the_landmarks_of_one_pass) {
   const corpus::Corpus c = corpus::make_corpus(o);
   const std::string path = "test-landmarks-halves.avi";
   corpus::FaceRenderer r(o.width, o.height, o.eye_px, o.seed);
-  const int frames = c.frames(), split = (frames * 11 / 20 / 10) * 10;  // where landmark_video splits
+  const int frames = c.frames(), split = (frames / 2 / 10) * 10;  // where landmark_video splits
   {
     cv::VideoWriter vw(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25, cv::Size(o.width, o.height));
     CHECK(vw.isOpened());

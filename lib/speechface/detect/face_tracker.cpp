@@ -401,11 +401,10 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
   // frame, so frame numbers are exact whatever the container.
   const long n_est = count > 0 && count < 1e8 ? long(count) : 0;
   const long step = std::max(1, opt.redetect_interval);
-  // The second half also decodes the first on its way: it gets a little
-  // less than half the frames (decoding a frame costs a fraction of tracking it).
-  const long split = opt.threads >= 2 && std::thread::hardware_concurrency() >= 2 && n_est >= 200
-                         ? (n_est * 11 / 20 / step) * step
-                         : 0;
+  // (Giving the second half, which decodes the first on its way, 45 % of
+  // the frames measured no faster: 20.4-23.6 s against 20.4-22.9 s.)
+  const long split =
+      opt.threads >= 2 && std::thread::hardware_concurrency() >= 2 && n_est >= 200 ? (n_est / 2 / step) * step : 0;
   Span a, b;
   std::atomic<long> done{0};
   std::atomic<int> finished{0};
