@@ -392,7 +392,9 @@ VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt
   const double count = cap.get(cv::CAP_PROP_FRAME_COUNT);
   cap.release();
   if (!(v.fps > 0 && v.fps < 1000)) throw Error(path + ": unknown frame rate");
-  FaceTracker::preload(opt);  // the landmark model, loaded once for both halves (throws if missing)
+  // The landmark model, loaded once and held for both halves (throws if missing);
+  // the cache keeps it only while someone holds it.
+  const std::shared_ptr<const void> predictor = FaceTracker::preload(opt);
   // Two halves on two threads when the machine has two cores: the tracker
   // is sequential, but a fresh tracker starts with a full detection, so a
   // split at a multiple of the redetection interval (where the one tracker
