@@ -74,7 +74,7 @@ static void kernel_psnr(std::shared_ptr<const Model> m, const std::vector<float>
 
 // Frames per second of one synthesiser over the whole audio.
 static double synth_fps(std::shared_ptr<const Model> m, const std::vector<float> &audio, int rate, int w, int h,
-                        long *frames_out) {
+                        long *frames_out, long *held_out = nullptr) {
   Synthesizer s(m, bench_options(w, h), rate);
   std::vector<uint8_t> img(size_t(s.width()) * s.height() * 3);
   ImageView v{img.data(), s.width(), s.height(), size_t(s.width()) * 3, 3, false};
@@ -88,6 +88,7 @@ static double synth_fps(std::shared_ptr<const Model> m, const std::vector<float>
   while (s.frames_ready() > 0) { s.render(v, nullptr); ++frames; }
   const double sec = std::chrono::duration<double>(Clock::now() - t0).count();
   if (frames_out) *frames_out = frames;
+  if (held_out) *held_out = s.repeated_frames();
   return frames / sec;
 }
 
@@ -122,7 +123,7 @@ int main(int argc, char **argv) {
     std::printf("kernels: %s (this CPU: %s)\n", simd::to_string(best), simd::to_string(simd::detected()));
     std::printf("%-12s %14s %14s %16s %16s", "output", "fps (1 core)", "x real time", "fps (all cores)", "x real time");
     if (two && best == simd::Level::Avx2) std::printf(" %14s %8s %12s %12s", "generic fps", "ratio", "PSNR dB", "worst frame");
-    std::printf("\n");
+    std::printf(" %8s\n", "held");
     std::vector<std::pair<int, int>> sizes = {{0, 0}, {512, 512}, {1280, 720}};
     if (args.has("--size")) {
       int w = 0, h = 0;
@@ -133,10 +134,11 @@ int main(int argc, char **argv) {
     }
     for (auto sz : sizes) {
       std::vector<double> one, all, gen;
+      long frames1 = 0, held1 = 0;
       for (int r = 0; r < reps; ++r) {
         // The two levels alternate in each repeat, so that both see the same machine.
         simd::set_active(best);
-        one.push_back(synth_fps(m, c.audio, c.sample_rate, sz.first, sz.second, nullptr));
+        one.push_back(synth_fps(m, c.audio, c.sample_rate, sz.first, sz.second, &frames1, &held1));
         if (two && best == simd::Level::Avx2) {
           simd::set_active(simd::Level::Generic);
           gen.push_back(synth_fps(m, c.audio, c.sample_rate, sz.first, sz.second, nullptr));
@@ -164,7 +166,8 @@ int main(int argc, char **argv) {
         simd::set_active(best);
         std::printf(" %14.0f %8.2f %12.1f %12.1f", median(gen), median(one) / median(gen), pa, pm);
       }
-      std::printf("\n");
+      // The share of frames copied from a held frame (the rest pose through a pause).
+      std::printf(" %7.1f%%\n", frames1 ? 100.0 * double(held1) / double(frames1) : 0.0);
     }
     if (args.flag("--train")) {
       corpus::Recipe r;

@@ -3,6 +3,7 @@
 // threads, and no heap allocation per frame.
 #include <atomic>
 #include <cstdlib>
+#include <cstring>
 #include <new>
 #include <thread>
 
@@ -251,6 +252,56 @@ TEST(threads_share_one_model) {
     });
   for (auto &t : th) t.join();
   for (const Run &r : out) CHECK(r.landmarks == ref.landmarks);
+}
+
+// Frames whose parameters repeat (the rest pose through a pause) are copied
+// from a held frame instead of drawn: every frame must be the frame drawn.
+TEST(held_frames_are_the_frames_drawn) {
+  const auto &c = speech();
+  std::vector<float> audio(c.audio);
+  audio.insert(audio.end(), size_t(c.sample_rate) * 3 / 2, 0.0f);  // a 1.5 s pause
+  audio.insert(audio.end(), c.audio.begin(), c.audio.end());
+  SynthOptions drawn;
+  drawn.reuse_frames = false;
+  drawn.width = drawn.height = 96;
+  SynthOptions reused = drawn;
+  reused.reuse_frames = true;
+  Synthesizer a(tiny_model(), reused, c.sample_rate), b(tiny_model(), drawn, c.sample_rate);
+  for (int pass = 0; pass < 2; ++pass) {  // the second after a reset
+    std::vector<uint8_t> ib(size_t(b.width()) * b.height() * 3);
+    ImageView vb{ib.data(), b.width(), b.height(), size_t(b.width()) * 3, 3, false};
+    // A stride wider than the row: held frames are copied row by row, and the
+    // padding stays untouched.
+    std::vector<uint8_t> wa(size_t(a.width() * 3 + 8) * a.height(), 7);
+    ImageView wva{wa.data(), a.width(), a.height(), size_t(a.width() * 3 + 8), 3, false};
+    long frames = 0, same = 0;
+    const long before = a.repeated_frames();
+    for (size_t i = 0; i < audio.size(); i += 1000) {
+      const size_t n = std::min<size_t>(1000, audio.size() - i);
+      a.push(audio.data() + i, n);
+      b.push(audio.data() + i, n);
+      while (a.frames_ready() > 0 && b.frames_ready() > 0) {
+        a.render(wva, nullptr);
+        b.render(vb, nullptr);
+        bool eq = true;
+        for (int y = 0; y < a.height(); ++y) {
+          eq = eq && std::memcmp(&wa[size_t(y) * wva.stride], &ib[size_t(y) * vb.stride], vb.stride) == 0;
+          for (size_t k = vb.stride; k < wva.stride; ++k) eq = eq && wa[size_t(y) * wva.stride + k] == 7;
+        }
+        same += eq;
+        ++frames;
+      }
+    }
+    const long held = a.repeated_frames() - before;
+    std::printf("  pass %d: %ld frames, %ld copied from a held frame, %ld identical to the drawn ones\n", pass,
+                frames, held, same);
+    CHECK(frames > 100);
+    CHECK(same == frames);
+    CHECK(held >= 25);  // most of the pause's 37 frames
+    CHECK(b.repeated_frames() == 0);
+    a.reset();
+    b.reset();
+  }
 }
 
 TEST(no_heap_allocation_per_frame) {

@@ -322,6 +322,11 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   plate_.assign(conv.data, conv.data + conv.total() * conv.elemSize());
   shape_.resize(size_t(2 * sch.n_points));
   img_shape_.resize(size_t(2 * sch.n_points));
+  size_t key = img_shape_.size() + 1;
+  for (const NodeState &st : nodes_) key += size_t(st.nc);
+  key_.assign(key, 0.0f);
+  last_key_ = held_key_ = key_;
+  held_.assign(plate_.size(), 0);
 }
 
 Synthesizer::~Synthesizer() = default;
@@ -592,8 +597,23 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
     throw Error("synthesizer: destination image does not match the configured output");
   const Model &m = *model_;
   shape_for(rendered_, info);
-  // Background plate.
   const size_t row = size_t(w_) * opt_.channels;
+  // A frame whose parameters are, bit for bit, those of a frame already drawn
+  // (the rest pose held through a pause) has that frame's pixels: copy them.
+  frame_key(key_.data());
+  const size_t key_bytes = key_.size() * sizeof(float);
+  if (opt_.reuse_frames && held_valid_ && std::memcmp(key_.data(), held_key_.data(), key_bytes) == 0) {
+    for (int y = 0; y < h_; ++y) std::memcpy(dst.data + size_t(y) * dst.stride, &held_[size_t(y) * row], row);
+    ++rendered_;
+    ++repeated_;
+    return;
+  }
+  // The second frame in a row with the same parameters is kept for the rest
+  // of the run (one copy per pause, none while the face moves).
+  const bool hold = opt_.reuse_frames && last_valid_ && std::memcmp(key_.data(), last_key_.data(), key_bytes) == 0;
+  std::swap(key_, last_key_);
+  last_valid_ = true;
+  // Background plate.
   for (int y = 0; y < h_; ++y) std::memcpy(dst.data + size_t(y) * dst.stride, &plate_[size_t(y) * row], row);
   ImageView out = dst;
   out.bgr = opt_.bgr;
@@ -661,7 +681,20 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
     }
     render_texture(node.frame, st.canvas, pts.data(), out);
   }
+  if (hold) {
+    for (int y = 0; y < h_; ++y) std::memcpy(&held_[size_t(y) * row], dst.data + size_t(y) * dst.stride, row);
+    held_key_ = last_key_;
+    held_valid_ = true;
+  }
   ++rendered_;
+}
+
+// Everything a frame's pixels depend on that changes between frames: the
+// shape in output pixels, each node's appearance parameters and the blink.
+void Synthesizer::frame_key(float *k) const {
+  k = std::copy(img_shape_.begin(), img_shape_.end(), k);
+  for (const NodeState &st : nodes_) k = std::copy(st.c.data(), st.c.data() + st.nc, k);
+  *k = blink_;
 }
 
 void Synthesizer::render_into(const ImageView &frame, const float *face, FrameInfo *info) {
@@ -771,6 +804,7 @@ void Synthesizer::reset() {
   band_peak_ = 0;
   estimated_ = rendered_ = 0;
   finished_ = false;
+  held_valid_ = last_valid_ = false;
 }
 
 }  // namespace speechface

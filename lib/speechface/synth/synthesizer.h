@@ -73,6 +73,10 @@ struct SynthOptions {
                                   // centred, with black borders (as videoscale add-borders)
   int channels = 3;               // 3 = RGB/BGR, 4 = RGBx/BGRx/RGBA/BGRA
   bool bgr = false;
+  // A frame whose parameters are bit for bit those of a frame already drawn
+  // (the rest pose held through a pause) is copied from it: the same pixels,
+  // without drawing. false draws every frame (for tests and benchmarks).
+  bool reuse_frames = true;
   std::string to_string() const;
 };
 
@@ -135,6 +139,10 @@ public:
 
   void reset();
 
+  // Frames render() copied from an earlier one with the same parameters
+  // (bit for bit: the rest pose held through a pause) instead of drawing them.
+  long repeated_frames() const { return repeated_; }
+
   // Changes the smoothing window between frames (takes effect on the next frame).
   void set_smoothing(int frames);
 
@@ -145,6 +153,7 @@ private:
   void shape_for(long n, FrameInfo *info);
   void place_eyes(long n);
   float blink_at(long n);
+  void frame_key(float *k) const;
   std::shared_ptr<const Model> model_;
   SynthOptions opt_;
   int rate_, fps_n_, fps_d_, w_, h_;
@@ -181,6 +190,12 @@ private:
   double blink_start_ = 0;       // start time of the current or next blink, seconds
   double blink_t_ = -1;          // the last frame time asked
   float blink_ = 0;
+  // The held frame: the pixels of the last frame whose parameters came twice
+  // in a row, and those parameters (frame_key). key_ and last_key_ are scratch.
+  std::vector<float> key_, last_key_, held_key_;
+  std::vector<uint8_t> held_;
+  bool held_valid_ = false, last_valid_ = false;
+  long repeated_ = 0;
 };
 
 }  // namespace speechface
