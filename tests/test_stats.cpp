@@ -59,6 +59,22 @@ TEST(pca_gram_and_covariance_paths_agree) {
   for (int k = 0; k < 5; ++k) CHECK_NEAR(gf.lambda(k), ev(k), 1e-4 * ev(0));
 }
 
+// A texture-sized float PCA takes the Gram matrix on two threads: the same
+// modes as the double-precision path, and the same bytes on every run.
+TEST(large_float_pca_on_two_threads_agrees_and_repeats) {
+  const Eigen::MatrixXd X = low_rank(96, 120000, 6, 0.5, 13);  // 96^2 x 120000 > 1e9: the split path
+  const Eigen::MatrixXf Xf = X.cast<float>();
+  const Pca d = fit_pca(X, 1.0, 10);
+  const Pca a = fit_pca(Xf, 1.0, 10), b = fit_pca(Xf, 1.0, 10);
+  CHECK(a.modes() == 10 && b.modes() == 10);
+  for (int k = 0; k < 10; ++k) {
+    CHECK_NEAR(a.lambda(k), d.lambda(k), 1e-4 * d.lambda(0));
+    if (k < 6) CHECK_NEAR(std::abs(a.P.col(k).dot(d.P.col(k))), 1.0, 1e-4);  // the signal's modes
+  }
+  CHECK((a.P - b.P).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((a.lambda - b.lambda).cwiseAbs().maxCoeff() == 0.0);
+}
+
 TEST(pca_is_reproducible) {
   const Eigen::MatrixXd X = low_rank(50, 30, 4, 0.2, 9);
   const Pca a = fit_pca(X, 0.9), b = fit_pca(X, 0.9);

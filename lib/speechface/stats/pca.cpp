@@ -1,6 +1,7 @@
 #include "speechface/stats/pca.h"
 
 #include <algorithm>
+#include <thread>
 
 #include "speechface/error.h"
 
@@ -22,7 +23,22 @@ Pca fit_pca(const Eigen::MatrixXf &X, double keep, int max_modes) {
   const double denom = n > 1 ? double(n - 1) : 1.0;
   Eigen::MatrixXf Gf(n, n);
   Gf.setZero();
-  Gf.selfadjointView<Eigen::Lower>().rankUpdate(Xc);
+  // The Gram matrix's lower triangle, on two threads when it is large (a
+  // texture PCA: hundreds of frames of tens of thousands of values): the
+  // first half of the rows against themselves and the second half against
+  // themselves on this thread, the second half against the first on another.
+  // The split is fixed, so the result is the same on every run.
+  const Eigen::Index h = n / 2;
+  if (h >= 32 && double(n) * double(n) * double(d) >= 1e9) {
+    std::thread other([&] {
+      Gf.bottomLeftCorner(n - h, h).noalias() = Xc.bottomRows(n - h) * Xc.topRows(h).transpose();
+    });
+    Gf.topLeftCorner(h, h).selfadjointView<Eigen::Lower>().rankUpdate(Xc.topRows(h));
+    Gf.bottomRightCorner(n - h, n - h).selfadjointView<Eigen::Lower>().rankUpdate(Xc.bottomRows(n - h));
+    other.join();
+  } else {
+    Gf.selfadjointView<Eigen::Lower>().rankUpdate(Xc);
+  }
   const Eigen::MatrixXd G = Gf.cast<double>().selfadjointView<Eigen::Lower>().toDenseMatrix() / denom;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(G);
   Eigen::VectorXd evals = es.eigenvalues().reverse();
