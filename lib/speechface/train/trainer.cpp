@@ -558,7 +558,6 @@ NodeFit appearance_model(Work &w, size_t ni, NodeSummary &ns) {
     f.Bg = ((T.rowwise() - f.tex.mean.cast<float>().transpose()) * f.tex.P.cast<float>()).cast<double>();
     T.resize(0, 0);
   }
-  if (opt.progress) opt.progress("texture model", double(ni + 1) / w.m.nodes.size());
   f.Bs = (f.X.rowwise() - f.shape.mean.transpose()) * f.shape.P;
   f.ws = std::sqrt(std::max(f.tex.lambda.sum(), 1e-12) / std::max(f.shape.lambda.sum(), 1e-12));
   Eigen::MatrixXd B(f.Bs.rows(), f.Bs.cols() + f.Bg.cols());
@@ -682,15 +681,41 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
   if (report) rep = std::make_unique<ReportObserver>(*report, w);
   Observer &obs = rep ? static_cast<Observer &>(*rep) : none;
   texture_pass(w, obs);
-  for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
-    NodeSummary ns;
-    ns.name = m.nodes[ni].name;
-    ns.texture_samples = m.nodes[ni].frame.samples();
-    const NodeFit f = appearance_model(w, ni, ns);
-    obs.appearance(w, ni, f);
-    clusters(w, ni, f, ns, obs);
-    w.summary.nodes.push_back(ns);
-    progress("clusters", double(ni + 1) / m.nodes.size());
+  // The nodes' appearance models are independent (each reads the shapes and
+  // its own textures and writes its own node), and each spends a second or
+  // more in one thread's eigen-solver: the children's are fitted on a second
+  // thread while the root's is fitted here. The models are the same bytes.
+  const size_t nn = m.nodes.size();
+  std::vector<NodeSummary> ns(nn);
+  std::vector<NodeFit> fits(nn);
+  for (size_t ni = 0; ni < nn; ++ni) {
+    ns[ni].name = m.nodes[ni].name;
+    ns[ni].texture_samples = m.nodes[ni].frame.samples();
+  }
+  std::exception_ptr child_error;
+  std::thread children;
+  if (nn > 1)
+    children = std::thread([&] {
+      try {
+        for (size_t ni = 1; ni < nn; ++ni) fits[ni] = appearance_model(w, ni, ns[ni]);
+      } catch (...) {
+        child_error = std::current_exception();
+      }
+    });
+  try {
+    fits[0] = appearance_model(w, 0, ns[0]);
+  } catch (...) {
+    if (children.joinable()) children.join();
+    throw;
+  }
+  if (children.joinable()) children.join();
+  if (child_error) std::rethrow_exception(child_error);
+  progress("texture model", 1.0);
+  for (size_t ni = 0; ni < nn; ++ni) {
+    obs.appearance(w, ni, fits[ni]);
+    clusters(w, ni, fits[ni], ns[ni], obs);
+    w.summary.nodes.push_back(ns[ni]);
+    progress("clusters", double(ni + 1) / nn);
   }
   describe(w);
   m.prepare();
