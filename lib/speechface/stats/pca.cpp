@@ -1,8 +1,8 @@
 #include "speechface/stats/pca.h"
 
 #include <algorithm>
-#include <thread>
 
+#include "speechface/alongside.h"
 #include "speechface/error.h"
 
 namespace speechface {
@@ -30,12 +30,11 @@ Pca fit_pca(const Eigen::MatrixXf &X, double keep, int max_modes) {
   // The split is fixed, so the result is the same on every run.
   const Eigen::Index h = n / 2;
   if (h >= 32 && double(n) * double(n) * double(d) >= 1e9) {
-    std::thread other([&] {
-      Gf.bottomLeftCorner(n - h, h).noalias() = Xc.bottomRows(n - h) * Xc.topRows(h).transpose();
-    });
-    Gf.topLeftCorner(h, h).selfadjointView<Eigen::Lower>().rankUpdate(Xc.topRows(h));
-    Gf.bottomRightCorner(n - h, n - h).selfadjointView<Eigen::Lower>().rankUpdate(Xc.bottomRows(n - h));
-    other.join();
+    alongside([&] { Gf.bottomLeftCorner(n - h, h).noalias() = Xc.bottomRows(n - h) * Xc.topRows(h).transpose(); },
+              [&] {
+                Gf.topLeftCorner(h, h).selfadjointView<Eigen::Lower>().rankUpdate(Xc.topRows(h));
+                Gf.bottomRightCorner(n - h, n - h).selfadjointView<Eigen::Lower>().rankUpdate(Xc.bottomRows(n - h));
+              });
   } else {
     Gf.selfadjointView<Eigen::Lower>().rankUpdate(Xc);
   }

@@ -326,7 +326,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   for (const NodeState &st : nodes_) key += size_t(st.nc);
   key_.assign(key, 0.0f);
   last_key_ = held_key_ = key_;
-  held_.assign(plate_.size(), 0);
+  if (opt_.reuse_frames) held_.assign(plate_.size(), 0);
 }
 
 Synthesizer::~Synthesizer() = default;
@@ -591,6 +591,12 @@ void Synthesizer::skip(FrameInfo *info) {
   ++rendered_;
 }
 
+// rows rows of `bytes` bytes each, between buffers with their own strides.
+static void copy_rows(const uint8_t *from, size_t from_stride, uint8_t *to, size_t to_stride, int rows,
+                      size_t bytes) {
+  for (int y = 0; y < rows; ++y) std::memcpy(to + size_t(y) * to_stride, from + size_t(y) * from_stride, bytes);
+}
+
 void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
   if (frames_ready() <= 0) throw Error("synthesizer: no frame is ready");
   if (dst.width != w_ || dst.height != h_ || dst.channels != opt_.channels)
@@ -603,7 +609,7 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
   frame_key(key_.data());
   const size_t key_bytes = key_.size() * sizeof(float);
   if (opt_.reuse_frames && held_valid_ && std::memcmp(key_.data(), held_key_.data(), key_bytes) == 0) {
-    for (int y = 0; y < h_; ++y) std::memcpy(dst.data + size_t(y) * dst.stride, &held_[size_t(y) * row], row);
+    copy_rows(held_.data(), row, dst.data, dst.stride, h_, row);
     ++rendered_;
     ++repeated_;
     return;
@@ -614,7 +620,7 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
   std::swap(key_, last_key_);
   last_valid_ = true;
   // Background plate.
-  for (int y = 0; y < h_; ++y) std::memcpy(dst.data + size_t(y) * dst.stride, &plate_[size_t(y) * row], row);
+  copy_rows(plate_.data(), row, dst.data, dst.stride, h_, row);
   ImageView out = dst;
   out.bgr = opt_.bgr;
   float root_mean[3] = {0, 0, 0}, root_var[3] = {0, 0, 0};
@@ -682,7 +688,7 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
     render_texture(node.frame, st.canvas, pts.data(), out);
   }
   if (hold) {
-    for (int y = 0; y < h_; ++y) std::memcpy(&held_[size_t(y) * row], dst.data + size_t(y) * dst.stride, row);
+    copy_rows(dst.data, dst.stride, held_.data(), row, h_, row);
     held_key_ = last_key_;
     held_valid_ = true;
   }

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <thread>
 
+#include "speechface/alongside.h"
 #include "speechface/error.h"
 #include "speechface/eval/lipsync.h"
 #include "speechface/model/speech.h"
@@ -383,24 +384,11 @@ void frames_read_ahead(const std::vector<size_t> &order, const Read &read, const
   std::vector<uint8_t> buf[2];
   read(order[0], buf[0]);
   for (size_t k = 0; k < order.size(); ++k) {
-    std::exception_ptr err;
-    std::thread next;
+    auto use_this = [&] { use(order[k], buf[k % 2]); };
     if (k + 1 < order.size())
-      next = std::thread([&, k] {
-        try {
-          read(order[k + 1], buf[(k + 1) % 2]);
-        } catch (...) {
-          err = std::current_exception();
-        }
-      });
-    try {
-      use(order[k], buf[k % 2]);
-    } catch (...) {
-      if (next.joinable()) next.join();
-      throw;
-    }
-    if (next.joinable()) next.join();
-    if (err) std::rethrow_exception(err);
+      alongside([&] { read(order[k + 1], buf[(k + 1) % 2]); }, use_this);
+    else
+      use_this();
   }
 }
 
@@ -692,24 +680,11 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     ns[ni].name = m.nodes[ni].name;
     ns[ni].texture_samples = m.nodes[ni].frame.samples();
   }
-  std::exception_ptr child_error;
-  std::thread children;
+  auto root = [&] { fits[0] = appearance_model(w, 0, ns[0]); };
   if (nn > 1)
-    children = std::thread([&] {
-      try {
-        for (size_t ni = 1; ni < nn; ++ni) fits[ni] = appearance_model(w, ni, ns[ni]);
-      } catch (...) {
-        child_error = std::current_exception();
-      }
-    });
-  try {
-    fits[0] = appearance_model(w, 0, ns[0]);
-  } catch (...) {
-    if (children.joinable()) children.join();
-    throw;
-  }
-  if (children.joinable()) children.join();
-  if (child_error) std::rethrow_exception(child_error);
+    alongside([&] { for (size_t ni = 1; ni < nn; ++ni) fits[ni] = appearance_model(w, ni, ns[ni]); }, root);
+  else
+    root();
   progress("texture model", 1.0);
   for (size_t ni = 0; ni < nn; ++ni) {
     obs.appearance(w, ni, fits[ni]);
