@@ -337,11 +337,13 @@ static double sd_of(const std::vector<float> &v, size_t from = 0) {
 
 TEST(speech_does_not_move_the_eyelids) {
   // The tiny model's training face blinks, so its face clusters carry lid
-  // shapes that speech then selects (Eyes::Speech, the paper). Open eyes keep
-  // the mean aperture whatever the speech.
+  // shapes that speech then selects (Eyes::Speech with the nearest cluster,
+  // the paper; a soft blend averages most of them away). Open eyes keep the
+  // mean aperture whatever the speech.
   const auto &c = speech();
   SynthOptions paper, open;
   paper.eyes = Eyes::Speech;
+  paper.selection = Selection::Hard;  // eq. (8): whole clusters' lids, not a blend of them
   open.eyes = Eyes::Open;
   Synthesizer sp(tiny_model(), paper, c.sample_rate), so(tiny_model(), open, c.sample_rate);
   const Run a = run(sp, c.audio, 1000, true), b = run(so, c.audio, 1000, true);

@@ -397,6 +397,18 @@ void FaceRenderer::render(const FaceState &st, const Eigen::VectorXd &shape, std
         lcol.at<cv::Vec3f>(y, x) = rgb(0.74, 0.38, 0.38) * float(std::max(0.3, k));
       }
     blend_img(img, r, lips, lcol);
+    // The slit where the lips part: as the gap opens from 0.012 to 0.035
+    // eye-corner distances, a dark shadow fades in along both inner lip edges.
+    // Without it a barely parted mouth shows pink lip against pink tongue and
+    // reads as closed to a face tracker (and to a viewer at 320x320); closed
+    // lips keep no line, so a closed mouth still reads as closed
+    // (docs/quality.md, "The lips' slit").
+    const double slit = 0.6 * std::clamp((gap - 0.012) / 0.023, 0.0, 1.0);
+    if (slit > 0) {
+      const cv::Vec3f shadow = rgb(0.30, 0.10, 0.10);
+      blend(img, r, line_mask(pts({60, 61, 62, 63, 64}), r, 0.02 * unit, 0.6), shadow, float(slit));
+      blend(img, r, line_mask(pts({64, 65, 66, 67, 60}), r, 0.02 * unit, 0.6), shadow, float(slit));
+    }
   }
   cv::Mat small;
   cv::resize(img, small, cv::Size(m.w, m.h), 0, 0, cv::INTER_AREA);
