@@ -22,6 +22,10 @@ eigen_dep  = dependency('eigen3', version : '>= 3.3', include_type : 'system')
 opencv_dep = dependency('opencv4', version : '>= 4.5')
 fftw_dep   = dependency('fftw3f')
 thread_dep = dependency('threads')
+# WebRTC's voice activity detector (the AudioProcessing module; Debian:
+# libwebrtc-audio-processing-dev): the field's standard VAD, a second silence
+# gate that tells breaths and clicks in pauses from speech (lib/speechface/audio/vad.h).
+webrtc_dep = dependency('webrtc-audio-processing', version : '>= 0.3', include_type : 'system')
 espeak_dep = dependency('espeak-ng', required : get_option('corpus'))
 gst_dep    = dependency('gstreamer-1.0', version : '>= 1.20', required : get_option('tools'))
 gstapp_dep = dependency('gstreamer-app-1.0', version : '>= 1.20', required : get_option('tools'))

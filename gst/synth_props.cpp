@@ -81,6 +81,12 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                  "after the last louder one count as silence (breaths and room noise in pauses); "
                                  "0 = off, -1 = the model's setting",
                                  -1.0, 10.0, d.speech_hold_s, rw);
+    case SYNTH_PROP_VAD:
+      return g_param_spec_int("vad", "Voice activity gate",
+                              "Frames in which WebRTC's voice activity detector hears no voice count as silence "
+                              "(breaths and clicks in pauses): 1-4 = very low to high likelihood of calling sound "
+                              "voice, 0 = off (the paper), -1 = the model's setting",
+                              -1, 4, d.vad, rw);
     case SYNTH_PROP_ENERGY_DRIVE:
       return g_param_spec_double("energy-drive", "Energy drive",
                                  "The voice band's envelope over its running peak, times this, added to the mouth's "
@@ -110,6 +116,7 @@ bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
     case SYNTH_PROP_GATE_DB: o.gate_db = g_value_get_double(v); return true;
     case SYNTH_PROP_NOISE_MARGIN_DB: o.noise_margin_db = g_value_get_double(v); return true;
     case SYNTH_PROP_SPEECH_HOLD_S: o.speech_hold_s = g_value_get_double(v); return true;
+    case SYNTH_PROP_VAD: o.vad = g_value_get_int(v); return true;
     case SYNTH_PROP_ENERGY_DRIVE: o.energy_drive = g_value_get_double(v); return true;
     default: return false;
   }
@@ -129,6 +136,7 @@ bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
     case SYNTH_PROP_GATE_DB: g_value_set_double(v, o.gate_db); return true;
     case SYNTH_PROP_NOISE_MARGIN_DB: g_value_set_double(v, o.noise_margin_db); return true;
     case SYNTH_PROP_SPEECH_HOLD_S: g_value_set_double(v, o.speech_hold_s); return true;
+    case SYNTH_PROP_VAD: g_value_set_int(v, o.vad); return true;
     case SYNTH_PROP_ENERGY_DRIVE: g_value_set_double(v, o.energy_drive); return true;
     default: return false;
   }

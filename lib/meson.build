@@ -1,6 +1,7 @@
 speechface_sources = files(
   'speechface/audio/mfcc.cpp',
   'speechface/audio/resampler.cpp',
+  'speechface/audio/vad.cpp',
   'speechface/geometry/landmarks.cpp',
   'speechface/geometry/landmark_io.cpp',
   'speechface/geometry/procrustes.cpp',
@@ -34,14 +35,14 @@ endif
 speechface_inc = include_directories('.')
 speechface_lib = static_library('speechface', speechface_sources,
   include_directories : speechface_inc,
-  dependencies : [eigen_dep, opencv_dep, fftw_dep, thread_dep],
+  dependencies : [eigen_dep, opencv_dep, fftw_dep, webrtc_dep, thread_dep],
   link_whole : simd_libs,
   cpp_args : simd_args + ['-fPIC', '-DSPEECHFACE_DATADIR="' + pkgdatadir + '"',
               '-DSPEECHFACE_BUILD_MODEL="' + meson.project_build_root() / 'models' / 'default.sfm' + '"'],
   install : false)
 speechface_dep = declare_dependency(link_with : speechface_lib,
   include_directories : speechface_inc,
-  dependencies : [eigen_dep, opencv_dep, fftw_dep, thread_dep])
+  dependencies : [eigen_dep, opencv_dep, fftw_dep, webrtc_dep, thread_dep])
 if espeak_dep.found()
   subdir('speechface/corpus')
 endif

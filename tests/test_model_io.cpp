@@ -80,6 +80,21 @@ TEST(the_speech_hold_is_kept_and_older_models_have_none) {
   CHECK_THROWS_WITH(load_model_from_memory(serialize_model(m), "bad.sfm"), "speech_hold_s");
 }
 
+TEST(the_voice_activity_level_is_kept_and_older_models_have_none) {
+  Model m = make_tiny_model();
+  CHECK(m.speech.features.vad == 2);  // the training default
+  m.speech.features.vad = 3;
+  const std::vector<uint8_t> a = serialize_model(m);
+  CHECK(load_model_from_memory(a, "vad.sfm")->speech.features.vad == 3);
+  // A model written before the VAD section: no detector.
+  const std::vector<uint8_t> old = without_section(a, "VAD ");
+  CHECK(old.size() + 12 + 4 == a.size());
+  CHECK(load_model_from_memory(old, "old.sfm")->speech.features.vad == 0);
+  // Out-of-range levels are refused by name.
+  m.speech.features.vad = 5;
+  CHECK_THROWS_WITH(load_model_from_memory(serialize_model(m), "bad.sfm"), "voice activity level 5");
+}
+
 TEST(training_is_deterministic) {
   const Model again = make_tiny_model();
   CHECK(serialize_model(again) == serialize_model(*tiny_model()));

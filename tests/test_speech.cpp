@@ -209,3 +209,28 @@ TEST(a_minute_of_digital_silence_stays_silent) {
 }
 
 TEST_MAIN
+
+// The voice activity gate: a frame the detector calls unvoiced is silence
+// however loud it is, and a voiced one goes by the level gate as before.
+TEST(unvoiced_frames_are_silence_when_the_gate_is_on) {
+  const float loud = -5.0f;
+  for (double gate : {35.0, 0.0}) {
+    FeatureOptions f;
+    f.norm = FeatureNorm::None;
+    f.gate_db = gate;
+    f.noise_margin_db = 0;  // the frames are their own noise floor here: only the detector decides
+    VecF mean = VecF::Zero(kDim), sd = VecF::Ones(kDim);
+    SpeechPipeline sp(f, mean, sd, loud, kFps, nullptr);
+    std::vector<float> a(size_t(sp.input_dim())), v(kDim, 0.0f);
+    std::vector<bool> gated;
+    for (int n = 0; n < 30; ++n) {
+      v[0] = loud;
+      sp.push(v.data(), n < 10 || n >= 20);  // frames 10-19 unvoiced
+      while (sp.ready() > 0) gated.push_back(sp.pull(a.data(), nullptr));
+    }
+    int in_unvoiced = 0, in_voiced = 0;
+    for (int n = 0; n < 30; ++n) (n >= 10 && n < 20 ? in_unvoiced : in_voiced) += gated[size_t(n)];
+    CHECK(in_voiced == 0);
+    CHECK(in_unvoiced == (gate > 0 ? 10 : 0));  // no gate (the paper): nothing is silence
+  }
+}

@@ -13,6 +13,7 @@
 #include "speechface/error.h"
 #include "speechface/eval/lipsync.h"
 #include "speechface/synth/synthesizer.h"
+#include "speechface/audio/mfcc.h"
 #include "speechface/stats/cluster.h"
 #include "tiny_model.h"
 
@@ -503,3 +504,69 @@ TEST(a_smaller_texture_gives_a_smaller_model_of_the_same_face) {
 }
 
 TEST_MAIN
+
+// The voice activity detector (audio/vad.h) keeps the speech and calls
+// digital silence silence; as a gate it leaves the mouth of clean speech as it
+// was.
+TEST(voice_activity_keeps_the_speech) {
+  const auto &c = speech();
+  std::vector<float> a = c.audio;
+  a.insert(a.end(), size_t(c.sample_rate), 0.0f);
+  a.insert(a.end(), c.audio.begin(), c.audio.end());
+  FrameFeatures ff(MfccOptions{}, c.sample_rate, 25, 1);
+  ff.set_voice_activity(2);
+  ff.push(a.data(), a.size());
+  CHECK_THROWS_WITH(ff.set_voice_activity(2), "before any audio");
+  ff.finish();
+  std::vector<float> f(size_t(ff.dim())), c0;
+  std::vector<bool> voiced;
+  while (ff.frames_ready() > 0) {
+    ff.pull(f.data());
+    c0.push_back(f[0]);
+    voiced.push_back(ff.voiced());
+  }
+  const float peak = *std::max_element(c0.begin(), c0.end());
+  const double first = double(c.audio.size()) / c.sample_rate;
+  int loud = 0, loud_voiced = 0, zeros = 0, zeros_voiced = 0;
+  for (size_t n = 0; n < c0.size(); ++n) {
+    const double t = double(n) / 25.0;
+    if (t > first + 0.1 && t < first + 0.9) { ++zeros; zeros_voiced += voiced[n]; }
+    else if (c0[n] > peak - float(2 * std::log(10.0))) { ++loud; loud_voiced += voiced[n]; }  // within 20 dB
+  }
+  std::printf("    voiced: %d of %d frames within 20 dB of the peak, %d of %d frames of digital silence\n",
+              loud_voiced, loud, zeros_voiced, zeros);
+  CHECK(loud > 50 && loud_voiced >= 0.95 * loud);
+  CHECK(zeros >= 19 && zeros_voiced == 0);
+  // The same decisions however the audio is split (frames pulled as soon as ready).
+  {
+    FrameFeatures g(MfccOptions{}, c.sample_rate, 25, 1);
+    g.set_voice_activity(2);
+    std::vector<bool> v2;
+    for (size_t i = 0; i < a.size(); i += 37) {
+      g.push(a.data() + i, std::min<size_t>(37, a.size() - i));
+      while (g.frames_ready() > 0) { g.pull(f.data()); v2.push_back(g.voiced()); }
+    }
+    g.finish();
+    while (g.frames_ready() > 0) { g.pull(f.data()); v2.push_back(g.voiced()); }
+    CHECK(v2 == voiced);
+  }
+  CHECK_THROWS_WITH(VoiceActivity(5, 16000), "level must be 1-4");
+  CHECK_THROWS_WITH(VoiceActivity(2, 44100), "8, 16, 32 or 48 kHz");
+  // As a gate on the clip: open mouths it closes are few.
+  SynthOptions on, off, bad;
+  on.vad = 2;
+  off.vad = 0;
+  bad.vad = 7;
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, c.sample_rate), "vad must be");
+  Synthesizer s_on(tiny_model(), on, c.sample_rate), s_off(tiny_model(), off, c.sample_rate);
+  const Run r_on = run(s_on, c.audio, 1000, false), r_off = run(s_off, c.audio, 1000, false);
+  CHECK(r_on.landmarks.size() == r_off.landmarks.size());
+  int open_off = 0, closed_by_vad = 0;
+  for (size_t n = 0; n < r_off.landmarks.size(); ++n) {
+    if (metrics::openness(r_off.landmarks[n]) < 0.03) continue;
+    ++open_off;
+    closed_by_vad += metrics::openness(r_on.landmarks[n]) < 0.03;
+  }
+  std::printf("    mouth open in %d frames without the gate, %d of them closed by it\n", open_off, closed_by_vad);
+  CHECK(open_off > 30 && closed_by_vad <= 0.05 * open_off);
+}

@@ -46,6 +46,8 @@ static const char *kUsage =
     "  --gate-db D        frames more than D dB below the running speech peak count as silence (default 35; 0 = off)\n"
     "  --speech-hold-s S  over a noise floor, frames under 15 dB above it that come S seconds after the\n"
     "                     last louder one count as silence (default 0 = off; docs/quality.md)\n"
+    "  --vad L            frames WebRTC's voice activity detector hears no voice in count as silence:\n"
+    "                     1-4 (very low to high likelihood of calling sound voice; default 2), 0 = off\n"
     "  --no-level-norm    keep absolute speech levels (the paper) instead of measuring them against the running peak\n"
     "  --photometric P    texture normalisation: meanvar (default) or none\n"
     "  --texture-scale S  texture resolution against the default (0.1-4, default 1): smaller models\n"
@@ -56,7 +58,7 @@ static const char *kUsage =
 int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
-                  "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--save-landmarks", "--report",
+                  "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--vad", "--save-landmarks", "--report",
                   "--landmark-smoothing", "--texture-scale"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
@@ -80,6 +82,7 @@ int main(int argc, char **argv) {
   opt.features.context = args.get_int("--context", 0, 0, 10);
   opt.features.gate_db = args.get_double("--gate-db", 35.0, 0.0, 120.0);
   opt.features.speech_hold_s = args.get_double("--speech-hold-s", opt.features.speech_hold_s, 0.0, 10.0);
+  opt.features.vad = args.get_int("--vad", opt.features.vad, 0, 4);
   opt.features.level_norm = !args.flag("--no-level-norm");
   opt.texture_scale = args.get_double("--texture-scale", 1.0, 0.1, 4.0);
   const bool quiet = args.flag("--quiet");

@@ -24,16 +24,18 @@ inline const char *kSynthUsage =
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
     "  --speech-hold-s S  over a noise floor, quiet frames this long after the last loud one are\n"
     "                     silence (default: the model's; 0 = off)\n"
+    "  --vad L            frames the voice activity detector hears no voice in are silence: 1-4 (very\n"
+    "                     low to high likelihood of calling sound voice), 0 = off (default: the model's)\n"
     "  --eyes E           blink (default: open eyes with natural, seeded blinks), open (no blinks) or\n"
     "                     speech (the paper: the face's clusters move the lids with the speech)\n"
     "  --blink-seed N     blink timing seed (default 1): the same seed gives the same blinks\n"
     "  --energy-drive W   add the voice band's envelope (over its running peak) times W to the\n"
     "                     mouth's opening, in openness units (default 0.04; 0 = off, the paper)\n"
     "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest\n"
-    "                     pose, no energy drive, eyes driven by speech\n";
+    "                     pose, no energy drive, no voice activity gate, eyes driven by speech\n";
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
-                                                     "--gate-db", "--noise-margin-db", "--speech-hold-s", "--eyes",
+                                                     "--gate-db", "--noise-margin-db", "--speech-hold-s", "--vad", "--eyes",
                                                      "--blink-seed", "--energy-drive"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
@@ -45,6 +47,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.feather = false;
     o.rest_pose = false;
     o.energy_drive = 0;
+    o.vad = 0;
     o.eyes = speechface::Eyes::Speech;
   }
   o.smoothing = a.get_int("--smoothing", 0, 0, 25);
@@ -61,6 +64,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   o.gate_db = a.get_double("--gate-db", -1.0, -1.0, 120.0);
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);
   o.speech_hold_s = a.get_double("--speech-hold-s", -1.0, -1.0, 10.0);
+  o.vad = a.get_int("--vad", o.vad, 0, 4);
   o.energy_drive = a.get_double("--energy-drive", o.energy_drive, 0.0, 1.0);
   return o;
 }

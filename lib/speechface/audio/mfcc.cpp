@@ -229,6 +229,7 @@ size_t FrameFeatures::push(const float *samples, size_t n) {
     }
     resampled_.clear();
     resampler_.push(block, m, resampled_);
+    if (vad_) vad_->push(resampled_.data(), resampled_.size());
     ring_.insert(ring_.end(), resampled_.begin(), resampled_.end());
     total_an_ += (long long)resampled_.size();
     i += m;
@@ -241,6 +242,7 @@ void FrameFeatures::finish() {
   if (finished_) return;
   resampled_.clear();
   resampler_.finish(resampled_);
+  if (vad_) vad_->push(resampled_.data(), resampled_.size());
   ring_.insert(ring_.end(), resampled_.begin(), resampled_.end());
   total_an_ += (long long)resampled_.size();
   finished_ = true;
@@ -277,6 +279,11 @@ void FrameFeatures::pull(float *out) {
     window_[i] = (idx >= 0 && idx < (long long)ring_.size()) ? ring_[size_t(idx)] : 0.0f;
   }
   mfcc_.compute(window_.data(), out);
+  if (vad_) {
+    const long long c = frame_centre(next_frame_), ms = mfcc_.sample_rate() / 1000;
+    voiced_ = vad_->voiced(c - 20 * ms, c + 10 * ms, start + len);  // blocks complete when the frame is
+    vad_->forget_before(frame_centre(next_frame_ + 1) - 20 * ms);
+  }
   ++next_frame_;
   // Drop samples no later frame can need (memmove within reserved capacity).
   const long long keep_from = frame_centre(next_frame_) - half_;
@@ -288,8 +295,17 @@ void FrameFeatures::pull(float *out) {
   }
 }
 
+void FrameFeatures::set_voice_activity(int level) {
+  if (total_in_ > 0) throw Error("voice activity detection must be set before any audio");
+  vad_.reset();
+  voiced_ = true;
+  if (level > 0) vad_ = std::make_unique<VoiceActivity>(level, mfcc_.sample_rate());
+}
+
 void FrameFeatures::reset() {
   resampler_.reset();
+  if (vad_) vad_->reset();
+  voiced_ = true;
   total_an_ = 0;
   ring_.clear();
   ring_start_ = 0;

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "speechface/audio/resampler.h"
+#include "speechface/audio/vad.h"
 
 namespace speechface {
 
@@ -110,6 +111,12 @@ public:
   void pull(float *out);
   // The RMS amplitude of the voice band in the frame last pulled.
   double band_rms() const { return std::sqrt(mfcc_.band_power()); }
+  // Voice activity detection (audio/vad.h) at level 1-4, or 0 for none (the
+  // default). Call before pushing audio.
+  void set_voice_activity(int level);
+  // Whether the detector found voice within [t - 20 ms, t + 10 ms] of the
+  // frame last pulled; always true without a detector.
+  bool voiced() const { return voiced_; }
   long next_frame() const { return next_frame_; }
   // Forgets all audio; the next sample pushed is at time 0 of a new stream.
   void reset();
@@ -120,6 +127,8 @@ private:
   long long frame_centre(long n) const;  // analysis-rate sample index of frame n's time
   Mfcc mfcc_;
   Resampler resampler_;
+  std::unique_ptr<VoiceActivity> vad_;
+  bool voiced_ = true;
   int in_rate_;
   std::vector<float> resampled_;
   int fps_n_, fps_d_;

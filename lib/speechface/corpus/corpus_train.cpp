@@ -107,6 +107,8 @@ Recipe read_recipe(const std::string &path) {
       r.train.features.speech_margin_db = num(v, 0, 60);
     } else if (k == "speech_hold_s") {
       r.train.features.speech_hold_s = num(v, 0, 10);
+    } else if (k == "vad") {
+      r.train.features.vad = int(num(v, 0, 4));
     } else if (k == "level_norm") {
       r.train.features.level_norm = num(v, 0, 1) != 0;
     } else if (k == "texture_keep") {

@@ -22,7 +22,7 @@ std::vector<TrainingSequence> training_sequences(const std::vector<Corpus> &corp
 // A recipe: key = value lines, '#' comments. Keys: voices (comma separated),
 // sentences (train | heldout | a file), size (WxH), fps, seed, clusters,
 // norm (none | cmvn | speech-cmvn), cmvn_time_constant (s), context, smoothing, photometric (meanvar | none),
-// gate_db, noise_margin_db, speech_margin_db, speech_hold_s, level_norm (0 | 1), texture_keep, max_texture_modes. Unknown keys are an error.
+// gate_db, noise_margin_db, speech_margin_db, speech_hold_s, vad (0-4), level_norm (0 | 1), texture_keep, max_texture_modes. Unknown keys are an error.
 struct Recipe {
   std::vector<std::string> voices = {"en-us"};
   std::string sentences = "train";

@@ -88,7 +88,7 @@ std::string FeatureOptions::to_string() const {
     << " context=" << context << " level_norm=" << level_norm << " gate_db=" << gate_db
     << " level_decay_db_s=" << level_decay_db_s << " noise_margin_db=" << noise_margin_db
     << " noise_window_s=" << noise_window_s << " speech_margin_db=" << speech_margin_db
-    << " speech_hold_s=" << speech_hold_s;
+    << " speech_hold_s=" << speech_hold_s << " vad=" << vad;
   return o.str();
 }
 
@@ -110,6 +110,7 @@ void Model::prepare() {
   if (!(speech.features.noise_window_s >= 0.1 && speech.features.noise_window_s <= 30)) bad("noise_window_s");
   if (!(speech.features.speech_margin_db >= 0 && speech.features.speech_margin_db <= 60)) bad("speech_margin_db");
   if (!(speech.features.speech_hold_s >= 0 && speech.features.speech_hold_s <= 10)) bad("speech_hold_s");
+  if (speech.features.vad < 0 || speech.features.vad > 4) bad("vad (voice activity level 0-4)");
   if (!std::isfinite(speech.speech_level)) bad("speech level");
   if (!(speech.features.cmvn_time_constant_s > 0.05 && speech.features.cmvn_time_constant_s < 1e4)) bad("CMVN time constant");
   const int fd = speech.frame_dim(), ad = speech.input_dim();

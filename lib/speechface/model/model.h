@@ -76,6 +76,12 @@ struct FeatureOptions {
   // (docs/quality.md). Models written before it have none.
   double speech_margin_db = 15.0;
   double speech_hold_s = 0.0;
+  // ... and frames in which WebRTC's voice activity detector hears no voice
+  // (audio/vad.h; level 1-4, its likelihood very low to high; 0 = off, the
+  // paper). Level 2 keeps 99 % of the quiet consonants of the virtual
+  // speaker over -50 dBFS noise as voice and calls breaths, clicks and rustle
+  // in real pauses silence (docs/quality.md). Models written before it have 0.
+  int vad = 2;
   std::string to_string() const;
 };
 

@@ -195,6 +195,11 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     w.f64(m.speech.features.speech_margin_db); w.f64(m.speech.features.speech_hold_s);
     secs.emplace_back("GATE", std::move(w));
   }
+  {
+    Writer w;
+    w.i32(m.speech.features.vad);
+    secs.emplace_back("VAD ", std::move(w));
+  }
   for (const NodeModel &n : m.nodes) {
     Writer w;
     w.str(n.name); w.i32(n.parent); w.ivec(n.points);
@@ -296,6 +301,7 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
   bool have_head = false, have_spch = false, have_plat = false;
   // GATE is optional: models written before it have no speech hold.
   double speech_margin_db = FeatureOptions().speech_margin_db, speech_hold_s = 0.0;
+  int vad = 0;  // models written before the detector have none
   for (uint32_t si = 0; si < count; ++si) {
     char tag[5] = {0, 0, 0, 0, 0};
     r.section("");
@@ -364,6 +370,9 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
       have_plat = true;
     } else if (t == "GATE") {
       speech_margin_db = s.f64(); speech_hold_s = s.f64();
+    } else if (t == "VAD ") {
+      vad = s.i32();
+      if (vad < 0 || vad > 4) s.fail("voice activity level " + std::to_string(vad) + " is outside 0-4");
     } else if (t == "REST") {
       const uint32_t k = s.u32("node count");
       if (k != m->nodes.size()) s.fail("rest poses for " + std::to_string(k) + " nodes, the model has " + std::to_string(m->nodes.size()));
@@ -382,6 +391,7 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
   if (!have_plat) throw Error(name + ": missing section 'PLAT'");
   m->speech.features.speech_margin_db = speech_margin_db;
   m->speech.features.speech_hold_s = speech_hold_s;
+  m->speech.features.vad = vad;
   try {
     m->prepare();
   } catch (const Error &e) {

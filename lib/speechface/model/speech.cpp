@@ -38,7 +38,7 @@ SpeechPipeline::SpeechPipeline(const FeatureOptions &f, const VecF &feat_mean, c
     throw Error("speech pipeline: PCA dimension differs from the features");
 }
 
-void SpeechPipeline::push(const float *f) {
+void SpeechPipeline::push(const float *f, bool voiced) {
   if (ready() > 0 && !finished_) throw Error("speech pipeline: pull the ready frames before pushing more");
   const size_t slots = size_t(2 * k_ + 2);
   float *dst = &ring_[size_t(pushed_ % long(slots)) * fd_];
@@ -68,7 +68,7 @@ void SpeechPipeline::push(const float *f) {
     // input sends zeros) is silence however long it lasts; the gate alone
     // would let it through once the decaying peak had come down to it.
     const bool digital = f[0] < silence_c0_ + 1.0f;
-    quiet = digital || f[0] < level_ - gate_ || (noisy && f[0] < floor_c0 + noise_margin_) ||
+    quiet = !voiced || digital || f[0] < level_ - gate_ || (noisy && f[0] < floor_c0 + noise_margin_) ||
             (noisy && hold_frames_ > 0 && since_speech_ > hold_frames_);
     if (opt_.gate_db > 0 && quiet) {
       // Below the gate: the features of digital silence (c0 at the floor, a flat spectrum).

@@ -28,7 +28,9 @@ public:
   int delay() const { return k_; }
 
   // in: one MFCC frame (frame_dim values).
-  void push(const float *mfcc);
+  // voiced: the voice activity detector's decision for this frame
+  // (FrameFeatures::voiced); an unvoiced frame is silence when the gate is on.
+  void push(const float *mfcc, bool voiced = true);
   // No more frames: the last `delay()` frames become available.
   void finish();
   int ready() const;

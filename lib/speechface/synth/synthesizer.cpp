@@ -64,6 +64,7 @@ std::string SynthOptions::to_string() const {
   if (gate_db >= 0) o << " gate_db=" << gate_db;
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
   if (speech_hold_s >= 0) o << " speech_hold_s=" << speech_hold_s;
+  if (vad >= 0) o << " vad=" << vad;
   if (energy_drive > 0) o << " energy_drive=" << energy_drive;
   return o.str();
 }
@@ -113,6 +114,9 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   if (opt_.gate_db >= 0) features.gate_db = opt_.gate_db;
   if (opt_.noise_margin_db >= 0) features.noise_margin_db = opt_.noise_margin_db;
   if (opt_.speech_hold_s >= 0) features.speech_hold_s = opt_.speech_hold_s;
+  if (opt_.vad > 4 || opt_.vad < -1) throw Error("vad must be -1 (the model's), 0 (off) or 1-4, not " + std::to_string(opt_.vad));
+  if (opt_.vad >= 0) features.vad = opt_.vad;
+  if (features.gate_db > 0) ff_->set_voice_activity(features.vad);
   sp_ = std::make_unique<SpeechPipeline>(features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));
@@ -457,7 +461,7 @@ void Synthesizer::pump() {
     if (ff_->frames_ready() <= 0) break;
     ff_->pull(mfcc_.data());
     band_[size_t(band_frames_++ % long(band_.size()))] = float(ff_->band_rms());
-    sp_->push(mfcc_.data());
+    sp_->push(mfcc_.data(), ff_->voiced());
   }
 }
 

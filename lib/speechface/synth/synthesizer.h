@@ -60,6 +60,10 @@ struct SynthOptions {
   // Over a noise floor, frames below the model's speech margin that come this
   // long (seconds) after the last frame above it are silence; 0 = off.
   double speech_hold_s = -1.0;
+  // Frames in which the voice activity detector hears no voice are silence:
+  // level 1-4 (very low to high likelihood of calling sound voice), 0 = off
+  // (the paper), -1 = the model's setting (2 for the default model).
+  int vad = -1;
   // The voice band's envelope added to the mouth's opening: each speech frame's
   // 300-3000 Hz amplitude over its running peak (decaying 6 dB/s), times this,
   // in openness (inner-lip gap over eye-corner distance), along the direction

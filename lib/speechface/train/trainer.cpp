@@ -236,14 +236,21 @@ void speech_stage(Work &w) {
   const double fps = double(opt.fps_n) / opt.fps_d;
   // Raw MFCCs per video frame of every sequence.
   std::vector<std::vector<Eigen::VectorXf>> raw(w.seqs.size());
+  std::vector<std::vector<char>> voiced(w.seqs.size());  // the voice activity detector's decisions
   for (size_t si = 0; si < w.seqs.size(); ++si) {
     const TrainingSequence &s = w.seqs[si];
     FrameFeatures ff(opt.features.mfcc, s.sample_rate, opt.fps_n, opt.fps_d);
+    if (opt.features.gate_db > 0) ff.set_voice_activity(opt.features.vad);
     ff.push(s.audio.data(), s.audio.size());
     ff.finish();
     const long n = std::min<long>(ff.frames_ready(), long(s.shapes.size()));
     raw[si].resize(size_t(n));
-    for (long i = 0; i < n; ++i) { raw[si][size_t(i)].resize(ff.dim()); ff.pull(raw[si][size_t(i)].data()); }
+    voiced[si].resize(size_t(n));
+    for (long i = 0; i < n; ++i) {
+      raw[si][size_t(i)].resize(ff.dim());
+      ff.pull(raw[si][size_t(i)].data());
+      voiced[si][size_t(i)] = char(ff.voiced());
+    }
   }
   // Frames used: a face and audio.
   for (size_t si = 0; si < w.seqs.size(); ++si)
@@ -294,8 +301,8 @@ void speech_stage(Work &w) {
     for (size_t si = 0; si < w.seqs.size(); ++si) {
       SpeechPipeline sp(opt.features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level, fps, nullptr);
       Eigen::VectorXf a(ad);
-      for (const auto &f : raw[si]) {
-        sp.push(f.data());
+      for (size_t fi = 0; fi < raw[si].size(); ++fi) {
+        sp.push(raw[si][fi].data(), voiced[si][fi] != 0);
         while (sp.ready() > 0) { sp.pull(a.data(), nullptr); stacked[si].push_back(a); }
       }
       sp.finish();
