@@ -110,7 +110,8 @@ void Model::prepare() {
   if (!(speech.features.noise_window_s >= 0.1 && speech.features.noise_window_s <= 30)) bad("noise_window_s");
   if (!(speech.features.speech_margin_db >= 0 && speech.features.speech_margin_db <= 60)) bad("speech_margin_db");
   if (!(speech.features.speech_hold_s >= 0 && speech.features.speech_hold_s <= 10)) bad("speech_hold_s");
-  if (speech.features.vad < 0 || speech.features.vad > 4) bad("vad (voice activity level 0-4)");
+  if (speech.features.vad < 0 || speech.features.vad > 4)
+    bad("vad: voice activity level " + std::to_string(speech.features.vad) + " is outside 0-4");
   if (!std::isfinite(speech.speech_level)) bad("speech level");
   if (!(speech.features.cmvn_time_constant_s > 0.05 && speech.features.cmvn_time_constant_s < 1e4)) bad("CMVN time constant");
   const int fd = speech.frame_dim(), ad = speech.input_dim();

@@ -82,6 +82,9 @@ struct FeatureOptions {
   // speaker over -50 dBFS noise as voice and calls breaths, clicks and rustle
   // in real pauses silence (docs/quality.md). Models written before it have 0.
   int vad = 2;
+  // The detector's level where it can gate anything: vad, or 0 (none) when
+  // the gate is off.
+  int gating_vad() const { return gate_db > 0 ? vad : 0; }
   std::string to_string() const;
 };
 

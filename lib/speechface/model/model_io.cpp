@@ -371,8 +371,7 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
     } else if (t == "GATE") {
       speech_margin_db = s.f64(); speech_hold_s = s.f64();
     } else if (t == "VAD ") {
-      vad = s.i32();
-      if (vad < 0 || vad > 4) s.fail("voice activity level " + std::to_string(vad) + " is outside 0-4");
+      vad = s.i32();  // checked with the rest of the model in Model::prepare
     } else if (t == "REST") {
       const uint32_t k = s.u32("node count");
       if (k != m->nodes.size()) s.fail("rest poses for " + std::to_string(k) + " nodes, the model has " + std::to_string(m->nodes.size()));

@@ -116,7 +116,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   if (opt_.speech_hold_s >= 0) features.speech_hold_s = opt_.speech_hold_s;
   if (opt_.vad > 4 || opt_.vad < -1) throw Error("vad must be -1 (the model's), 0 (off) or 1-4, not " + std::to_string(opt_.vad));
   if (opt_.vad >= 0) features.vad = opt_.vad;
-  if (features.gate_db > 0) ff_->set_voice_activity(features.vad);
+  ff_->set_voice_activity(features.gating_vad());
   sp_ = std::make_unique<SpeechPipeline>(features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));

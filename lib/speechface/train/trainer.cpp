@@ -240,7 +240,7 @@ void speech_stage(Work &w) {
   for (size_t si = 0; si < w.seqs.size(); ++si) {
     const TrainingSequence &s = w.seqs[si];
     FrameFeatures ff(opt.features.mfcc, s.sample_rate, opt.fps_n, opt.fps_d);
-    if (opt.features.gate_db > 0) ff.set_voice_activity(opt.features.vad);
+    ff.set_voice_activity(opt.features.gating_vad());
     ff.push(s.audio.data(), s.audio.size());
     ff.finish();
     const long n = std::min<long>(ff.frames_ready(), long(s.shapes.size()));
