@@ -3,7 +3,7 @@
 // start, negotiation, synthesis, EOS and stop all run every time.
 //
 // The measure is glibc's count of heap bytes in use (mallinfo2().uordblks),
-// taken after a warm-up (GLib and GStreamer allocate type classes, quarks and
+// with glibc's per-thread caches (tcache) off, taken after a warm-up (GLib and GStreamer allocate type classes, quarks and
 // caches once) and then every 100 cycles; the growth is the median over those
 // stretches. A leak of one small allocation per cycle
 // (a GstCaps, a std::string) is 50-200 bytes. GStreamer itself grows by some
@@ -11,13 +11,26 @@
 // without our elements, and may add at most 32 bytes a cycle to it; a planted
 // 64-byte leak proves the measure sees that much.
 //
+// Why tcache off: a chunk freed into a thread's tcache still counts as in use,
+// and the caches of the streaming and main threads fill over hundreds of
+// cycles (up to 7 chunks of each of 64 sizes a thread), which read as 10-45
+// bytes a cycle of growth with no allocation left live: an mtrace of 270
+// cycles of `speechface` found 176 bytes live at the end against 11 KB read
+// from mallinfo2. With tcache off every figure here reads 0.0-0.2 bytes. So
+// main() runs the test again under GLIBC_TUNABLES=glibc.malloc.tcache_count=0
+// when it was started without it.
+//
 // CYCLES overrides the count (1000).
 #include <gst/gst.h>
 #include <malloc.h>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <cerrno>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -151,13 +164,7 @@ TEST(pair_cycles_do_not_grow_the_heap) {
   std::printf("    speechfacesink + speechfacesrc: %d cycles, %d reached EOS, heap growth %.1f bytes a cycle "
               "(live control %.1f)\n", n, eos, growth, live_control_growth());
   CHECK(eos == n);
-  // Not asserted yet: over four runs the pair grew 20-44 bytes a cycle more
-  // than its control, a small steady growth that is not understood (see
-  // docs/reliability.md). A check that fails on some runs would break the
-  // suite without telling a leak from noise; the figure is printed instead.
-  if (growth - live_control_growth() >= kMaxExtraBytes)
-    std::printf("    NOTE: the pair grew %.1f bytes a cycle more than its control (bound %.0f)\n",
-                growth - live_control_growth(), kMaxExtraBytes);
+  CHECK(growth - live_control_growth() < kMaxExtraBytes);
 }
 
 // The re-sync element: a talking-head stream (here a test picture, no face:
@@ -182,7 +189,19 @@ TEST(resync_cycles_do_not_grow_the_heap) {
   CHECK(growth - control < kMaxExtraBytes);
 }
 
+static const char *kNoTcache = "glibc.malloc.tcache_count=0";
+
 int main(int argc, char **argv) {
+  // Run again with tcache off (see the top of this file), once: the variable
+  // is set before the exec, so the second run goes on.
+  const char *tun = std::getenv("GLIBC_TUNABLES");
+  if (!tun || !std::strstr(tun, kNoTcache)) {
+    const std::string v = tun && *tun ? std::string(tun) + ":" + kNoTcache : std::string(kNoTcache);
+    setenv("GLIBC_TUNABLES", v.c_str(), 1);
+    execv("/proc/self/exe", argv);
+    std::printf("cannot run again with %s: %s\n", kNoTcache, std::strerror(errno));
+    return 1;
+  }
   gst_init(&argc, &argv);
   const char *m = std::getenv("SPEECHFACE_MODEL");
   if (!m) { std::printf("SPEECHFACE_MODEL must name the model to test with\n"); return 1; }
