@@ -198,7 +198,7 @@ PY
       matroskamux name=mux ! filesink location="$T/ev$i.mkv" >/dev/null 2>&1 || bad "mux eval clip $i"
   done
   expect "eval of two clips" 0 "means over 2 speakers" -- $E --model $M --clip "$T/ev1.mkv@f3" --clip "$T/ev2.mkv@m3" \
-    --json "$T/ev.json" --report "$T/evrep" --cache "$T/evcache"
+    --json "$T/ev.json" --report "$T/evrep" --cache "$T/evcache" --reads 1
   python3 - "$T/ev.json" <<'PY' && ok "eval: the mouth follows the speech, on pixels and landmarks, above chance" || bad "eval figures (see above)"
 import json, sys
 j = json.load(open(sys.argv[1]))
@@ -215,6 +215,28 @@ ok &= m["landmarks r0"]["mean"] > 0.6 and m["pixels r0"]["mean"] > 0.5
 ok &= m["pixels r0"]["mean"] > m["chance r0 (other clips' mouths)"]["mean"] + 0.2
 ok &= abs(m["chance r0_hp"]["mean"]) < 0.15
 ok &= m["pixels closed-in-silence"]["mean"] > 0.8
+sys.exit(0 if ok else 1)
+PY
+  expect "eval with no reads" 2 "--reads must be an integer in \\[1, 16\\], got '0'" -- $E --model $M --clip "$T/ev1.mkv" --reads 0
+  # Several reads of the rendered mouth: each read but the first on a dithered
+  # frame, and the pixel figure is their mean.
+  $E --model $M --clip "$T/ev1.mkv@f3" --cache "$T/evcache" --reads 3 --json "$T/ev3.json" --quiet >/dev/null 2>&1 \
+    || bad "eval with three reads"
+  python3 - "$T/ev3.json" <<'PY' && ok "eval: three reads, their mean is the pixel figure, the dither changes the reading" || bad "eval reads (see above)"
+import json, math, sys
+j = json.load(open(sys.argv[1]))
+c = j["clips"][0]["series"]
+reads, px = c["pixel_reads"], c["pixels"]
+ok = j["reads"] == 3 and len(reads) == 3 and all(len(r) == len(px) for r in reads)
+worst = 0.0
+for n, p in enumerate(px):
+    v = [r[n] for r in reads if r[n] is not None]
+    if v: worst = max(worst, abs(sum(v) / len(v) - p))
+# openness differences between the plain read and the dithered ones
+diff = [abs(a - b) for a, b in zip(reads[0], reads[1]) if a is not None and b is not None]
+print("  3 reads: mean-vs-pixels max error %.5f, read 0 vs 1 mean |diff| %.4f, max %.4f" % (
+    worst, sum(diff) / len(diff), max(diff)))
+ok &= worst < 2e-4 and max(diff) > 0.001
 sys.exit(0 if ok else 1)
 PY
   grep -q "<svg" "$T/evrep/index.html" && ok "eval report has its plots" || bad "eval report has its plots"

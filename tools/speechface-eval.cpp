@@ -43,6 +43,9 @@ static std::string usage() {
              "  --cache DIR        keep the true mouths found in DIR, keyed by file, size and time\n"
              "  --size WxH         render the synthesised face at this size (default: the model's frame size)\n"
              "  --no-pixels        measure the model's own landmarks only (faster; not what a viewer sees)\n"
+             "  --reads N          read the rendered mouth N times, each read but the first on the frame\n"
+             "                     with a seeded dither of +-2 grey levels, and average the openness:\n"
+             "                     the tracker's own noise averaged out (default 4, 1-16; see docs/quality.md)\n"
              "  --closed X         openness below X counts as a closed mouth (default 0.03)\n"
              "  --against B.sfm    also evaluate model B (same synthesis options) and print B minus the\n"
              "                     model per figure, paired by clip, with its bootstrap s.e. over speakers\n") +
@@ -56,6 +59,7 @@ struct Clip {
 struct Series {
   double fps = 25;
   std::vector<double> truth, px, lm, energy;  // per frame; NaN where no face was found
+  std::vector<std::vector<double>> px_reads;   // --reads > 1: each read's openness (px is their mean)
   std::vector<bool> pause;
 };
 
@@ -164,7 +168,7 @@ static Figures figures(const std::vector<double> &syn, const std::vector<double>
 
 static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> &model, const SynthOptions &so,
                            bool pixels, double closed_below, const std::string &cache, Progress &bar,
-                           FaceTracker *tracker) {
+                           const std::vector<std::unique_ptr<FaceTracker>> &trackers) {
   ClipResult r;
   r.clip = clip;
   Series &s = r.s;
@@ -177,17 +181,33 @@ static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> 
   const int W = syn.width(), H = syn.height();
   std::vector<uint8_t> rgb(size_t(W) * H * 3);
   const ImageView view{rgb.data(), W, H, size_t(W) * 3, 3, false};
+  std::vector<uint8_t> dithered(pixels && trackers.size() > 1 ? rgb.size() : 0);
   FrameInfo info;
-  LandmarkTrack px;
-  px.n_points = 68;
-  if (tracker) tracker->reset();
+  // One track per read: read 0 sees the frame as rendered, read k > 0 the
+  // frame with a dither of -2..2 grey levels seeded by (k, frame), so that
+  // runs repeat. Each read keeps its own tracker state, as one pass over the
+  // video would.
+  std::vector<LandmarkTrack> px(trackers.size());
+  for (auto &t : px) t.n_points = 68;
+  for (auto &t : trackers) t->reset();
   auto drain = [&]() {
     while (syn.frames_ready() > 0) {
       if (pixels) {
         syn.render(view, &info);
-        const FitResult fit = tracker->track(rgb.data(), W, H, size_t(W) * 3);
-        px.times.push_back(double(info.index) * fps_d / fps_n);
-        px.shapes.push_back(fit.status == FitStatus::Ok ? fit.shape : Eigen::VectorXd());
+        for (size_t k = 0; k < trackers.size(); ++k) {
+          const uint8_t *img = rgb.data();
+          if (k > 0) {
+            uint64_t st = 0x9E3779B97F4A7C15ull * (k + 1) ^ (uint64_t(info.index) + 1) * 0xBF58476D1CE4E5B9ull;
+            for (size_t i = 0; i < rgb.size(); ++i) {
+              st ^= st << 13, st ^= st >> 7, st ^= st << 17;  // xorshift64
+              dithered[i] = uint8_t(std::clamp(int(rgb[i]) + int(st % 5) - 2, 0, 255));
+            }
+            img = dithered.data();
+          }
+          const FitResult fit = trackers[k]->track(img, W, H, size_t(W) * 3);
+          px[k].times.push_back(double(info.index) * fps_d / fps_n);
+          px[k].shapes.push_back(fit.status == FitStatus::Ok ? fit.shape : Eigen::VectorXd());
+        }
       } else {
         syn.skip(&info);
       }
@@ -203,15 +223,28 @@ static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> 
   syn.finish();
   drain();
   if (pixels) {
-    // The same smoothing the true mouth had (landmark_video's defaults).
+    // The same smoothing the true mouth had (landmark_video's defaults), per
+    // read; then the mean openness over the reads that found the face.
     const TrackerOptions to;
-    smooth_track(px, to.mouth_window, to.rigid_window);
-    for (auto &sh : px.shapes) s.px.push_back(sh.size() ? ls::openness(sh.data()) : NAN);
+    for (auto &t : px) smooth_track(t, to.mouth_window, to.rigid_window);
+    if (px.size() > 1)
+      for (auto &t : px) {
+        s.px_reads.emplace_back();
+        for (auto &sh : t.shapes) s.px_reads.back().push_back(sh.size() ? ls::openness(sh.data()) : NAN);
+      }
+    for (size_t n = 0; n < px[0].shapes.size(); ++n) {
+      double sum = 0;
+      int found = 0;
+      for (auto &t : px)
+        if (t.shapes[n].size()) { sum += ls::openness(t.shapes[n].data()); ++found; }
+      s.px.push_back(found ? sum / found : NAN);
+    }
   }
   const size_t n = std::min(s.truth.size(), s.lm.size());
   s.truth.resize(n);
   s.lm.resize(n);
   if (pixels) s.px.resize(n);
+  for (auto &v : s.px_reads) v.resize(n, NAN);
   const double fps = double(fps_n) / fps_d;
   s.energy = ls::energy_envelope(audio, media::kAnalysisRate, fps, n);
   s.pause = ls::pause_frames(audio, media::kAnalysisRate, fps, n);
@@ -278,6 +311,14 @@ static std::string json_series(const std::vector<double> &v) {
   return o + "]";
 }
 
+// Each read's openness series, when there was more than one.
+static std::string reads_json(const std::vector<std::vector<double>> &reads) {
+  if (reads.empty()) return "";
+  std::string o = ", \"pixel_reads\": [";
+  for (size_t k = 0; k < reads.size(); ++k) o += (k ? ", " : "") + json_series(reads[k]);
+  return o + "]";
+}
+
 static std::string svg_plot(const ClipResult &r, bool pixels) {
   const Series &s = r.s;
   const int W = 900, H = 220, pad = 30;
@@ -320,7 +361,7 @@ static std::string svg_plot(const ClipResult &r, bool pixels) {
 int main(int argc, char **argv) {
   static const std::string u = usage();
   std::set<std::string> opts = {"--model", "--clip", "--clips", "--json", "--report", "--cache", "--closed",
-                                "--against", "--size"};
+                                "--against", "--size", "--reads"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
   std::set<std::string> flags = {"--quiet", "--no-pixels"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
@@ -329,6 +370,7 @@ int main(int argc, char **argv) {
   size_option(args, so, 64, 4096);
   const bool pixels = !args.flag("--no-pixels");
   const double closed_below = args.get_double("--closed", 0.03, 0.0, 1.0);
+  const int reads = args.get_int("--reads", 4, 1, 16);
   try {
     std::vector<Clip> clips;
     for (const std::string &c : args.get_all("--clip")) {
@@ -345,12 +387,15 @@ int main(int argc, char **argv) {
     if (model->scheme().name != "ibug68")
       throw Error(model_path + ": speechface-eval measures ibug68 models (this one is " + model->scheme().name + ")");
     media::init();
-    std::unique_ptr<FaceTracker> tracker;
-    if (pixels) tracker = std::make_unique<FaceTracker>();
+    std::vector<std::unique_ptr<FaceTracker>> trackers;
+    if (pixels) {
+      const auto shared = FaceTracker::preload();  // one shape predictor for all reads
+      for (int k = 0; k < reads; ++k) trackers.push_back(std::make_unique<FaceTracker>());
+    }
     Progress bar(args.flag("--quiet"));
     std::vector<ClipResult> rs;
     for (const Clip &c : clips) {
-      rs.push_back(evaluate(c, model, so, pixels, closed_below, args.get("--cache"), bar, tracker.get()));
+      rs.push_back(evaluate(c, model, so, pixels, closed_below, args.get("--cache"), bar, trackers));
       bar("synthesising", 1.0);
     }
     // Chance: one clip's synthesised mouth against every other clip's true mouth.
@@ -437,7 +482,7 @@ int main(int argc, char **argv) {
       if (other->scheme().name != "ibug68") throw Error(other_path + ": not an ibug68 model");
       std::map<std::string, ClipResult> by_path;
       for (const Clip &c : clips) {
-        by_path[c.path] = evaluate(c, other, so, pixels, closed_below, args.get("--cache"), bar, tracker.get());
+        by_path[c.path] = evaluate(c, other, so, pixels, closed_below, args.get("--cache"), bar, trackers);
         bar("synthesising", 1.0);
       }
       std::printf("\n%s minus %s, paired by clip, means over speakers +- bootstrap s.e.\n"
@@ -465,7 +510,7 @@ int main(int argc, char **argv) {
     }
     if (args.has("--json")) {
       std::string j = "{\n  \"model\": \"" + model_path + "\",\n  \"options\": \"" + so.to_string() +
-                      "\",\n  \"closed_below\": " + json_num(closed_below) + ",\n  \"clips\": [\n";
+                      "\",\n  \"reads\": " + std::to_string(pixels ? reads : 0) + ",\n  \"closed_below\": " + json_num(closed_below) + ",\n  \"clips\": [\n";
       for (size_t i = 0; i < rs.size(); ++i) {
         const ClipResult &r = rs[i];
         j += "    {\"clip\": \"" + r.clip.path + "\", \"speaker\": \"" + r.clip.speaker + "\", \"frames\": " +
@@ -475,7 +520,7 @@ int main(int argc, char **argv) {
              json_num(r.truth_self.closed) + ", \"chance_r0\": " + json_num(chance_r0[i]) +
              ", \"chance_r0_hp\": " + json_num(chance_hp[i]) + ",\n     \"series\": {\"fps\": " +
              json_num(r.s.fps) + ", \"truth\": " + json_series(r.s.truth) +
-             (pixels ? ", \"pixels\": " + json_series(r.s.px) : std::string()) +
+             (pixels ? ", \"pixels\": " + json_series(r.s.px) : std::string()) + reads_json(r.s.px_reads) +
              ", \"landmarks\": " + json_series(r.s.lm) + ", \"energy\": " + json_series(r.s.energy) +
              ", \"pause\": " + json_series(std::vector<double>(r.s.pause.begin(), r.s.pause.end())) + "}}" +
              (i + 1 < rs.size() ? ",\n" : "\n");
