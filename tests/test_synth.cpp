@@ -25,8 +25,15 @@ void *operator new(size_t n) {
   if (void *p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
+// The replacement new takes its memory from malloc, so free is its match;
+// GCC 12 inlines these into callers of the standard operator new and warns
+// that free meets new's pointer (-Wmismatched-new-delete), which here it
+// does not.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void operator delete(void *p) noexcept { std::free(p); }
 void operator delete(void *p, size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
 
 static const corpus::Corpus &speech() {
   static const corpus::Corpus c = [] {
