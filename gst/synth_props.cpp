@@ -92,6 +92,13 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                  "The voice band's envelope over its running peak, times this, added to the mouth's "
                                  "opening (inner-lip gap over eye-corner distance); 0 = off (the paper)",
                                  0.0, 1.0, d.energy_drive, rw);
+    case SYNTH_PROP_QUIET_REST:
+      return g_param_spec_double("quiet-rest", "Quiet rest",
+                                 "Quiet speech eased toward the rest pose: a frame keeps min(1, a / this) of its "
+                                 "departure from it, a being the voice band's largest amplitude over its running "
+                                 "peak in the last 0.12 s (the sounds in a continuous speaker's pauses); 0 = off "
+                                 "(the paper)",
+                                 0.0, 1.0, d.quiet_rest, rw);
   }
   return nullptr;
 }
@@ -118,6 +125,7 @@ bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
     case SYNTH_PROP_SPEECH_HOLD_S: o.speech_hold_s = g_value_get_double(v); return true;
     case SYNTH_PROP_VAD: o.vad = g_value_get_int(v); return true;
     case SYNTH_PROP_ENERGY_DRIVE: o.energy_drive = g_value_get_double(v); return true;
+    case SYNTH_PROP_QUIET_REST: o.quiet_rest = g_value_get_double(v); return true;
     default: return false;
   }
 }
@@ -138,6 +146,7 @@ bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
     case SYNTH_PROP_SPEECH_HOLD_S: g_value_set_double(v, o.speech_hold_s); return true;
     case SYNTH_PROP_VAD: g_value_set_int(v, o.vad); return true;
     case SYNTH_PROP_ENERGY_DRIVE: g_value_set_double(v, o.energy_drive); return true;
+    case SYNTH_PROP_QUIET_REST: g_value_set_double(v, o.quiet_rest); return true;
     default: return false;
   }
 }

@@ -28,6 +28,7 @@ enum SynthProp : guint {
   SYNTH_PROP_SPEECH_HOLD_S,
   SYNTH_PROP_VAD,
   SYNTH_PROP_ENERGY_DRIVE,
+  SYNTH_PROP_QUIET_REST,
 };
 
 // Installs `which`. All are mutable in READY; smoothing also while playing

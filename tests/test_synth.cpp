@@ -476,6 +476,49 @@ TEST(energy_drive_opens_the_mouth_with_the_voice_and_leaves_silence_alone) {
   CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "energy_drive");
 }
 
+// quiet_rest: a stretch of quiet speech (the clip's own speech at -26 dB, as
+// the murmur in a continuous speaker's pauses can be) relaxes toward the rest
+// pose; the loud speech before it is untouched, and 0 is the paper's.
+TEST(quiet_rest_relaxes_quiet_speech_and_leaves_loud_speech_alone) {
+  const corpus::Corpus &c = speech();
+  const int rate = c.sample_rate;
+  std::vector<float> audio = c.audio;
+  const size_t q0 = size_t(1.6 * rate), q1 = std::min(audio.size(), size_t(3.2 * rate));
+  for (size_t i = q0; i < q1; ++i) audio[i] *= 0.05f;
+  SynthOptions off, on;
+  off.quiet_rest = 0;
+  on.quiet_rest = 0.25;
+  Synthesizer a(tiny_model(), off, rate), b(tiny_model(), on, rate);
+  const Run ra = run(a, audio, 4096, false), rb = run(b, audio, 4096, false);
+  CHECK(ra.landmarks.size() == rb.landmarks.size() && ra.landmarks.size() > 90);
+  if (ra.landmarks.size() != rb.landmarks.size() || ra.landmarks.size() <= 90) return;
+  const double rest = metrics::openness(ra.landmarks[0]);  // the leading silence: the rest pose
+  // Frames well inside the quiet stretch (past the 0.12 s hold and the
+  // smoothing), and loud frames well before it.
+  double dep_a = 0, dep_b = 0;
+  int quiet = 0, loud_same = 0, loud = 0;
+  for (size_t n = 0; n < ra.landmarks.size(); ++n) {
+    const double t = double(n) / 25;
+    const double oa = metrics::openness(ra.landmarks[n]), ob = metrics::openness(rb.landmarks[n]);
+    if (t > 1.6 + 0.4 && t < 3.2 - 0.2) {
+      dep_a += std::abs(oa - rest);
+      dep_b += std::abs(ob - rest);
+      ++quiet;
+    } else if (t < 1.6 - 0.4) {
+      ++loud;
+      loud_same += std::abs(oa - ob) < 0.004;
+    }
+  }
+  std::printf("  quiet stretch (%d frames): mean departure from the rest pose %.4f without, %.4f with; "
+              "%d of %d loud frames within 0.004\n", quiet, dep_a / quiet, dep_b / quiet, loud_same, loud);
+  CHECK(dep_a / quiet > 0.005);       // the quiet speech moves the mouth without quiet_rest
+  CHECK(dep_b < 0.5 * dep_a);         // and much less with it
+  CHECK(loud_same >= loud * 9 / 10);  // loud speech keeps its motion (a quiet frame's dip is eased, not a syllable)
+  SynthOptions bad;
+  bad.quiet_rest = 2;
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "quiet_rest");
+}
+
 TEST(a_smaller_texture_gives_a_smaller_model_of_the_same_face) {
   // TrainOptions::texture_scale: half the resolution, a quarter of the
   // texture samples, and the same face on the screen.

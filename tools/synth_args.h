@@ -31,12 +31,15 @@ inline const char *kSynthUsage =
     "  --blink-seed N     blink timing seed (default 1): the same seed gives the same blinks\n"
     "  --energy-drive W   add the voice band's envelope (over its running peak) times W to the\n"
     "                     mouth's opening, in openness units (default 0.04; 0 = off, the paper)\n"
+    "  --quiet-rest Q     ease quiet speech toward the rest pose: a frame keeps min(1, a / Q) of\n"
+    "                     its departure from it, a being the voice band's largest amplitude over its\n"
+    "                     running peak in the last 0.12 s (default 0.25; 0 = off, the paper)\n"
     "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest\n"
-    "                     pose, no energy drive, no voice activity gate, eyes driven by speech\n";
+    "                     pose, no energy drive, no quiet rest, no voice activity gate, eyes driven by speech\n";
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
                                                      "--gate-db", "--noise-margin-db", "--speech-hold-s", "--vad", "--eyes",
-                                                     "--blink-seed", "--energy-drive"};
+                                                     "--blink-seed", "--energy-drive", "--quiet-rest"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
 inline speechface::SynthOptions synth_options(const cli::Args &a) {
@@ -47,6 +50,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.feather = false;
     o.rest_pose = false;
     o.energy_drive = 0;
+    o.quiet_rest = 0;
     o.vad = 0;
     o.eyes = speechface::Eyes::Speech;
   }
@@ -66,6 +70,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   o.speech_hold_s = a.get_double("--speech-hold-s", -1.0, -1.0, 10.0);
   o.vad = a.get_int("--vad", o.vad, 0, 4);
   o.energy_drive = a.get_double("--energy-drive", o.energy_drive, 0.0, 1.0);
+  o.quiet_rest = a.get_double("--quiet-rest", o.quiet_rest, 0.0, 1.0);
   return o;
 }
 

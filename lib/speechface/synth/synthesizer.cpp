@@ -66,6 +66,7 @@ std::string SynthOptions::to_string() const {
   if (speech_hold_s >= 0) o << " speech_hold_s=" << speech_hold_s;
   if (vad >= 0) o << " vad=" << vad;
   if (energy_drive > 0) o << " energy_drive=" << energy_drive;
+  if (quiet_rest > 0) o << " quiet_rest=" << quiet_rest;
   return o.str();
 }
 
@@ -121,6 +122,8 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));
   if (!(opt_.energy_drive >= 0 && opt_.energy_drive <= 1)) throw Error("energy_drive must be in [0, 1]");
+  if (!(opt_.quiet_rest >= 0 && opt_.quiet_rest <= 1)) throw Error("quiet_rest must be in [0, 1]");
+  quiet_hold_ = std::min(kQuietRestRing - 1, int(std::lround(kQuietRestHoldS * fps)));
   band_.assign(size_t(4 * m.speech.features.context + 8), 0.0f);  // frames wait at most 2 context + 1 in the pipeline
   band_decay_ = std::pow(10.0, -m.speech.features.level_decay_db_s / 20.0 / fps);
   a_.resize(size_t(m.speech.input_dim()));
@@ -426,9 +429,9 @@ void Synthesizer::pump() {
   for (;;) {
     while (sp_->ready() > 0) {
       const bool silent = sp_->pull(a_.data(), s_.data());
-      // energy_drive: this frame's voice-band amplitude over its running peak.
+      // energy_drive, quiet_rest: this frame's voice-band amplitude over its running peak.
       double drive = 0;
-      if (opt_.energy_drive > 0) {
+      if (opt_.energy_drive > 0 || opt_.quiet_rest > 0) {
         const double amp = band_[size_t(estimated_ % long(band_.size()))];
         band_peak_ = std::max(amp, band_peak_ * band_decay_);
         drive = silent || !(band_peak_ > 0) ? 0.0 : amp / band_peak_;
@@ -453,9 +456,20 @@ void Synthesizer::pump() {
         const VecF &rest = m.nodes[ni].rest_c;
         if (silent && opt_.rest_pose && rest.size() == st.nc)  // the rest pose; smoothing eases in and out
           std::copy_n(rest.data(), st.nc, &st.ring[slot * st.nc]);
-        else if (!silent && drive > 0 && m.derived[ni].open_dir.size() == st.nc)
+        if (!silent && drive > 0 && opt_.energy_drive > 0 && m.derived[ni].open_dir.size() == st.nc)
           Eigen::Map<VecF>(&st.ring[slot * st.nc], st.nc) += float(opt_.energy_drive * drive) * m.derived[ni].open_dir;
+        if (!silent && opt_.quiet_rest > 0 && opt_.rest_pose && rest.size() == st.nc && drive < opt_.quiet_rest) {
+          double held = drive;  // the loudest of this frame and the hold before it
+          for (long k = 1; k <= quiet_hold_ && k <= estimated_; ++k)
+            held = std::max(held, double(drive_hist_[size_t((estimated_ - k) % kQuietRestRing)]));
+          if (held < opt_.quiet_rest) {
+            const float g = float(held / opt_.quiet_rest);
+            Eigen::Map<VecF> c(&st.ring[slot * st.nc], st.nc);
+            c = rest + g * (c - rest);
+          }
+        }
       }
+      drive_hist_[size_t(estimated_ % kQuietRestRing)] = float(silent ? 0.0 : drive);
       ++estimated_;
     }
     if (ff_->frames_ready() <= 0) break;
@@ -812,6 +826,7 @@ void Synthesizer::reset() {
   sp_->reset();
   band_frames_ = 0;
   band_peak_ = 0;
+  std::fill(std::begin(drive_hist_), std::end(drive_hist_), 0.0f);
   estimated_ = rendered_ = 0;
   finished_ = false;
   held_valid_ = last_valid_ = false;

@@ -38,7 +38,8 @@ const char *to_string(Eyes e);
 
 // The product's defaults, used by the tools and the elements alike; the
 // paper's settings are Mapping::Paper, Selection::Hard, feather = false,
-// rest_pose = false, energy_drive = 0, Eyes::Speech (the tools' --paper).
+// rest_pose = false, energy_drive = 0, quiet_rest = 0, vad = 0, Eyes::Speech
+// (the tools' --paper).
 struct SynthOptions {
   int smoothing = 0;              // local averaging window in frames (odd); 0 = the model's default; 1 = off
   Mapping mapping = Mapping::Conditional;
@@ -70,6 +71,14 @@ struct SynthOptions {
   // in c that opens the mouth (docs/how-it-works.md). 0 = off (the paper);
   // 0.04 chosen on the real-speech tuning part (docs/quality.md).
   double energy_drive = 0.04;
+  // Quiet speech eased toward the rest pose: a speech frame keeps
+  // min(1, a / quiet_rest) of its departure from the rest pose, where a is the
+  // largest voice-band amplitude over its running peak (as for energy_drive)
+  // in the last kQuietRestHoldS seconds. Quiet stretches of continuous speech
+  // (the sounds in its pauses that pass the silence gate) relax the mouth;
+  // the dips between syllables, shorter than the hold, do not. 0 = off (the
+  // paper); 0.25 chosen on the real-speech tuning part (docs/quality.md).
+  double quiet_rest = 0.25;
   Eyes eyes = Eyes::Blink;
   uint64_t blink_seed = 1;        // Eyes::Blink: the same seed gives the same blinks
   int width = 0, height = 0;      // output size; 0 = the model's frame size. Another aspect
@@ -165,6 +174,10 @@ private:
   std::unique_ptr<SpeechPipeline> sp_;
   std::vector<NodeState> nodes_;
   std::vector<float> mfcc_, s_, a_;
+  static constexpr double kQuietRestHoldS = 0.12;
+  static constexpr int kQuietRestRing = 8;        // frames of drive kept for quiet_rest's hold
+  float drive_hist_[kQuietRestRing] = {};          // the last frames' drive (0 when silent)
+  int quiet_hold_ = 0;                            // kQuietRestHoldS in frames, at most kQuietRestRing - 1
   std::vector<float> band_;     // voice-band amplitude by frame index (a ring), for energy_drive
   long band_frames_ = 0;        // frames whose band amplitude is in band_
   double band_peak_ = 0;        // running peak of the band amplitude
