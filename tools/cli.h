@@ -55,13 +55,19 @@ public:
       fail(k + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text + "'");
     return int(v);
   }
+  // A bound as a user would write it: 0.25, 100, not 0.250000.
+  static std::string num(double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", x);
+    return b;
+  }
   double get_double(const std::string &k, double def, double lo, double hi) const {
     if (!has(k)) return def;
     const std::string text = get(k);
     char *end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
     if (!end || *end || !(v >= lo && v <= hi))
-      fail(k + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text + "'");
+      fail(k + " must be a number in [" + num(lo) + ", " + num(hi) + "], got '" + text + "'");
     return v;
   }
 
