@@ -436,6 +436,15 @@ void Synthesizer::pump() {
         band_peak_ = std::max(amp, band_peak_ * band_decay_);
         drive = silent || !(band_peak_ > 0) ? 0.0 : amp / band_peak_;
       }
+      // quiet_rest: the share of its departure from the rest pose this frame
+      // keeps, from the loudest drive of the frame and the hold before it.
+      float keep = 1;
+      if (!silent && opt_.quiet_rest > 0 && opt_.rest_pose && drive < opt_.quiet_rest) {
+        double held = drive;
+        for (long k = 1; k <= quiet_hold_ && k <= estimated_; ++k)
+          held = std::max(held, double(drive_hist_[size_t((estimated_ - k) % kQuietRestRing)]));
+        keep = float(std::min(1.0, held / opt_.quiet_rest));
+      }
       for (size_t ni = 0; ni < nodes_.size(); ++ni) {
         NodeState &st = nodes_[ni];
         if (estimated_ - rendered_ + half_ + 1 >= st.cap) {
@@ -458,15 +467,9 @@ void Synthesizer::pump() {
           std::copy_n(rest.data(), st.nc, &st.ring[slot * st.nc]);
         if (!silent && drive > 0 && opt_.energy_drive > 0 && m.derived[ni].open_dir.size() == st.nc)
           Eigen::Map<VecF>(&st.ring[slot * st.nc], st.nc) += float(opt_.energy_drive * drive) * m.derived[ni].open_dir;
-        if (!silent && opt_.quiet_rest > 0 && opt_.rest_pose && rest.size() == st.nc && drive < opt_.quiet_rest) {
-          double held = drive;  // the loudest of this frame and the hold before it
-          for (long k = 1; k <= quiet_hold_ && k <= estimated_; ++k)
-            held = std::max(held, double(drive_hist_[size_t((estimated_ - k) % kQuietRestRing)]));
-          if (held < opt_.quiet_rest) {
-            const float g = float(held / opt_.quiet_rest);
-            Eigen::Map<VecF> c(&st.ring[slot * st.nc], st.nc);
-            c = rest + g * (c - rest);
-          }
+        if (keep < 1 && rest.size() == st.nc) {
+          Eigen::Map<VecF> c(&st.ring[slot * st.nc], st.nc);
+          c = rest + keep * (c - rest);
         }
       }
       drive_hist_[size_t(estimated_ % kQuietRestRing)] = float(silent ? 0.0 : drive);
