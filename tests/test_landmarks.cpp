@@ -3,6 +3,7 @@
 // without lag, and clear errors.
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -41,10 +42,14 @@ using metrics::pearson;
 }  // namespace
 
 TEST(finds_the_virtual_face_in_every_frame_accurately) {
+  double r_one = 0, e_one = 0;  // one fit's figures, against which five fits are checked
+  for (int fits : {1, 5}) {
   const corpus::Corpus &c = clip();
   const int W = c.options.width, H = c.options.height;
   corpus::FaceRenderer r(W, H, c.options.eye_px, c.options.seed);
-  FaceTracker tracker;
+  TrackerOptions to;
+  to.fits = fits;
+  FaceTracker tracker(to);
   std::vector<uint8_t> rgb;
   LandmarkTrack track;
   track.n_points = 68;
@@ -71,7 +76,7 @@ TEST(finds_the_virtual_face_in_every_frame_accurately) {
     o_raw.push_back(openness(raw.shapes[size_t(n)]));
     ++m;
   }
-  std::printf("  %s\n", tracker.stats().to_string().c_str());
+  std::printf("  %d fit%s: %s\n", fits, fits > 1 ? "s" : "", tracker.stats().to_string().c_str());
   std::printf("  mean error / eye distance: all points %.3f, mouth %.3f (unsmoothed %.3f)\n", e_all / m,
               e_mouth / m, e_raw_mouth / m);
   std::printf("  mouth openness vs truth: r = %.3f smoothed, %.3f unsmoothed\n", pearson(o_true, o_det),
@@ -80,6 +85,14 @@ TEST(finds_the_virtual_face_in_every_frame_accurately) {
   CHECK(tracker.stats().detections < c.frames() / 4);  // tracking, not detecting every frame
   CHECK(e_mouth / m < 0.08);
   CHECK(pearson(o_true, o_det) > 0.8);
+  if (fits == 1) {
+    r_one = pearson(o_true, o_raw);
+    e_one = e_raw_mouth / m;
+  } else {  // averaged fits: no worse than one, before any smoothing
+    CHECK(pearson(o_true, o_raw) >= r_one - 0.005);
+    CHECK(e_raw_mouth / m <= e_one + 0.002);
+  }
+  }
 }
 
 TEST(rejects_frames_with_no_face_or_a_tiny_one) {
@@ -100,6 +113,42 @@ TEST(rejects_frames_with_no_face_or_a_tiny_one) {
   std::printf("  88 px face with a 150 px minimum: %s\n", to_string(s.status));
   CHECK(s.status == FitStatus::TooSmall);
   CHECK(t2.stats().ok == 0 && t2.stats().too_small == 1);
+}
+
+TEST(a_still_face_gives_still_landmarks) {
+  // The same picture 40 times, at a few head positions: the landmarks must
+  // not move. (When the detector's search region followed each frame's
+  // landmarks, the box it gave the shape predictor fed back into the next
+  // region, and a still closed mouth read 0.012-0.032 open in a three-frame
+  // cycle, around the 0.03 that counts as closed.)
+  for (int fits : {1, 5})
+  for (double tx : {0.0, -13.0, 21.0}) {
+    corpus::FaceRenderer renderer(320, 320, 88.0, 7);
+    corpus::FaceState st;
+    st.tx = tx;
+    std::vector<uint8_t> rgb;
+    renderer.render(st, corpus::face_landmarks(st, 320, 320, 88.0), rgb);
+    TrackerOptions o;
+    o.fits = fits;
+    FaceTracker t(o);
+    Eigen::VectorXd first;
+    double worst = 0, lo = 1e9, hi = -1e9;
+    int ok = 0;
+    for (int n = 0; n < 40; ++n) {
+      const FitResult f = t.track(rgb.data(), 320, 320, 320 * 3);
+      if (f.status != FitStatus::Ok) continue;
+      ++ok;
+      if (first.size() == 0) first = f.shape;
+      worst = std::max(worst, (f.shape - first).reshaped(2, 68).colwise().norm().maxCoeff());
+      lo = std::min(lo, openness(f.shape));
+      hi = std::max(hi, openness(f.shape));
+    }
+    std::printf("  %d fit%s, head at %+.0f px: %d of 40 frames, largest landmark motion %.2f px, openness %.4f-%.4f\n",
+                fits, fits > 1 ? "s" : "", tx, ok, worst, lo, hi);
+    CHECK(ok == 40);
+    CHECK(worst <= 0.5);
+    CHECK(hi - lo < 0.003);
+  }
 }
 
 TEST(a_sudden_jump_is_rejected_once_then_followed) {
@@ -189,6 +238,15 @@ TEST(two_halves_on_two_threads_give_the_landmarks_of_one_pass) {
   CHECK(a.stats.ok == b.stats.ok && a.stats.frozen == b.stats.frozen && a.stats.detections == b.stats.detections &&
         a.stats.frames == b.stats.frames && b.stats.frames == frames);
   CHECK(b.stats.frozen == 19);  // the run's frames after its first
+}
+
+TEST(a_bad_number_of_fits_is_a_clear_error) {
+  for (int fits : {0, 6, -1}) {
+    TrackerOptions o;
+    o.fits = fits;
+    const std::string want = "fits must be 1-5, got " + std::to_string(fits);
+    CHECK_THROWS_WITH(FaceTracker{o}, want.c_str());
+  }
 }
 
 TEST(a_missing_model_file_is_a_clear_error) {

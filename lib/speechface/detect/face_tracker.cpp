@@ -139,28 +139,58 @@ struct FaceTracker::Impl {
     }
   }
 
+  // The shape in the box r; with opt.fits > 1 the mean of that many fits
+  // from boxes shifted by 3 % of the box's width. dlib's fit depends on
+  // where its box lies by a pixel or two, and gives whole pixels; the mean
+  // depends less on the box and is finer than a pixel.
   Eigen::VectorXd fit(const dlib::rectangle &r) {
-    const dlib::full_object_detection d = (*predictor)(full, r);
-    Eigen::VectorXd s(2 * kPoints);
-    for (int i = 0; i < kPoints; ++i) {
-      s(2 * i) = double(d.part(unsigned(i)).x());
-      s(2 * i + 1) = double(d.part(unsigned(i)).y());
+    const long d = std::max(1L, std::lround(0.03 * double(r.width())));
+    const long shift[5][2] = {{0, 0}, {d, 0}, {-d, 0}, {0, d}, {0, -d}};
+    const int n = std::clamp(opt.fits, 1, 5);
+    Eigen::VectorXd s = Eigen::VectorXd::Zero(2 * kPoints);
+    for (int k = 0; k < n; ++k) {
+      const dlib::full_object_detection det =
+          (*predictor)(full, dlib::translate_rect(r, dlib::point(shift[k][0], shift[k][1])));
+      for (int i = 0; i < kPoints; ++i) {
+        s(2 * i) += double(det.part(unsigned(i)).x());
+        s(2 * i + 1) += double(det.part(unsigned(i)).y());
+      }
     }
-    return s;
+    return s / n;
   }
 
-  // Runs the detector on the region around the previous face only, scaled so
-  // the face is about 1.5 detector windows wide: a few milliseconds, and it
-  // confirms there still is a face where the tracker looks.
-  bool detect_near(const Eigen::VectorXd &p, dlib::rectangle &out) {
+  // The region the detector looks in near the face, and its scale (the face
+  // about 1.5 detector windows wide). It is kept while the face stays well
+  // inside it: were it to follow every frame's landmarks, the box they give
+  // the shape predictor would feed back into the next frame's region, and a
+  // still face's landmarks would cycle by a pixel or more (a closed mouth
+  // read 0.012-0.032 open over three frames, on and on).
+  cv::Rect roi;
+  double roi_sc = 0, roi_cx = 0, roi_cy = 0, roi_size = 0;
+
+  void place_roi(const Eigen::VectorXd &p) {
     double x0, y0, x1, y1;
     bbox(p, x0, y0, x1, y1);
-    const double w = x1 - x0, h = y1 - y0, m = 0.6 * std::max(w, h);
-    const cv::Rect roi = cv::Rect(int(x0 - m), int(y0 - m), int(w + 2 * m), int(h + 2 * m)) &
-                         cv::Rect(0, 0, grey.cols, grey.rows);
-    if (roi.width < 16 || roi.height < 16) return false;
-    const double sc = std::min(1.0, 120.0 / std::max(w, h));
-    cv::resize(grey(roi), small_mat, cv::Size(), sc, sc, sc < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
+    const double w = x1 - x0, h = y1 - y0, size = std::max(w, h);
+    const double cx = 0.5 * (x0 + x1), cy = 0.5 * (y0 + y1);
+    if (roi_size > 0 && std::hypot(cx - roi_cx, cy - roi_cy) < 0.08 * roi_size &&
+        std::abs(size / roi_size - 1.0) < 0.08)
+      return;  // still well inside: keep the region and its scale
+    const double m = 0.6 * size;
+    roi = cv::Rect(int(std::lround(x0 - m)), int(std::lround(y0 - m)), int(std::lround(w + 2 * m)),
+                   int(std::lround(h + 2 * m)));
+    roi_sc = std::min(1.0, 120.0 / size);
+    roi_cx = cx, roi_cy = cy, roi_size = size;
+  }
+
+  // Runs the detector on the region around the face only: a few
+  // milliseconds, and it confirms there still is a face where the tracker looks.
+  bool detect_near(const Eigen::VectorXd &p, dlib::rectangle &out) {
+    place_roi(p);
+    const cv::Rect r = roi & cv::Rect(0, 0, grey.cols, grey.rows);
+    if (r.width < 16 || r.height < 16) return false;
+    const double sc = roi_sc;
+    cv::resize(grey(r), small_mat, cv::Size(), sc, sc, sc < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR);
     to_dlib(small_mat, small);
     const std::vector<dlib::rectangle> faces = detector(small);
     if (faces.empty()) return false;
@@ -168,8 +198,8 @@ struct FaceTracker::Impl {
     for (size_t i = 1; i < faces.size(); ++i)
       if (faces[i].area() > faces[best].area()) best = i;
     const dlib::rectangle &f = faces[best];
-    out = dlib::rectangle(long(roi.x + f.left() / sc), long(roi.y + f.top() / sc), long(roi.x + f.right() / sc),
-                          long(roi.y + f.bottom() / sc));
+    out = dlib::rectangle(long(r.x + f.left() / sc), long(r.y + f.top() / sc), long(r.x + f.right() / sc),
+                          long(r.y + f.bottom() / sc));
     return true;
   }
 
@@ -213,6 +243,8 @@ struct FaceTracker::Impl {
 };
 
 FaceTracker::FaceTracker(const TrackerOptions &opt) : impl_(std::make_unique<Impl>()) {
+  if (opt.fits < 1 || opt.fits > 5)
+    throw Error("face tracker: fits must be 1-5, got " + std::to_string(opt.fits));
   impl_->opt = opt;
   impl_->predictor = shared_predictor(predictor_path(opt));
 }
@@ -225,6 +257,7 @@ FaceTracker::~FaceTracker() = default;
 
 void FaceTracker::reset() {
   impl_->prev.resize(0);
+  impl_->roi_size = 0;
   impl_->since_prev = impl_->since_detect = 1 << 20;
 }
 
@@ -271,7 +304,14 @@ FitResult FaceTracker::track_grey(const uint8_t *grey, int width, int height, si
     ++stats_.no_face;
     return r;
   }
-  const Eigen::VectorXd s = m.fit(box);
+  Eigen::VectorXd s = m.fit(box);
+  // The whole-frame detector's box differs from the one found near the face
+  // by a few pixels, and so would the landmarks every redetection: the
+  // fit's box comes from the detector near the face here too. The region is
+  // placed afresh, so that what follows a redetection does not depend on what
+  // came before it (landmark_video's halves rely on that).
+  m.roi_size = 0;
+  if (plausible(s, m.opt.min_eye_px) == FitStatus::Ok && m.detect_near(s, box)) s = m.fit(box);
   r.status = check(s);
   if (r.status == FitStatus::Ok || r.status == FitStatus::Jump) {
     // After a jump the new fit becomes the reference: a real cut loses one frame.

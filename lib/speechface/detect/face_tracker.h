@@ -7,8 +7,12 @@
 // landmarks. Between full detections the detector looks only in the region
 // around the previous face, scaled down to the face's size (a few ms, and a
 // confirmation that a face is still there: the shape predictor alone fits a
-// face into any box); the whole frame is searched every `redetect_interval`
-// frames, when a fit looks wrong, or when the face was lost. Each fit is checked: a shape
+// face into any box); the region stays put while the face stays well inside
+// it, so that a still face gets still landmarks. The whole frame is searched
+// every `redetect_interval` frames, when a fit looks wrong, or when the face
+// was lost. With `fits` > 1 the predictor fits the face from that many boxes
+// a little apart and the shapes are averaged: less dependence on where the
+// detector put its box, and sub-pixel landmarks. Each fit is checked: a shape
 // whose proportions are not a face's ("collapsed") or that jumps further from
 // the previous frame than a head moves in one frame ("jump") is rejected.
 //
@@ -44,6 +48,10 @@ struct TrackerOptions {
   int mouth_window = 5;          // smooth_track windows used by landmark_video (odd; 1 = off)
   int rigid_window = 9;
   int threads = 2;               // landmark_video: a video of 200 frames or more in this many parts (1 or 2)
+  // Shape fits a frame, 1-5, averaged: from the detector's box, then shifted
+  // by 3 % of its width right, left, down, up. 5 costs about 2.4 times the
+  // tracking time of 1 (docs/quality.md, "A still face reads still").
+  int fits = 1;
 };
 
 enum class FitStatus { Ok, NoFace, TooSmall, Collapsed, Jump };
