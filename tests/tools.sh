@@ -148,6 +148,8 @@ if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
     || bad "saved landmarks have the CSV header"
   [ "$(($(wc -l < "$T/auto.csv") - 1))" = "$(($(wc -l < "$T/short/landmarks.csv") - 1))" ] && ok "one saved row per frame" \
     || bad "one saved row per frame"
+  expect "train with no landmark fits" 2 "--landmark-fits must be an integer in \\[1, 5\\], got '0'" -- \
+    $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" -o "$T/m4b.sfm" --landmark-fits 0
   # The same footage landmarked automatically: the repeated pictures are left out, and said so.
   expect "frames that change size mid-stream, landmarks found" 0 "$((nf - nf / 2)) frames (.* s) were one picture repeated and were left out" -- \
     $TR --video "$T/sizes.avi" --audio "$T/short/audio.wav" -o "$T/m8.sfm" --clusters 8
@@ -219,6 +221,7 @@ ok &= m["pixels closed-in-silence"]["mean"] > 0.8
 sys.exit(0 if ok else 1)
 PY
   expect "eval with no reads" 2 "--reads must be an integer in \\[1, 16\\], got '0'" -- $E --model $M --clip "$T/ev1.mkv" --reads 0
+  expect "eval with too many fits" 2 "--fits must be an integer in \\[1, 5\\], got '6'" -- $E --model $M --clip "$T/ev1.mkv" --fits 6
   # Several reads of the rendered mouth: each read but the first on a dithered
   # frame, and the pixel figure is their mean.
   $E --model $M --clip "$T/ev1.mkv@f3" --cache "$T/evcache" --reads 3 --json "$T/ev3.json" --quiet >/dev/null 2>&1 \

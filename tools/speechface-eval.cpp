@@ -46,6 +46,8 @@ static std::string usage() {
              "  --reads N          read the rendered mouth N times, each read but the first on the frame\n"
              "                     with a seeded dither of +-2 grey levels, and average the openness:\n"
              "                     the tracker's own noise averaged out (default 4, 1-16; see docs/quality.md)\n"
+             "  --fits N           shape fits a frame the tracker averages, for the true and the rendered\n"
+             "                     mouth alike (default 5, 1-5; 1 is the tracker's own default, the faster)\n"
              "  --closed X         openness below X counts as a closed mouth (default 0.03)\n"
              "  --against B.sfm    also evaluate model B (same synthesis options) and print B minus the\n"
              "                     model per figure, paired by clip, with its bootstrap s.e. over speakers\n") +
@@ -105,15 +107,16 @@ static std::vector<Clip> read_clip_list(const std::string &file) {
 
 // The true mouth of a clip: openness per frame on the clip's nominal frame
 // grid, NaN where no face was accepted.
-static std::vector<double> true_mouth_of_file(const std::string &path, const std::string &cache_dir, double *fps,
-                                              Progress &bar) {
+static std::vector<double> true_mouth_of_file(const std::string &path, const std::string &cache_dir,
+                                              const TrackerOptions &to, double *fps, Progress &bar) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0) throw Error(path + ": no such file");
   std::string cache;
   if (!cache_dir.empty()) {
     ::mkdir(cache_dir.c_str(), 0755);
+    // The key names the tracker's version and its fits: a truth found another way is not reused.
     cache = cache_dir + "/" + base_name(path) + "." + std::to_string(st.st_size) + "." +
-            std::to_string(long(st.st_mtime)) + ".truth";
+            std::to_string(long(st.st_mtime)) + ".t2f" + std::to_string(to.fits) + ".truth";
     std::ifstream in(cache);
     std::vector<double> v;
     if (in >> *fps) {
@@ -122,7 +125,7 @@ static std::vector<double> true_mouth_of_file(const std::string &path, const std
       if (!v.empty()) return v;
     }
   }
-  const VideoLandmarks vl = landmark_video(path, {}, [&](double f) { bar("true mouth", f); });
+  const VideoLandmarks vl = landmark_video(path, to, [&](double f) { bar("true mouth", f); });
   *fps = vl.fps > 0 ? vl.fps : 25;
   std::vector<double> v;
   for (size_t i = 0; i < vl.track.shapes.size(); ++i) {
@@ -140,11 +143,11 @@ static std::vector<double> true_mouth_of_file(const std::string &path, const std
   return v;
 }
 
-static std::vector<double> true_mouth(const std::string &path, const std::string &cache_dir, double *fps,
-                                      Progress &bar) {
+static std::vector<double> true_mouth(const std::string &path, const std::string &cache_dir,
+                                      const TrackerOptions &to, double *fps, Progress &bar) {
   static std::map<std::string, std::pair<double, std::vector<double>>> seen;  // this run's, for --against
   if (seen.count(path)) { *fps = seen[path].first; return seen[path].second; }
-  std::vector<double> v = true_mouth_of_file(path, cache_dir, fps, bar);
+  std::vector<double> v = true_mouth_of_file(path, cache_dir, to, fps, bar);
   seen[path] = {*fps, v};
   return v;
 }
@@ -167,12 +170,12 @@ static Figures figures(const std::vector<double> &syn, const std::vector<double>
 }
 
 static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> &model, const SynthOptions &so,
-                           bool pixels, double closed_below, const std::string &cache, Progress &bar,
-                           const std::vector<std::unique_ptr<FaceTracker>> &trackers) {
+                           bool pixels, double closed_below, const std::string &cache, const TrackerOptions &to,
+                           Progress &bar, const std::vector<std::unique_ptr<FaceTracker>> &trackers) {
   ClipResult r;
   r.clip = clip;
   Series &s = r.s;
-  s.truth = true_mouth(clip.path, cache, &s.fps, bar);
+  s.truth = true_mouth(clip.path, cache, to, &s.fps, bar);
   const std::vector<float> audio = media::decode_audio(clip.path);
   // The clip's frame grid: 25, 30, or a rational NTSC rate.
   int fps_n = int(std::lround(s.fps)), fps_d = 1;
@@ -225,7 +228,6 @@ static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> 
   if (pixels) {
     // The same smoothing the true mouth had (landmark_video's defaults), per
     // read; then the mean openness over the reads that found the face.
-    const TrackerOptions to;
     for (auto &t : px) smooth_track(t, to.mouth_window, to.rigid_window);
     if (px.size() > 1)
       for (auto &t : px) {
@@ -361,7 +363,7 @@ static std::string svg_plot(const ClipResult &r, bool pixels) {
 int main(int argc, char **argv) {
   static const std::string u = usage();
   std::set<std::string> opts = {"--model", "--clip", "--clips", "--json", "--report", "--cache", "--closed",
-                                "--against", "--size", "--reads"};
+                                "--against", "--size", "--reads", "--fits"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
   std::set<std::string> flags = {"--quiet", "--no-pixels"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
@@ -371,6 +373,8 @@ int main(int argc, char **argv) {
   const bool pixels = !args.flag("--no-pixels");
   const double closed_below = args.get_double("--closed", 0.03, 0.0, 1.0);
   const int reads = args.get_int("--reads", 4, 1, 16);
+  TrackerOptions topt;
+  topt.fits = args.get_int("--fits", 5, 1, 5);
   try {
     std::vector<Clip> clips;
     for (const std::string &c : args.get_all("--clip")) {
@@ -389,13 +393,13 @@ int main(int argc, char **argv) {
     media::init();
     std::vector<std::unique_ptr<FaceTracker>> trackers;
     if (pixels) {
-      const auto shared = FaceTracker::preload();  // one shape predictor for all reads
-      for (int k = 0; k < reads; ++k) trackers.push_back(std::make_unique<FaceTracker>());
+      const auto shared = FaceTracker::preload(topt);  // one shape predictor for all reads
+      for (int k = 0; k < reads; ++k) trackers.push_back(std::make_unique<FaceTracker>(topt));
     }
     Progress bar(args.flag("--quiet"));
     std::vector<ClipResult> rs;
     for (const Clip &c : clips) {
-      rs.push_back(evaluate(c, model, so, pixels, closed_below, args.get("--cache"), bar, trackers));
+      rs.push_back(evaluate(c, model, so, pixels, closed_below, args.get("--cache"), topt, bar, trackers));
       bar("synthesising", 1.0);
     }
     // Chance: one clip's synthesised mouth against every other clip's true mouth.
@@ -482,7 +486,7 @@ int main(int argc, char **argv) {
       if (other->scheme().name != "ibug68") throw Error(other_path + ": not an ibug68 model");
       std::map<std::string, ClipResult> by_path;
       for (const Clip &c : clips) {
-        by_path[c.path] = evaluate(c, other, so, pixels, closed_below, args.get("--cache"), bar, trackers);
+        by_path[c.path] = evaluate(c, other, so, pixels, closed_below, args.get("--cache"), topt, bar, trackers);
         bar("synthesising", 1.0);
       }
       std::printf("\n%s minus %s, paired by clip, means over speakers +- bootstrap s.e.\n"
@@ -510,7 +514,7 @@ int main(int argc, char **argv) {
     }
     if (args.has("--json")) {
       std::string j = "{\n  \"model\": \"" + model_path + "\",\n  \"options\": \"" + so.to_string() +
-                      "\",\n  \"reads\": " + std::to_string(pixels ? reads : 0) + ",\n  \"closed_below\": " + json_num(closed_below) + ",\n  \"clips\": [\n";
+                      "\",\n  \"reads\": " + std::to_string(pixels ? reads : 0) + ",\n  \"fits\": " + std::to_string(topt.fits) + ",\n  \"closed_below\": " + json_num(closed_below) + ",\n  \"clips\": [\n";
       for (size_t i = 0; i < rs.size(); ++i) {
         const ClipResult &r = rs[i];
         j += "    {\"clip\": \"" + r.clip.path + "\", \"speaker\": \"" + r.clip.speaker + "\", \"frames\": " +

@@ -36,6 +36,8 @@ static const char *kUsage =
     "  --landmarks L      68 iBUG landmarks per frame: CSV (frame,time_s,x0,y0,...) or a directory of .pts files\n"
     "  --save-landmarks L write the automatically found landmarks as CSV (with several videos: L, L.2, ...)\n"
     "  --landmark-smoothing M,R  smoothing windows (frames, odd) of found landmarks: lips, rest (default 5,9)\n"
+    "  --landmark-fits N  shape fits a frame the face tracker averages: steadier landmarks (default 5,\n"
+    "                     1-5; 1 takes about 40 % of the landmarking time)\n"
     "  --report DIR       write DIR/index.html: plots of what was learned and whether the footage was good enough\n"
     "  -o MODEL.sfm       the model to write\n"
     "  --clusters K       mixture components per node (default 60; fewer when frames are few)\n"
@@ -59,7 +61,7 @@ int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
                   "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--vad", "--save-landmarks", "--report",
-                  "--landmark-smoothing", "--texture-scale"},
+                  "--landmark-smoothing", "--landmark-fits", "--texture-scale"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
@@ -95,6 +97,7 @@ int main(int argc, char **argv) {
     fo.audios = audios;
     fo.landmarks = marks;
     fo.save_landmarks = args.get("--save-landmarks");
+    fo.fits = args.get_int("--landmark-fits", fo.fits, 1, 5);
     if (args.has("--landmark-smoothing") &&
         (std::sscanf(args.get("--landmark-smoothing").c_str(), "%d,%d", &fo.mouth_window, &fo.rigid_window) != 2 ||
          fo.mouth_window < 1 || fo.rigid_window < 1 || fo.mouth_window > 99 || fo.rigid_window > 99 ||

@@ -174,6 +174,7 @@ Footage::Footage(const FootageOptions &o) {
       TrackerOptions topt;
       topt.mouth_window = o.mouth_window;
       topt.rigid_window = o.rigid_window;
+      topt.fits = o.fits;
       const VideoLandmarks vl = landmark_video(videos[i], topt, [&](double f) { lbar("landmarks", f); });
       lbar("landmarks", 1.0);
       track = vl.track;
