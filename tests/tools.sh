@@ -273,6 +273,8 @@ PY
   expect "resync of a missing video" 1 "none.mp4: cannot open video" -- $RS --video "$T/none.mp4" --audio "$T/short/audio.wav" \
     --model $M -o "$T/x.mp4"
   expect "resync of undecodable speech" 1 "garbage.wav" -- $RS --video "$T/ev1.mkv" --audio "$T/garbage.wav" --model $M -o "$T/x.mp4"
+  expect "resync with no fits" 2 "--fits must be an integer in \\[1, 5\\], got '0'" -- $RS --video "$T/ev1.mkv" \
+    --audio "$T/ev2/audio.wav" --model $M -o "$T/x.mp4" --fits 0
   expect "resync with the default model" 0 "the mouth re-synced in" -- $RS --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" \
     --model $M -o "$T/rs.mp4" --landmarks "$T/rs.csv"
   fin=$(vframes "$T/ev1/video.avi"); fout=$(vframes "$T/rs.mp4")

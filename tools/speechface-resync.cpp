@@ -44,7 +44,9 @@ static std::string usage() {
              "                     corners against IN's, the mouth's openness (tracked on the output)\n"
              "                     against IN's and against --truth's, and the speed\n"
              "  --truth V          with --stats: a video whose real mouth the re-synced one should follow\n"
-             "                     (the video NEW was taken from)\n") +
+             "                     (the video NEW was taken from)\n"
+             "  --fits N           shape fits a frame the face tracker averages to place the mouth (1-5,\n"
+             "                     default 1); --stats reads the output and --truth with 5, as speechface-eval\n") +
          kSynthUsage + "  --quiet            no progress bar\n";
 }
 
@@ -113,7 +115,8 @@ double median(std::vector<double> v) {
 
 int main(int argc, char **argv) {
   static const std::string u = usage();
-  std::set<std::string> opts = {"--video", "--audio", "--model", "--save-model", "-o", "--landmarks", "--truth"};
+  std::set<std::string> opts = {"--video", "--audio", "--model", "--save-model", "-o", "--landmarks", "--truth",
+                                "--fits"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
   std::set<std::string> flags = {"--quiet", "--stats"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
@@ -125,6 +128,10 @@ int main(int argc, char **argv) {
   if (args.has("--truth") && !args.flag("--stats")) args.fail("--truth is for --stats");
   const SynthOptions so = synth_options(args);
   const bool quiet = args.flag("--quiet"), stats = args.flag("--stats");
+  TrackerOptions place;  // the tracker that places the mouth
+  place.fits = args.get_int("--fits", 1, 1, 5);
+  TrackerOptions measure;  // --stats' readings, as speechface-eval's
+  measure.fits = 5;
   try {
     cv::VideoCapture cap(video);
     if (!cap.isOpened()) throw Error(video + ": cannot open video");
@@ -166,15 +173,15 @@ int main(int argc, char **argv) {
     // Frame count: the container's, checked by decoding (a count of 0 or a
     // wrong one is common); the speech is cut or padded with silence to it.
     long frames = long(cap.get(cv::CAP_PROP_FRAME_COUNT));
-    Resyncer rs(model, so, TrackerOptions{}, kRate, fps_n, fps_d);
+    Resyncer rs(model, so, place, kRate, fps_n, fps_d);
     std::unique_ptr<FaceTracker> out_tracker, truth_tracker;
     std::unique_ptr<cv::VideoCapture> truth_cap;
     if (stats) {
-      out_tracker = std::make_unique<FaceTracker>();
+      out_tracker = std::make_unique<FaceTracker>(measure);
       if (args.has("--truth")) {
         truth_cap = std::make_unique<cv::VideoCapture>(args.get("--truth"));
         if (!truth_cap->isOpened()) throw Error(args.get("--truth") + ": cannot open video");
-        truth_tracker = std::make_unique<FaceTracker>();
+        truth_tracker = std::make_unique<FaceTracker>(measure);
       }
     }
     std::vector<float> mux = audio;
