@@ -44,54 +44,54 @@ using metrics::pearson;
 TEST(finds_the_virtual_face_in_every_frame_accurately) {
   double r_one = 0, e_one = 0;  // one fit's figures, against which five fits are checked
   for (int fits : {1, 5}) {
-  const corpus::Corpus &c = clip();
-  const int W = c.options.width, H = c.options.height;
-  corpus::FaceRenderer r(W, H, c.options.eye_px, c.options.seed);
-  TrackerOptions to;
-  to.fits = fits;
-  FaceTracker tracker(to);
-  std::vector<uint8_t> rgb;
-  LandmarkTrack track;
-  track.n_points = 68;
-  int found = 0;
-  for (int n = 0; n < c.frames(); ++n) {
-    r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
-    const FitResult f = tracker.track(rgb.data(), W, H, size_t(W) * 3);
-    found += f.status == FitStatus::Ok;
-    track.shapes.push_back(f.status == FitStatus::Ok ? f.shape : Eigen::VectorXd());
-    track.times.push_back(n / 25.0);
-  }
-  const LandmarkTrack raw = track;
-  smooth_track(track);
-  double e_all = 0, e_mouth = 0, e_raw_mouth = 0;
-  std::vector<double> o_true, o_det, o_raw;
-  int m = 0;
-  for (int n = 0; n < c.frames(); ++n) {
-    if (track.shapes[size_t(n)].size() == 0) continue;
-    e_all += error(track.shapes[size_t(n)], c.shapes[size_t(n)], 0, 68);
-    e_mouth += error(track.shapes[size_t(n)], c.shapes[size_t(n)], 48, 68);
-    e_raw_mouth += error(raw.shapes[size_t(n)], c.shapes[size_t(n)], 48, 68);
-    o_true.push_back(openness(c.shapes[size_t(n)]));
-    o_det.push_back(openness(track.shapes[size_t(n)]));
-    o_raw.push_back(openness(raw.shapes[size_t(n)]));
-    ++m;
-  }
-  std::printf("  %d fit%s: %s\n", fits, fits > 1 ? "s" : "", tracker.stats().to_string().c_str());
-  std::printf("  mean error / eye distance: all points %.3f, mouth %.3f (unsmoothed %.3f)\n", e_all / m,
-              e_mouth / m, e_raw_mouth / m);
-  std::printf("  mouth openness vs truth: r = %.3f smoothed, %.3f unsmoothed\n", pearson(o_true, o_det),
-              pearson(o_true, o_raw));
-  CHECK(found >= int(0.98 * c.frames()));
-  CHECK(tracker.stats().detections < c.frames() / 4);  // tracking, not detecting every frame
-  CHECK(e_mouth / m < 0.08);
-  CHECK(pearson(o_true, o_det) > 0.8);
-  if (fits == 1) {
-    r_one = pearson(o_true, o_raw);
-    e_one = e_raw_mouth / m;
-  } else {  // averaged fits: no worse than one, before any smoothing
-    CHECK(pearson(o_true, o_raw) >= r_one - 0.005);
-    CHECK(e_raw_mouth / m <= e_one + 0.002);
-  }
+    const corpus::Corpus &c = clip();
+    const int W = c.options.width, H = c.options.height;
+    corpus::FaceRenderer r(W, H, c.options.eye_px, c.options.seed);
+    TrackerOptions to;
+    to.fits = fits;
+    FaceTracker tracker(to);
+    std::vector<uint8_t> rgb;
+    LandmarkTrack track;
+    track.n_points = 68;
+    int found = 0;
+    for (int n = 0; n < c.frames(); ++n) {
+      r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
+      const FitResult f = tracker.track(rgb.data(), W, H, size_t(W) * 3);
+      found += f.status == FitStatus::Ok;
+      track.shapes.push_back(f.status == FitStatus::Ok ? f.shape : Eigen::VectorXd());
+      track.times.push_back(n / 25.0);
+    }
+    const LandmarkTrack raw = track;
+    smooth_track(track);
+    double e_all = 0, e_mouth = 0, e_raw_mouth = 0;
+    std::vector<double> o_true, o_det, o_raw;
+    int m = 0;
+    for (int n = 0; n < c.frames(); ++n) {
+      if (track.shapes[size_t(n)].size() == 0) continue;
+      e_all += error(track.shapes[size_t(n)], c.shapes[size_t(n)], 0, 68);
+      e_mouth += error(track.shapes[size_t(n)], c.shapes[size_t(n)], 48, 68);
+      e_raw_mouth += error(raw.shapes[size_t(n)], c.shapes[size_t(n)], 48, 68);
+      o_true.push_back(openness(c.shapes[size_t(n)]));
+      o_det.push_back(openness(track.shapes[size_t(n)]));
+      o_raw.push_back(openness(raw.shapes[size_t(n)]));
+      ++m;
+    }
+    std::printf("  %d fit%s: %s\n", fits, fits > 1 ? "s" : "", tracker.stats().to_string().c_str());
+    std::printf("  mean error / eye distance: all points %.3f, mouth %.3f (unsmoothed %.3f)\n", e_all / m,
+                e_mouth / m, e_raw_mouth / m);
+    std::printf("  mouth openness vs truth: r = %.3f smoothed, %.3f unsmoothed\n", pearson(o_true, o_det),
+                pearson(o_true, o_raw));
+    CHECK(found >= int(0.98 * c.frames()));
+    CHECK(tracker.stats().detections < c.frames() / 4);  // tracking, not detecting every frame
+    CHECK(e_mouth / m < 0.08);
+    CHECK(pearson(o_true, o_det) > 0.8);
+    if (fits == 1) {
+      r_one = pearson(o_true, o_raw);
+      e_one = e_raw_mouth / m;
+    } else {  // averaged fits: no worse than one, before any smoothing
+      CHECK(pearson(o_true, o_raw) >= r_one - 0.005);
+      CHECK(e_raw_mouth / m <= e_one + 0.002);
+    }
   }
 }
 
@@ -122,33 +122,33 @@ TEST(a_still_face_gives_still_landmarks) {
   // region, and a still closed mouth read 0.012-0.032 open in a three-frame
   // cycle, around the 0.03 that counts as closed.)
   for (int fits : {1, 5})
-  for (double tx : {0.0, -13.0, 21.0}) {
-    corpus::FaceRenderer renderer(320, 320, 88.0, 7);
-    corpus::FaceState st;
-    st.tx = tx;
-    std::vector<uint8_t> rgb;
-    renderer.render(st, corpus::face_landmarks(st, 320, 320, 88.0), rgb);
-    TrackerOptions o;
-    o.fits = fits;
-    FaceTracker t(o);
-    Eigen::VectorXd first;
-    double worst = 0, lo = 1e9, hi = -1e9;
-    int ok = 0;
-    for (int n = 0; n < 40; ++n) {
-      const FitResult f = t.track(rgb.data(), 320, 320, 320 * 3);
-      if (f.status != FitStatus::Ok) continue;
-      ++ok;
-      if (first.size() == 0) first = f.shape;
-      worst = std::max(worst, (f.shape - first).reshaped(2, 68).colwise().norm().maxCoeff());
-      lo = std::min(lo, openness(f.shape));
-      hi = std::max(hi, openness(f.shape));
+    for (double tx : {0.0, -13.0, 21.0}) {
+      corpus::FaceRenderer renderer(320, 320, 88.0, 7);
+      corpus::FaceState st;
+      st.tx = tx;
+      std::vector<uint8_t> rgb;
+      renderer.render(st, corpus::face_landmarks(st, 320, 320, 88.0), rgb);
+      TrackerOptions o;
+      o.fits = fits;
+      FaceTracker t(o);
+      Eigen::VectorXd first;
+      double worst = 0, lo = 1e9, hi = -1e9;
+      int ok = 0;
+      for (int n = 0; n < 40; ++n) {
+        const FitResult f = t.track(rgb.data(), 320, 320, 320 * 3);
+        if (f.status != FitStatus::Ok) continue;
+        ++ok;
+        if (first.size() == 0) first = f.shape;
+        worst = std::max(worst, (f.shape - first).reshaped(2, 68).colwise().norm().maxCoeff());
+        lo = std::min(lo, openness(f.shape));
+        hi = std::max(hi, openness(f.shape));
+      }
+      std::printf("  %d fit%s, head at %+.0f px: %d of 40 frames, largest landmark motion %.2f px, openness %.4f-%.4f\n",
+                  fits, fits > 1 ? "s" : "", tx, ok, worst, lo, hi);
+      CHECK(ok == 40);
+      CHECK(worst <= 0.5);
+      CHECK(hi - lo < 0.003);
     }
-    std::printf("  %d fit%s, head at %+.0f px: %d of 40 frames, largest landmark motion %.2f px, openness %.4f-%.4f\n",
-                fits, fits > 1 ? "s" : "", tx, ok, worst, lo, hi);
-    CHECK(ok == 40);
-    CHECK(worst <= 0.5);
-    CHECK(hi - lo < 0.003);
-  }
 }
 
 TEST(a_sudden_jump_is_rejected_once_then_followed) {

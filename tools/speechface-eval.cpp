@@ -374,7 +374,7 @@ int main(int argc, char **argv) {
   const double closed_below = args.get_double("--closed", 0.03, 0.0, 1.0);
   const int reads = args.get_int("--reads", 4, 1, 16);
   TrackerOptions topt;
-  topt.fits = args.get_int("--fits", 5, 1, 5);
+  topt.fits = args.get_int("--fits", kSteadyFits, 1, 5);
   try {
     std::vector<Clip> clips;
     for (const std::string &c : args.get_all("--clip")) {

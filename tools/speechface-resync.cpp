@@ -131,7 +131,7 @@ int main(int argc, char **argv) {
   TrackerOptions place;  // the tracker that places the mouth
   place.fits = args.get_int("--fits", 1, 1, 5);
   TrackerOptions measure;  // --stats' readings, as speechface-eval's
-  measure.fits = 5;
+  measure.fits = kSteadyFits;
   try {
     cv::VideoCapture cap(video);
     if (!cap.isOpened()) throw Error(video + ": cannot open video");

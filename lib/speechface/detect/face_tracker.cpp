@@ -146,7 +146,7 @@ struct FaceTracker::Impl {
   Eigen::VectorXd fit(const dlib::rectangle &r) {
     const long d = std::max(1L, std::lround(0.03 * double(r.width())));
     const long shift[5][2] = {{0, 0}, {d, 0}, {-d, 0}, {0, d}, {0, -d}};
-    const int n = std::clamp(opt.fits, 1, 5);
+    const int n = opt.fits;  // 1-5, checked by the constructor
     Eigen::VectorXd s = Eigen::VectorXd::Zero(2 * kPoints);
     for (int k = 0; k < n; ++k) {
       const dlib::full_object_detection det =

@@ -54,6 +54,10 @@ struct TrackerOptions {
   int fits = 1;
 };
 
+// The fits where accuracy matters more than time: training from footage and
+// measuring a mouth (speechface-eval, speechface-resync --stats).
+constexpr int kSteadyFits = 5;
+
 enum class FitStatus { Ok, NoFace, TooSmall, Collapsed, Jump };
 const char *to_string(FitStatus s);
 

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "speechface/detect/face_tracker.h"  // kSteadyFits (the header needs no dlib)
 #include "speechface/train/trainer.h"
 
 namespace speechface {
@@ -23,7 +24,7 @@ struct FootageOptions {
   std::vector<std::string> videos, audios, landmarks;  // audios/landmarks: empty or one per video
   std::string save_landmarks;                          // write found landmarks as CSV here (empty = no)
   int mouth_window = 5, rigid_window = 9;              // landmark smoothing windows (odd)
-  int fits = 5;  // shape fits a frame the face tracker averages (TrackerOptions::fits, 1-5)
+  int fits = kSteadyFits;  // shape fits a frame the face tracker averages (TrackerOptions::fits, 1-5)
   // The speech of a file (audios[i], else videos[i]) as mono float samples at
   // audio_rate; throws Error naming the file when it cannot. Required.
   std::function<std::vector<float>(const std::string &path, int rate)> decode_audio;
