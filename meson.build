@@ -27,6 +27,15 @@ thread_dep = dependency('threads')
 # gate that tells breaths and clicks in pauses from speech (lib/speechface/audio/vad.h).
 webrtc_dep = dependency('webrtc-audio-processing', version : '>= 0.3', include_type : 'system')
 espeak_dep = dependency('espeak-ng', required : get_option('corpus'))
+# flite (Debian: flite1-dev): voices made from recordings of real people
+# (the virtual speaker's training speech, corpus/corpus.h). No pkg-config file.
+flite_dep = []
+if espeak_dep.found()
+  foreach l : ['flite_cmu_us_slt', 'flite_cmu_us_rms', 'flite_cmu_us_awb', 'flite_cmu_us_kal16',
+               'flite_usenglish', 'flite_cmulex', 'flite']
+    flite_dep += cxx.find_library(l, required : get_option('corpus'))
+  endforeach
+endif
 gst_dep    = dependency('gstreamer-1.0', version : '>= 1.20', required : get_option('tools'))
 gstapp_dep = dependency('gstreamer-app-1.0', version : '>= 1.20', required : get_option('tools'))
 # dlib: the field's standard face detector and 68-point shape predictor, for

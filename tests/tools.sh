@@ -31,6 +31,16 @@ expect "missing audio file" 1 "no such file" -- $R --model $M --audio "$T/none.w
 expect "missing model file" 1 "cannot open model file" -- $R --model "$T/none.sfm" --audio "$T/none.wav" -o "$T/x.mp4"
 head -c 100000 $M > "$T/cut.sfm"
 $C -o "$T/short" --sentences <(echo "Glue the sheet to the dark blue background.") >/dev/null 2>&1 || bad "corpus for the smoke tests"
+# A flite voice: real recorded speakers, with flite's CMU phones renamed to
+# espeak-ng's (the visemes' names), the lips closing on each b.
+$C -o "$T/flite" --voice flite:slt --sentences <(echo "Bobby bought a big blue balloon.") >/dev/null 2>&1 || bad "corpus with a flite voice"
+if [ "$(grep -c ',b,0$' "$T/flite/phones.csv" 2>/dev/null)" = 6 ] && grep -q ',A:,0$' "$T/flite/phones.csv" &&
+   [ "$(od -An -tu4 -j24 -N4 "$T/flite/audio.wav" 2>/dev/null | tr -d ' ')" = 16000 ]; then
+  ok "flite voice: six b's and espeak-ng names in phones.csv, 16 kHz audio"
+else
+  bad "flite voice phones: $(head -c 300 "$T/flite/phones.csv" 2>&1)"
+fi
+expect "corpus with an unknown flite voice" 1 "flite: unknown voice 'flite:nobody'" -- $C -o "$T/fl2" --voice flite:nobody --sentences <(echo "Hi.")
 expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/short/audio.wav" -o "$T/x.mp4"
 printf 'garbage' > "$T/garbage.wav"
 expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"

@@ -12,6 +12,15 @@
 #include <cerrno>
 
 #include <espeak-ng/speak_lib.h>
+#include <flite/flite.h>
+
+// flite's voices (Debian: flite1-dev), each registered by its own library.
+extern "C" {
+cst_voice *register_cmu_us_slt(const char *);
+cst_voice *register_cmu_us_rms(const char *);
+cst_voice *register_cmu_us_awb(const char *);
+cst_voice *register_cmu_us_kal16(const char *);
+}
 
 #include "speechface/error.h"
 #include "speechface/stats/cluster.h"
@@ -138,6 +147,47 @@ bool read_all(int fd, void *p, size_t n) {
   return true;
 }
 
+// flite speaks with the CMU phone set; the face's visemes are keyed by
+// espeak-ng's mnemonics (target_of below).
+std::string espeak_name(const std::string &cmu) {
+  static const std::pair<const char *, const char *> table[] = {
+      {"aa", "A:"}, {"ae", "a"},  {"ah", "V"},  {"ao", "O:"}, {"aw", "aU"}, {"ax", "@"}, {"ay", "aI"},
+      {"b", "b"},   {"ch", "tS"}, {"d", "d"},   {"dh", "D"},  {"eh", "E"},  {"er", "3:"}, {"ey", "eI"},
+      {"f", "f"},   {"g", "g"},   {"hh", "h"},  {"ih", "I"},  {"iy", "i:"}, {"jh", "dZ"}, {"k", "k"},
+      {"l", "l"},   {"m", "m"},   {"n", "n"},   {"ng", "N"},  {"ow", "oU"}, {"oy", "OI"}, {"p", "p"},
+      {"r", "r"},   {"s", "s"},   {"sh", "S"},  {"t", "t"},   {"th", "T"},  {"uh", "U"},  {"uw", "u:"},
+      {"v", "v"},   {"w", "w"},   {"y", "j"},   {"z", "z"},   {"zh", "Z"},  {"pau", "_"}, {"h#", "_"}};
+  for (const auto &e : table)
+    if (cmu == e.first) return e.second;
+  return cmu;
+}
+
+// One sentence from flite: 0 ok, 1 unknown voice, 2 synthesis error.
+int32_t flite_speak(const std::string &voice, const std::string &text, SynthOut &out, int32_t &rate) {
+  static cst_voice *v = nullptr;
+  if (!v) {
+    flite_init();
+    const std::string n = voice.substr(6);
+    v = n == "slt" ? register_cmu_us_slt(nullptr) : n == "rms" ? register_cmu_us_rms(nullptr)
+        : n == "awb" ? register_cmu_us_awb(nullptr) : n == "kal16" ? register_cmu_us_kal16(nullptr) : nullptr;
+    if (!v) return 1;
+  }
+  cst_utterance *u = flite_synth_text(text.c_str(), v);
+  if (!u) return 2;
+  const cst_wave *w = utt_wave(u);
+  if (!w || w->num_samples <= 0) { delete_utterance(u); return 2; }
+  rate = w->sample_rate;
+  out.pcm.assign(w->samples, w->samples + w->num_samples);
+  float start = 0;
+  for (const cst_item *s = relation_head(utt_relation(u, "Segment")); s; s = item_next(s)) {
+    const float end = item_feat_float(s, "end");
+    out.events.emplace_back(espeak_name(item_feat_string(s, "name")), long(std::lround(start * rate)));
+    start = end;
+  }
+  delete_utterance(u);
+  return 0;
+}
+
 // espeak-ng keeps synthesis state from one utterance to the next (the same
 // sentence comes out a few samples longer or shorter the second time), so a
 // corpus is spoken by a fresh espeak-ng in a child process: the same options
@@ -151,14 +201,19 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
   if (pid < 0) { ::close(fds[0]); ::close(fds[1]); throw Error("corpus: cannot fork for espeak-ng"); }
   if (pid == 0) {
     ::close(fds[0]);
-    const int r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr,
-                                    espeakINITIALIZE_PHONEME_EVENTS | espeakINITIALIZE_DONT_EXIT);
-    espeak_SetSynthCallback(synth_cb);
+    const bool flite = voice.rfind("flite:", 0) == 0;
+    int r = 0;
+    if (!flite) {
+      r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr,
+                            espeakINITIALIZE_PHONEME_EVENTS | espeakINITIALIZE_DONT_EXIT);
+      espeak_SetSynthCallback(synth_cb);
+    }
     for (const std::string &text : texts) {
       SynthOut out;
       g_out = &out;
       int32_t status = 0;
-      if (r <= 0) status = 3;
+      if (flite) status = flite_speak(voice, text, out, r);
+      else if (r <= 0) status = 3;
       else if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) status = 1;
       else if (espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_UTF8, nullptr, nullptr) != EE_OK)
         status = 2;
@@ -186,7 +241,12 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
     uint64_t ns = 0, ne = 0;
     if (!read_all(fds[0], &status, 4) || !read_all(fds[0], &r, 4)) { error = "espeak-ng stopped unexpectedly"; break; }
     if (status == 3) { error = "espeak-ng could not initialise (is espeak-ng-data installed?)"; break; }
-    if (status == 1) { error = "espeak-ng: unknown voice '" + voice + "'"; break; }
+    if (status == 1) {
+      error = voice.rfind("flite:", 0) == 0
+                  ? "flite: unknown voice '" + voice + "' (flite:slt, flite:rms, flite:awb or flite:kal16)"
+                  : "espeak-ng: unknown voice '" + voice + "'";
+      break;
+    }
     if (status == 2) { error = "espeak-ng could not speak: " + text; break; }
     rate = r;
     SynthOut o;
@@ -405,8 +465,21 @@ Corpus make_corpus(const CorpusOptions &opt) {
   Rng rng(opt.seed);
   {
     int rate = 0;
-    const std::vector<SynthOut> spoken = speak_all(opt.voice, opt.sentences, rate);
-    c.sample_rate = rate;
+    // "VOICE*F": the voice's audio played F times as fast (speed perturbation:
+    // pitch, formants and tempo all scaled by F, the phone times with them),
+    // another vocal tract from the same synthesiser.
+    std::string voice = opt.voice;
+    double speed = 1.0;
+    if (const size_t star = voice.rfind('*'); star != std::string::npos) {
+      char *end = nullptr;
+      const std::string f = voice.substr(star + 1);
+      speed = std::strtod(f.c_str(), &end);
+      if (f.empty() || !end || *end || !(speed >= 0.7 && speed <= 1.4))
+        throw Error("corpus: voice '" + opt.voice + "': the speed after '*' must be a number in [0.7, 1.4]");
+      voice.resize(star);
+    }
+    const std::vector<SynthOut> spoken = speak_all(voice, opt.sentences, rate);
+    c.sample_rate = int(std::lround(rate * speed));
     auto silence = [&](double sec) {
       const double t0 = c.duration();
       c.audio.insert(c.audio.end(), size_t(std::lround(sec * c.sample_rate)), 0.0f);

@@ -2,7 +2,8 @@
 // test data with exact ground truth.
 //
 // Speech comes from espeak-ng (through its library, with phoneme events and
-// their sample positions); the face is a procedural, shaded human face whose
+// their sample positions) or from flite's voices, made from recordings of real
+// people (with its segment times; its CMU phones renamed to espeak-ng's); the face is a procedural, shaded human face whose
 // mouth (jaw opening, lip width and rounding, protrusion, upper and lower lip,
 // teeth, tongue and mouth interior) follows viseme targets per phoneme with
 // coarticulation (dominance blending in the manner of Cohen and Massaro),
@@ -10,7 +11,7 @@
 // the very points the renderer draws with, so they are exact.
 //
 // Determinism: the same options give the same audio, landmarks and pixels.
-// espeak-ng is not re-entrant: make_corpus runs it in a child process, fresh for every corpus.
+// espeak-ng is not re-entrant: make_corpus runs it (and flite) in a child process, fresh for every corpus.
 #pragma once
 
 #include <cstdint>
@@ -42,7 +43,10 @@ struct FaceState {
 };
 
 struct CorpusOptions {
-  std::string voice = "en-us";       // espeak-ng voice name ("en-us", "en-us+f3", ...)
+  // espeak-ng voice name ("en-us", "en-us+f3", ...) or flite voice (flite:slt,
+  // flite:rms, flite:awb, flite:kal16); "VOICE*F" plays it F times as fast
+  // (0.7-1.4: speed perturbation, pitch, formants and tempo together).
+  std::string voice = "en-us";
   std::vector<std::string> sentences;
   int width = 320, height = 320;
   int fps_n = 25, fps_d = 1;
