@@ -89,9 +89,14 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                               -1, 4, d.vad, rw);
     case SYNTH_PROP_ENERGY_DRIVE:
       return g_param_spec_double("energy-drive", "Energy drive",
-                                 "The voice band's envelope over its running peak, times this, added to the mouth's "
+                                 "The drive band's envelope over its running peak, times this, added to the mouth's "
                                  "opening (inner-lip gap over eye-corner distance); 0 = off (the paper)",
                                  0.0, 1.0, d.energy_drive, rw);
+    case SYNTH_PROP_DRIVE_LOW_HZ:
+      return g_param_spec_double("drive-low-hz", "Drive band low edge",
+                                 "The energy drive's band is this many Hz to 3000 Hz: 1000 leaves out the voicing and "
+                                 "nasal murmur heard while the lips are shut, 300 takes the whole voice band",
+                                 50.0, 2999.0, d.drive_low_hz, rw);
     case SYNTH_PROP_QUIET_REST:
       return g_param_spec_double("quiet-rest", "Quiet rest",
                                  "Quiet speech eased toward the rest pose: a frame keeps min(1, a / this) of its "
@@ -126,6 +131,7 @@ bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
     case SYNTH_PROP_VAD: o.vad = g_value_get_int(v); return true;
     case SYNTH_PROP_ENERGY_DRIVE: o.energy_drive = g_value_get_double(v); return true;
     case SYNTH_PROP_QUIET_REST: o.quiet_rest = g_value_get_double(v); return true;
+    case SYNTH_PROP_DRIVE_LOW_HZ: o.drive_low_hz = g_value_get_double(v); return true;
     default: return false;
   }
 }
@@ -147,6 +153,7 @@ bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
     case SYNTH_PROP_VAD: g_value_set_int(v, o.vad); return true;
     case SYNTH_PROP_ENERGY_DRIVE: g_value_set_double(v, o.energy_drive); return true;
     case SYNTH_PROP_QUIET_REST: g_value_set_double(v, o.quiet_rest); return true;
+    case SYNTH_PROP_DRIVE_LOW_HZ: g_value_set_double(v, o.drive_low_hz); return true;
     default: return false;
   }
 }

@@ -29,6 +29,7 @@ enum SynthProp : guint {
   SYNTH_PROP_VAD,
   SYNTH_PROP_ENERGY_DRIVE,
   SYNTH_PROP_QUIET_REST,
+  SYNTH_PROP_DRIVE_LOW_HZ,
 };
 
 // Installs `which`. All are mutable in READY; smoothing also while playing

@@ -153,4 +153,30 @@ TEST(nan_and_clipping_are_sanitised) {
   CHECK(finite);
 }
 
+// The voice band (300-3000 Hz) and the drive band (1000-3000 Hz by default):
+// a tone's power lands in the bands that hold it, with the pre-emphasis undone
+// (a tone inside a band gives the same power whatever its frequency).
+TEST(voice_and_drive_bands_hold_their_tones) {
+  auto powers = [](double hz, double low) {
+    Mfcc m(MfccOptions{}, 16000);
+    if (low > 0) m.set_drive_low_hz(low);
+    std::vector<float> w(size_t(m.window_length()));
+    for (size_t i = 0; i < w.size(); ++i) w[i] = float(0.1 * std::sin(2 * M_PI * hz * double(i) / 16000));
+    std::vector<float> out(size_t(m.dim()));
+    m.compute(w.data(), out.data());
+    return std::make_pair(m.band_power(), m.drive_power());
+  };
+  const auto low = powers(500, 0), high = powers(2000, 0), below = powers(150, 0), moved = powers(500, 300);
+  std::printf("  500 Hz: voice %.3g drive %.3g; 2 kHz: %.3g %.3g; 150 Hz: %.3g %.3g; 500 Hz, drive from 300 Hz: %.3g\n",
+              low.first, low.second, high.first, high.second, below.first, below.second, moved.second);
+  CHECK(low.second < 0.01 * low.first);        // 500 Hz: voice band only
+  CHECK(std::abs(high.second - high.first) < 1e-3 * high.first);  // 2 kHz: both, the same
+  CHECK(std::abs(high.first - low.first) < 0.1 * low.first);      // flat across the band
+  CHECK(below.first < 0.01 * low.first && below.second < 0.01 * low.first);
+  CHECK(std::abs(moved.second - low.first) < 1e-3 * low.first);   // the edge moved down takes 500 Hz in
+  Mfcc m(MfccOptions{}, 16000);
+  CHECK_THROWS_WITH(m.set_drive_low_hz(3000), "drive band");
+  CHECK_THROWS_WITH(m.set_drive_low_hz(NAN), "drive band");
+}
+
 TEST_MAIN

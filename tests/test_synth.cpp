@@ -476,6 +476,46 @@ TEST(energy_drive_opens_the_mouth_with_the_voice_and_leaves_silence_alone) {
   CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "energy_drive");
 }
 
+// The drive band: a hum with the lips shut (a nasal murmur, the voice bar of
+// a b: harmonics of 150 Hz up to 600 Hz) after an open vowel (harmonics up to
+// 3 kHz) gets little drive from 1000-3000 Hz, the default, and nearly a
+// vowel's from 300-3000 Hz, the earlier band.
+TEST(the_drive_band_leaves_out_a_murmur_below_it) {
+  const int rate = 16000;
+  std::vector<float> audio(size_t(3.2 * rate), 0.0f);
+  for (size_t i = size_t(0.8 * rate); i < size_t(2.6 * rate); ++i) {
+    const double t = double(i) / rate;
+    const int top = t < 1.6 ? 20 : 4;  // 3 kHz, then 600 Hz
+    double x = 0;
+    for (int h = 1; h <= top; ++h) x += std::sin(2 * M_PI * 150 * h * t + h);
+    audio[i] = float(0.03 * x);
+  }
+  auto opening = [&](double w, double low, double t0, double t1) {
+    SynthOptions o;
+    o.energy_drive = w;
+    o.drive_low_hz = low;
+    o.quiet_rest = 0;
+    Synthesizer s(tiny_model(), o, rate);
+    const Run r = run(s, audio, 4096, false);
+    double sum = 0;
+    int n = 0;
+    for (size_t k = 0; k < r.landmarks.size(); ++k)
+      if (double(k) / 25 > t0 && double(k) / 25 < t1) { sum += metrics::openness(r.landmarks[k]); ++n; }
+    return n ? sum / n : 0.0;
+  };
+  const double hum0 = opening(0, 1000, 1.8, 2.5), vowel0 = opening(0, 1000, 1.0, 1.5);
+  const double hum_hi = opening(0.1, 1000, 1.8, 2.5) - hum0, hum_lo = opening(0.1, 300, 1.8, 2.5) - hum0;
+  const double vowel_hi = opening(0.1, 1000, 1.0, 1.5) - vowel0, vowel_lo = opening(0.1, 300, 1.0, 1.5) - vowel0;
+  std::printf("  opened by the drive: vowel %.4f (1000-3000 Hz) / %.4f (300-3000 Hz), murmur %.4f / %.4f\n",
+              vowel_hi, vowel_lo, hum_hi, hum_lo);
+  CHECK(vowel_hi > 0.05 && vowel_lo > 0.05);  // a vowel fills both bands
+  CHECK(hum_lo > 0.02);                       // the whole voice band hears the murmur
+  CHECK(hum_hi < 0.2 * hum_lo);               // the drive band does not
+  SynthOptions bad;
+  bad.drive_low_hz = 3000;
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "drive_low_hz");
+}
+
 // quiet_rest: a stretch of quiet speech (the clip's own speech at -26 dB, as
 // the murmur in a continuous speaker's pauses can be) relaxes toward the rest
 // pose; the loud speech before it is untouched, and 0 is the paper's.

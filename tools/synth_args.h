@@ -29,8 +29,9 @@ inline const char *kSynthUsage =
     "  --eyes E           blink (default: open eyes with natural, seeded blinks), open (no blinks) or\n"
     "                     speech (the paper: the face's clusters move the lids with the speech)\n"
     "  --blink-seed N     blink timing seed (default 1): the same seed gives the same blinks\n"
-    "  --energy-drive W   add the voice band's envelope (over its running peak) times W to the\n"
+    "  --energy-drive W   add the drive band's envelope (over its running peak) times W to the\n"
     "                     mouth's opening, in openness units (default 0.04; 0 = off, the paper)\n"
+    "  --drive-low-hz F   the drive band is F to 3000 Hz (default 1000; 300 = the whole voice band)\n"
     "  --quiet-rest Q     ease quiet speech toward the rest pose: a frame keeps min(1, a / Q) of\n"
     "                     its departure from it, a being the voice band's largest amplitude over its\n"
     "                     running peak in the last 0.12 s (default 0.25; 0 = off, the paper)\n"
@@ -39,7 +40,7 @@ inline const char *kSynthUsage =
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
                                                      "--gate-db", "--noise-margin-db", "--speech-hold-s", "--vad", "--eyes",
-                                                     "--blink-seed", "--energy-drive", "--quiet-rest"};
+                                                     "--blink-seed", "--energy-drive", "--drive-low-hz", "--quiet-rest"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
 inline speechface::SynthOptions synth_options(const cli::Args &a) {
@@ -70,6 +71,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   o.speech_hold_s = a.get_double("--speech-hold-s", -1.0, -1.0, 10.0);
   o.vad = a.get_int("--vad", o.vad, 0, 4);
   o.energy_drive = a.get_double("--energy-drive", o.energy_drive, 0.0, 1.0);
+  o.drive_low_hz = a.get_double("--drive-low-hz", o.drive_low_hz, 50.0, 2999.0);
   o.quiet_rest = a.get_double("--quiet-rest", o.quiet_rest, 0.0, 1.0);
   return o;
 }

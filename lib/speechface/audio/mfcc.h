@@ -31,8 +31,12 @@
 
 namespace speechface {
 
-// The voice band whose energy drives the mouth's opening (SynthOptions::energy_drive).
+// The voice band, whose level eases quiet speech toward the rest pose
+// (SynthOptions::quiet_rest), and the upper voice band's default low edge
+// (SynthOptions::drive_low_hz), whose level drives the mouth's opening
+// (SynthOptions::energy_drive); both bands end at kBandHiHz.
 constexpr double kBandLoHz = 300.0, kBandHiHz = 3000.0;
+constexpr double kDriveLoHz = 1000.0;
 
 struct MfccOptions {
   int analysis_rate = 16000;   // Hz; input at any other rate is resampled to it first
@@ -72,6 +76,12 @@ public:
   // Hamming-windowed spectrum with the pre-emphasis undone), in the units of
   // the filter energies.
   double band_power() const;
+  // The same for the drive band, [drive low edge, kBandHiHz] (kDriveLoHz
+  // unless set_drive_low_hz changed it).
+  double drive_power() const;
+  // Sets the drive band's low edge, in [50, kBandHiHz). Allocates: call
+  // before computing. Throws Error out of range.
+  void set_drive_low_hz(double hz);
 
 private:
   MfccOptions opt_;
@@ -111,6 +121,9 @@ public:
   void pull(float *out);
   // The RMS amplitude of the voice band in the frame last pulled.
   double band_rms() const { return std::sqrt(mfcc_.band_power()); }
+  // The same for the drive band (Mfcc::drive_power).
+  double drive_rms() const { return std::sqrt(mfcc_.drive_power()); }
+  void set_drive_low_hz(double hz) { mfcc_.set_drive_low_hz(hz); }
   // Voice activity detection (audio/vad.h) at level 1-4, or 0 for none (the
   // default). Call before pushing audio.
   void set_voice_activity(int level);

@@ -65,7 +65,7 @@ std::string SynthOptions::to_string() const {
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
   if (speech_hold_s >= 0) o << " speech_hold_s=" << speech_hold_s;
   if (vad >= 0) o << " vad=" << vad;
-  if (energy_drive > 0) o << " energy_drive=" << energy_drive;
+  if (energy_drive > 0) o << " energy_drive=" << energy_drive << " drive_low_hz=" << drive_low_hz;
   if (quiet_rest > 0) o << " quiet_rest=" << quiet_rest;
   return o.str();
 }
@@ -122,9 +122,13 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));
   if (!(opt_.energy_drive >= 0 && opt_.energy_drive <= 1)) throw Error("energy_drive must be in [0, 1]");
+  if (!(opt_.drive_low_hz >= 50 && opt_.drive_low_hz < kBandHiHz))
+    throw Error("drive_low_hz must be in [50, 3000) Hz");
+  ff_->set_drive_low_hz(opt_.drive_low_hz);
   if (!(opt_.quiet_rest >= 0 && opt_.quiet_rest <= 1)) throw Error("quiet_rest must be in [0, 1]");
   quiet_hold_ = std::min(kQuietRestRing - 1, int(std::lround(kQuietRestHoldS * fps)));
   band_.assign(size_t(4 * m.speech.features.context + 8), 0.0f);  // frames wait at most 2 context + 1 in the pipeline
+  dband_.assign(band_.size(), 0.0f);
   band_decay_ = std::pow(10.0, -m.speech.features.level_decay_db_s / 20.0 / fps);
   a_.resize(size_t(m.speech.input_dim()));
   const int ns = m.speech.n_s();
@@ -429,20 +433,24 @@ void Synthesizer::pump() {
   for (;;) {
     while (sp_->ready() > 0) {
       const bool silent = sp_->pull(a_.data(), s_.data());
-      // energy_drive, quiet_rest: this frame's voice-band amplitude over its running peak.
-      double drive = 0;
+      // quiet_rest: this frame's voice-band amplitude over its running peak;
+      // energy_drive: the drive band's, likewise.
+      double level = 0, drive = 0;
       if (opt_.energy_drive > 0 || opt_.quiet_rest > 0) {
-        const double amp = band_[size_t(estimated_ % long(band_.size()))];
+        const size_t slot = size_t(estimated_ % long(band_.size()));
+        const double amp = band_[slot], damp = dband_[slot];
         band_peak_ = std::max(amp, band_peak_ * band_decay_);
-        drive = silent || !(band_peak_ > 0) ? 0.0 : amp / band_peak_;
+        dband_peak_ = std::max(damp, dband_peak_ * band_decay_);
+        level = silent || !(band_peak_ > 0) ? 0.0 : amp / band_peak_;
+        drive = silent || !(dband_peak_ > 0) ? 0.0 : damp / dband_peak_;
       }
       // quiet_rest: the share of its departure from the rest pose this frame
       // keeps, from the loudest drive of the frame and the hold before it.
       float keep = 1;
-      if (!silent && opt_.quiet_rest > 0 && opt_.rest_pose && drive < opt_.quiet_rest) {
-        double held = drive;
+      if (!silent && opt_.quiet_rest > 0 && opt_.rest_pose && level < opt_.quiet_rest) {
+        double held = level;
         for (long k = 1; k <= quiet_hold_ && k <= estimated_; ++k)
-          held = std::max(held, double(drive_hist_[size_t((estimated_ - k) % kQuietRestRing)]));
+          held = std::max(held, double(level_hist_[size_t((estimated_ - k) % kQuietRestRing)]));
         keep = float(std::min(1.0, held / opt_.quiet_rest));
       }
       for (size_t ni = 0; ni < nodes_.size(); ++ni) {
@@ -472,11 +480,12 @@ void Synthesizer::pump() {
           c = rest + keep * (c - rest);
         }
       }
-      drive_hist_[size_t(estimated_ % kQuietRestRing)] = float(silent ? 0.0 : drive);
+      level_hist_[size_t(estimated_ % kQuietRestRing)] = float(silent ? 0.0 : level);
       ++estimated_;
     }
     if (ff_->frames_ready() <= 0) break;
     ff_->pull(mfcc_.data());
+    dband_[size_t(band_frames_ % long(band_.size()))] = float(ff_->drive_rms());
     band_[size_t(band_frames_++ % long(band_.size()))] = float(ff_->band_rms());
     sp_->push(mfcc_.data(), ff_->voiced());
   }
@@ -828,8 +837,8 @@ void Synthesizer::reset() {
   ff_->reset();
   sp_->reset();
   band_frames_ = 0;
-  band_peak_ = 0;
-  std::fill(std::begin(drive_hist_), std::end(drive_hist_), 0.0f);
+  band_peak_ = dband_peak_ = 0;
+  std::fill(std::begin(level_hist_), std::end(level_hist_), 0.0f);
   estimated_ = rendered_ = 0;
   finished_ = false;
   held_valid_ = last_valid_ = false;

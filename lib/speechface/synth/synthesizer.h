@@ -65,15 +65,21 @@ struct SynthOptions {
   // level 1-4 (very low to high likelihood of calling sound voice), 0 = off
   // (the paper), -1 = the model's setting (2 for the default model).
   int vad = -1;
-  // The voice band's envelope added to the mouth's opening: each speech frame's
-  // 300-3000 Hz amplitude over its running peak (decaying 6 dB/s), times this,
+  // The drive band's envelope added to the mouth's opening: each speech frame's
+  // drive_low_hz-3000 Hz amplitude over its running peak (decaying 6 dB/s), times this,
   // in openness (inner-lip gap over eye-corner distance), along the direction
   // in c that opens the mouth (docs/how-it-works.md). 0 = off (the paper);
   // 0.04 chosen on the real-speech tuning part (docs/quality.md).
   double energy_drive = 0.04;
+  // The drive band's low edge in Hz: energy_drive takes the amplitude of
+  // [drive_low_hz, 3000 Hz]. 1000 (the default) leaves out the voicing and
+  // nasal murmur below it, loud while the lips are shut (m, b), and keeps the
+  // band open vowels fill; 300 is the earlier default, the whole voice band
+  // (docs/quality.md, "The drive band and voices recorded from real people"). In [50, 3000).
+  double drive_low_hz = 1000.0;
   // Quiet speech eased toward the rest pose: a speech frame keeps
   // min(1, a / quiet_rest) of its departure from the rest pose, where a is the
-  // largest voice-band amplitude over its running peak (as for energy_drive)
+  // largest voice-band (300-3000 Hz) amplitude over its running peak
   // in the last kQuietRestHoldS seconds. Quiet stretches of continuous speech
   // (the sounds in its pauses that pass the silence gate) relax the mouth;
   // the dips between syllables, shorter than the hold, do not. 0 = off (the
@@ -176,11 +182,13 @@ private:
   std::vector<float> mfcc_, s_, a_;
   static constexpr double kQuietRestHoldS = 0.12;
   static constexpr int kQuietRestRing = 8;        // frames of drive kept for quiet_rest's hold
-  float drive_hist_[kQuietRestRing] = {};          // the last frames' drive (0 when silent)
+  float level_hist_[kQuietRestRing] = {};          // the last frames' voice-band level (0 when silent)
   int quiet_hold_ = 0;                            // kQuietRestHoldS in frames, at most kQuietRestRing - 1
-  std::vector<float> band_;     // voice-band amplitude by frame index (a ring), for energy_drive
-  long band_frames_ = 0;        // frames whose band amplitude is in band_
-  double band_peak_ = 0;        // running peak of the band amplitude
+  std::vector<float> band_;     // voice-band amplitude by frame index (a ring), for quiet_rest
+  std::vector<float> dband_;    // drive-band amplitude by frame index (a ring), for energy_drive
+  long band_frames_ = 0;        // frames whose band amplitudes are in band_ and dband_
+  double band_peak_ = 0;        // running peak of the voice-band amplitude
+  double dband_peak_ = 0;       // running peak of the drive-band amplitude
   double band_decay_ = 1;       // its decay per frame
   long estimated_ = 0;  // frames whose raw c is known
   long rendered_ = 0;
