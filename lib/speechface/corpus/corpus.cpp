@@ -236,31 +236,32 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
   ::close(fds[1]);
   std::vector<SynthOut> outs;
   std::string error;
+  const bool flite = voice.rfind("flite:", 0) == 0;
+  const std::string engine = flite ? "flite" : "espeak-ng";
   for (const std::string &text : texts) {
     int32_t status = 0, r = 0;
     uint64_t ns = 0, ne = 0;
-    if (!read_all(fds[0], &status, 4) || !read_all(fds[0], &r, 4)) { error = "espeak-ng stopped unexpectedly"; break; }
+    if (!read_all(fds[0], &status, 4) || !read_all(fds[0], &r, 4)) { error = engine + " stopped unexpectedly"; break; }
     if (status == 3) { error = "espeak-ng could not initialise (is espeak-ng-data installed?)"; break; }
     if (status == 1) {
-      error = voice.rfind("flite:", 0) == 0
-                  ? "flite: unknown voice '" + voice + "' (flite:slt, flite:rms, flite:awb or flite:kal16)"
-                  : "espeak-ng: unknown voice '" + voice + "'";
+      error = flite ? "flite: unknown voice '" + voice + "' (flite:slt, flite:rms, flite:awb or flite:kal16)"
+                    : "espeak-ng: unknown voice '" + voice + "'";
       break;
     }
-    if (status == 2) { error = "espeak-ng could not speak: " + text; break; }
+    if (status == 2) { error = engine + " could not speak: " + text; break; }
     rate = r;
     SynthOut o;
-    if (!read_all(fds[0], &ns, 8) || ns > (uint64_t(1) << 32)) { error = "espeak-ng output unreadable"; break; }
+    if (!read_all(fds[0], &ns, 8) || ns > (uint64_t(1) << 32)) { error = engine + " output unreadable"; break; }
     o.pcm.resize(ns);
     if (!read_all(fds[0], o.pcm.data(), ns * sizeof(short)) || !read_all(fds[0], &ne, 8) || ne > 1000000) {
-      error = "espeak-ng output unreadable"; break;
+      error = engine + " output unreadable"; break;
     }
     for (uint64_t k = 0; k < ne; ++k) {
       uint8_t len = 0;
       char name[9] = {0};
       int64_t smp = 0;
       if (!read_all(fds[0], &len, 1) || len > 8 || !read_all(fds[0], name, len) || !read_all(fds[0], &smp, 8)) {
-        error = "espeak-ng output unreadable"; break;
+        error = engine + " output unreadable"; break;
       }
       o.events.emplace_back(std::string(name, len), long(smp));
     }
