@@ -58,32 +58,33 @@ struct Mfcc::Impl {
   std::vector<float> logmel;
   std::vector<float> dct;  // n_ceps x n_mels, row-major
   std::vector<float> lift;
-  // The voice band (kBandLoHz-kBandHiHz) for band_power(): first bin, and per
-  // bin 1 / |1 - k e^-jw|^2, which undoes the pre-emphasis.
-  int band_first = 0;
-  std::vector<float> band_w;
-  double band = 0;
-  // The same for the drive band.
-  int drive_first = 0;
-  std::vector<float> drive_w;
-  double drive = 0;
+  // A band's power from the spectrum: its first bin, and per bin
+  // 1 / |1 - k e^-jw|^2, which undoes the pre-emphasis.
+  struct Band {
+    int first = 0;
+    std::vector<float> w;
+    double power = 0;
+    // [lo, hi] Hz at this rate and FFT size, pre-emphasis k.
+    void set(double lo, double hi, int rate, int nfft, double pk) {
+      first = -1;
+      w.clear();
+      for (int k = 0; k < nfft / 2 + 1; ++k) {
+        const double f = double(k) * rate / nfft;
+        if (f < lo || f > hi) continue;
+        if (first < 0) first = k;
+        const double om = 2.0 * M_PI * f / rate;
+        w.push_back(float(1.0 / std::max(1e-6, 1.0 + pk * pk - 2.0 * pk * std::cos(om))));
+      }
+      if (first < 0) first = 0;
+    }
+    void sum(const std::vector<float> &spectrum) {
+      power = 0;
+      for (size_t i = 0; i < w.size(); ++i) power += double(w[i]) * spectrum[size_t(first) + i];
+    }
+  };
+  Band band;   // the voice band, kBandLoHz-kBandHiHz (band_power)
+  Band drive;  // the drive band, [drive low edge, kBandHiHz] (drive_power)
 };
-
-namespace {
-// Bins of [lo, hi] Hz and their weights 1 / |1 - k e^-jw|^2 (the pre-emphasis undone).
-void band_weights(double lo, double hi, int rate, int nfft, double pk, int &first, std::vector<float> &w) {
-  first = -1;
-  w.clear();
-  for (int k = 0; k < nfft / 2 + 1; ++k) {
-    const double f = double(k) * rate / nfft;
-    if (f < lo || f > hi) continue;
-    if (first < 0) first = k;
-    const double om = 2.0 * M_PI * f / rate;
-    w.push_back(float(1.0 / std::max(1e-6, 1.0 + pk * pk - 2.0 * pk * std::cos(om))));
-  }
-  if (first < 0) first = 0;
-}
-}  // namespace
 
 Mfcc::Mfcc(const MfccOptions &opt, int sample_rate) : opt_(opt), rate_(sample_rate) {
   opt_.validate();
@@ -111,8 +112,8 @@ Mfcc::Mfcc(const MfccOptions &opt, int sample_rate) : opt_(opt), rate_(sample_ra
   m.frame.resize(win_len_);
   const int nbins = nfft_ / 2 + 1;
   m.power.resize(nbins);
-  band_weights(kBandLoHz, kBandHiHz, rate_, nfft_, opt_.preemphasis, m.band_first, m.band_w);
-  band_weights(kDriveLoHz, kBandHiHz, rate_, nfft_, opt_.preemphasis, m.drive_first, m.drive_w);
+  m.band.set(kBandLoHz, kBandHiHz, rate_, nfft_, opt_.preemphasis);
+  m.drive.set(kDriveLoHz, kBandHiHz, rate_, nfft_, opt_.preemphasis);
   // Mel filterbank: n_mels triangles equally spaced on the HTK mel scale
   // between fmin and fmax, unit peak, evaluated at each FFT bin's frequency.
   const double mlo = hz_to_mel(opt_.fmin_hz), mhi = hz_to_mel(opt_.fmax_hz);
@@ -179,10 +180,8 @@ void Mfcc::compute(const float *window, float *out) {
   const float inv_n = 1.0f / float(win_len_);
   for (int b = 0; b < nbins; ++b) m.power[b] = (m.out[b][0] * m.out[b][0] + m.out[b][1] * m.out[b][1]) * inv_n;
   energy /= win_len_;
-  m.band = 0;
-  for (size_t i = 0; i < m.band_w.size(); ++i) m.band += double(m.band_w[i]) * m.power[size_t(m.band_first) + i];
-  m.drive = 0;
-  for (size_t i = 0; i < m.drive_w.size(); ++i) m.drive += double(m.drive_w[i]) * m.power[size_t(m.drive_first) + i];
+  m.band.sum(m.power);
+  m.drive.sum(m.power);
   const double floor = opt_.energy_floor;
   for (int b = 0; b < opt_.n_mels; ++b) {
     double e = 0.0;
@@ -284,14 +283,14 @@ long FrameFeatures::frames_ready() const {
   return ready > 0 ? ready : 0;
 }
 
-double Mfcc::band_power() const { return impl_->band; }
-double Mfcc::drive_power() const { return impl_->drive; }
+double Mfcc::band_power() const { return impl_->band.power; }
+double Mfcc::drive_power() const { return impl_->drive.power; }
 
 void Mfcc::set_drive_low_hz(double hz) {
   if (!(hz >= 50 && hz < kBandHiHz))
     throw Error("drive band: the low edge must be in [50, " + std::to_string(int(kBandHiHz)) + ") Hz, got " +
                 std::to_string(hz));
-  band_weights(hz, kBandHiHz, rate_, nfft_, opt_.preemphasis, impl_->drive_first, impl_->drive_w);
+  impl_->drive.set(hz, kBandHiHz, rate_, nfft_, opt_.preemphasis);
 }
 
 void FrameFeatures::pull(float *out) {

@@ -162,16 +162,19 @@ std::string espeak_name(const std::string &cmu) {
   return cmu;
 }
 
-// One sentence from flite: 0 ok, 1 unknown voice, 2 synthesis error.
-int32_t flite_speak(const std::string &voice, const std::string &text, SynthOut &out, int32_t &rate) {
-  static cst_voice *v = nullptr;
-  if (!v) {
-    flite_init();
-    const std::string n = voice.substr(6);
-    v = n == "slt" ? register_cmu_us_slt(nullptr) : n == "rms" ? register_cmu_us_rms(nullptr)
-        : n == "awb" ? register_cmu_us_awb(nullptr) : n == "kal16" ? register_cmu_us_kal16(nullptr) : nullptr;
-    if (!v) return 1;
-  }
+constexpr const char *kFlitePrefix = "flite:";
+bool is_flite(const std::string &voice) { return voice.rfind(kFlitePrefix, 0) == 0; }
+
+// flite's voice "flite:NAME", registered; null for an unknown name.
+cst_voice *flite_voice(const std::string &voice) {
+  flite_init();
+  const std::string n = voice.substr(std::strlen(kFlitePrefix));
+  return n == "slt" ? register_cmu_us_slt(nullptr) : n == "rms" ? register_cmu_us_rms(nullptr)
+         : n == "awb" ? register_cmu_us_awb(nullptr) : n == "kal16" ? register_cmu_us_kal16(nullptr) : nullptr;
+}
+
+// One sentence from flite: 0 ok, 2 synthesis error.
+int32_t flite_speak(cst_voice *v, const std::string &text, SynthOut &out, int32_t &rate) {
   cst_utterance *u = flite_synth_text(text.c_str(), v);
   if (!u) return 2;
   const cst_wave *w = utt_wave(u);
@@ -201,7 +204,8 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
   if (pid < 0) { ::close(fds[0]); ::close(fds[1]); throw Error("corpus: cannot fork for espeak-ng"); }
   if (pid == 0) {
     ::close(fds[0]);
-    const bool flite = voice.rfind("flite:", 0) == 0;
+    const bool flite = is_flite(voice);
+    cst_voice *fv = flite ? flite_voice(voice) : nullptr;
     int r = 0;
     if (!flite) {
       r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr,
@@ -212,7 +216,7 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
       SynthOut out;
       g_out = &out;
       int32_t status = 0;
-      if (flite) status = flite_speak(voice, text, out, r);
+      if (flite) status = fv ? flite_speak(fv, text, out, r) : 1;
       else if (r <= 0) status = 3;
       else if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) status = 1;
       else if (espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_UTF8, nullptr, nullptr) != EE_OK)
@@ -236,7 +240,7 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
   ::close(fds[1]);
   std::vector<SynthOut> outs;
   std::string error;
-  const bool flite = voice.rfind("flite:", 0) == 0;
+  const bool flite = is_flite(voice);
   const std::string engine = flite ? "flite" : "espeak-ng";
   for (const std::string &text : texts) {
     int32_t status = 0, r = 0;

@@ -127,8 +127,8 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   ff_->set_drive_low_hz(opt_.drive_low_hz);
   if (!(opt_.quiet_rest >= 0 && opt_.quiet_rest <= 1)) throw Error("quiet_rest must be in [0, 1]");
   quiet_hold_ = std::min(kQuietRestRing - 1, int(std::lround(kQuietRestHoldS * fps)));
-  band_.assign(size_t(4 * m.speech.features.context + 8), 0.0f);  // frames wait at most 2 context + 1 in the pipeline
-  dband_.assign(band_.size(), 0.0f);
+  voice_band_.ring.assign(size_t(4 * m.speech.features.context + 8), 0.0f);  // frames wait at most 2 context + 1 in the pipeline
+  drive_band_.ring.assign(voice_band_.ring.size(), 0.0f);
   band_decay_ = std::pow(10.0, -m.speech.features.level_decay_db_s / 20.0 / fps);
   a_.resize(size_t(m.speech.input_dim()));
   const int ns = m.speech.n_s();
@@ -437,12 +437,9 @@ void Synthesizer::pump() {
       // energy_drive: the drive band's, likewise.
       double level = 0, drive = 0;
       if (opt_.energy_drive > 0 || opt_.quiet_rest > 0) {
-        const size_t slot = size_t(estimated_ % long(band_.size()));
-        const double amp = band_[slot], damp = dband_[slot];
-        band_peak_ = std::max(amp, band_peak_ * band_decay_);
-        dband_peak_ = std::max(damp, dband_peak_ * band_decay_);
-        level = silent || !(band_peak_ > 0) ? 0.0 : amp / band_peak_;
-        drive = silent || !(dband_peak_ > 0) ? 0.0 : damp / dband_peak_;
+        const size_t slot = size_t(estimated_ % long(voice_band_.ring.size()));
+        level = voice_band_.level(slot, band_decay_, silent);
+        drive = drive_band_.level(slot, band_decay_, silent);
       }
       // quiet_rest: the share of its departure from the rest pose this frame
       // keeps, from the loudest drive of the frame and the hold before it.
@@ -485,8 +482,9 @@ void Synthesizer::pump() {
     }
     if (ff_->frames_ready() <= 0) break;
     ff_->pull(mfcc_.data());
-    dband_[size_t(band_frames_ % long(band_.size()))] = float(ff_->drive_rms());
-    band_[size_t(band_frames_++ % long(band_.size()))] = float(ff_->band_rms());
+    const size_t slot = size_t(band_frames_++ % long(voice_band_.ring.size()));
+    voice_band_.ring[slot] = float(ff_->band_rms());
+    drive_band_.ring[slot] = float(ff_->drive_rms());
     sp_->push(mfcc_.data(), ff_->voiced());
   }
 }
@@ -837,7 +835,7 @@ void Synthesizer::reset() {
   ff_->reset();
   sp_->reset();
   band_frames_ = 0;
-  band_peak_ = dband_peak_ = 0;
+  voice_band_.peak = drive_band_.peak = 0;
   std::fill(std::begin(level_hist_), std::end(level_hist_), 0.0f);
   estimated_ = rendered_ = 0;
   finished_ = false;

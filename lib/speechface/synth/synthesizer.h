@@ -17,6 +17,7 @@
 // frame has been rendered (buffers are sized at construction).
 #pragma once
 
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -184,12 +185,21 @@ private:
   static constexpr int kQuietRestRing = 8;        // frames of drive kept for quiet_rest's hold
   float level_hist_[kQuietRestRing] = {};          // the last frames' voice-band level (0 when silent)
   int quiet_hold_ = 0;                            // kQuietRestHoldS in frames, at most kQuietRestRing - 1
-  std::vector<float> band_;     // voice-band amplitude by frame index (a ring), for quiet_rest
-  std::vector<float> dband_;    // drive-band amplitude by frame index (a ring), for energy_drive
-  long band_frames_ = 0;        // frames whose band amplitudes are in band_ and dband_
-  double band_peak_ = 0;        // running peak of the voice-band amplitude
-  double dband_peak_ = 0;       // running peak of the drive-band amplitude
-  double band_decay_ = 1;       // its decay per frame
+  // A band's amplitude by frame index (a ring) and its running peak.
+  struct BandLevel {
+    std::vector<float> ring;
+    double peak = 0;
+    // Frame `slot`'s amplitude over the running peak, which it updates; 0 when silent.
+    double level(size_t slot, double decay, bool silent) {
+      const double amp = ring[slot];
+      peak = std::max(amp, peak * decay);
+      return silent || !(peak > 0) ? 0.0 : amp / peak;
+    }
+  };
+  BandLevel voice_band_;        // 300-3000 Hz, for quiet_rest
+  BandLevel drive_band_;        // drive_low_hz-3000 Hz, for energy_drive
+  long band_frames_ = 0;        // frames whose band amplitudes are in the rings
+  double band_decay_ = 1;       // the peaks' decay per frame
   long estimated_ = 0;  // frames whose raw c is known
   long rendered_ = 0;
   bool finished_ = false;
