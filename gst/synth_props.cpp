@@ -43,6 +43,17 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
     case SYNTH_PROP_SELECTION:
       return g_param_spec_enum("selection", "Selection", "How the cluster is chosen for each frame",
                                selection_get_type(), int(d.selection), rw);
+    case SYNTH_PROP_TEMPERATURE:
+      return g_param_spec_double("temperature", "Selection temperature",
+                                 "selection=soft: the blend's temperature T, each cluster's weight being exp(l / T) "
+                                 "of its log weight l; lower is closer to the nearest cluster",
+                                 0.01, 100.0, d.soft_temperature, rw);
+    case SYNTH_PROP_DISTANCE_WEIGHT:
+      return g_param_spec_double("distance-weight", "Distance weight",
+                                 "selection=soft: the share w of the paper's distance in each cluster's log weight, "
+                                 "(1 - w) log p(cluster | speech) + w (-D / 2), D the eq. (8) Mahalanobis distance under "
+                                 "the speech's shared covariance; 0 = the posterior alone",
+                                 0.0, 1.0, d.distance_weight, rw);
     case SYNTH_PROP_CLAMP_SD:
       return g_param_spec_double("clamp-sd", "Clamp",
                                  "Clamp appearance parameters to +- this many s.d. of their cluster (0 = off)", 0.0,
@@ -132,6 +143,8 @@ bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
     case SYNTH_PROP_ENERGY_DRIVE: o.energy_drive = g_value_get_double(v); return true;
     case SYNTH_PROP_QUIET_REST: o.quiet_rest = g_value_get_double(v); return true;
     case SYNTH_PROP_DRIVE_LOW_HZ: o.drive_low_hz = g_value_get_double(v); return true;
+    case SYNTH_PROP_TEMPERATURE: o.soft_temperature = g_value_get_double(v); return true;
+    case SYNTH_PROP_DISTANCE_WEIGHT: o.distance_weight = g_value_get_double(v); return true;
     default: return false;
   }
 }
@@ -154,6 +167,8 @@ bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
     case SYNTH_PROP_ENERGY_DRIVE: g_value_set_double(v, o.energy_drive); return true;
     case SYNTH_PROP_QUIET_REST: g_value_set_double(v, o.quiet_rest); return true;
     case SYNTH_PROP_DRIVE_LOW_HZ: g_value_set_double(v, o.drive_low_hz); return true;
+    case SYNTH_PROP_TEMPERATURE: g_value_set_double(v, o.soft_temperature); return true;
+    case SYNTH_PROP_DISTANCE_WEIGHT: g_value_set_double(v, o.distance_weight); return true;
     default: return false;
   }
 }

@@ -30,6 +30,8 @@ enum SynthProp : guint {
   SYNTH_PROP_ENERGY_DRIVE,
   SYNTH_PROP_QUIET_REST,
   SYNTH_PROP_DRIVE_LOW_HZ,
+  SYNTH_PROP_TEMPERATURE,
+  SYNTH_PROP_DISTANCE_WEIGHT,
 };
 
 // Installs `which`. All are mutable in READY; smoothing also while playing

@@ -580,7 +580,7 @@ TEST(the_elements_share_the_synthesis_properties) {
   GstElement *rs = gst_element_factory_make("speechfaceresync", nullptr);  // absent without dlib
   CHECK(f && src);
   if (!f || !src) return;
-  const char *names[] = {"smoothing", "mapping", "selection", "clamp-sd", "feather", "rest-pose", "eyes",
+  const char *names[] = {"smoothing", "mapping", "selection", "temperature", "distance-weight", "clamp-sd", "feather", "rest-pose", "eyes",
                          "blink-seed", "intensity-match", "gate-db", "noise-margin-db", "speech-hold-s",
                          "vad", "energy-drive", "drive-low-hz", "quiet-rest"};
   int same = 0, in_resync = 0;
@@ -601,11 +601,11 @@ TEST(the_elements_share_the_synthesis_properties) {
     same += alike(src);
     if (rs) in_resync += alike(rs);
   }
-  std::printf("    speechfacesrc has %d of speechface's 16 synthesis properties%s\n", same,
+  std::printf("    speechfacesrc has %d of speechface's 18 synthesis properties%s\n", same,
               rs ? (", speechfaceresync " + std::to_string(in_resync)).c_str() : "");
-  CHECK(same == 16);
+  CHECK(same == 18);
   if (rs) {
-    CHECK(in_resync == 14);
+    CHECK(in_resync == 16);
     CHECK(!g_object_class_find_property(G_OBJECT_GET_CLASS(rs), "eyes"));
     // A value set is the value read back, on each element.
     g_object_set(rs, "speech-hold-s", 0.25, "mapping", 0, nullptr);
@@ -615,10 +615,12 @@ TEST(the_elements_share_the_synthesis_properties) {
     CHECK(hold == 0.25 && mapping == 0);
     gst_object_unref(rs);
   }
-  g_object_set(src, "energy-drive", 0.2, "quiet-rest", 0.5, "drive-low-hz", 300.0, nullptr);
-  double w = 0, q = 0, low = 0;
-  g_object_get(src, "energy-drive", &w, "quiet-rest", &q, "drive-low-hz", &low, nullptr);
-  CHECK(w == 0.2 && q == 0.5 && low == 300.0);
+  g_object_set(src, "energy-drive", 0.2, "quiet-rest", 0.5, "drive-low-hz", 300.0, "temperature", 0.25,
+               "distance-weight", 0.75, nullptr);
+  double w = 0, q = 0, low = 0, t = 0, dw = 0;
+  g_object_get(src, "energy-drive", &w, "quiet-rest", &q, "drive-low-hz", &low, "temperature", &t, "distance-weight",
+               &dw, nullptr);
+  CHECK(w == 0.2 && q == 0.5 && low == 300.0 && t == 0.25 && dw == 0.75);
   gst_object_unref(f);
   gst_object_unref(src);
 }

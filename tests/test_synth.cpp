@@ -369,6 +369,59 @@ TEST(speech_does_not_move_the_eyelids) {
   CHECK_THROWS_WITH(eyes_names().parse("wink"), "eyes must be speech, open or blink, not 'wink'");
 }
 
+// Soft selection with distance_weight = 1 weights the clusters by
+// exp(-D_i / 2T) of eq. (8)'s distance: as T -> 0 that is the paper's nearest
+// cluster (Selection::Hard) frame for frame; at T = 1 it blends, and a weight
+// of 0.5 lies between it and the posterior (distance_weight = 0, the soft
+// selection before).
+TEST(the_distance_weight_reaches_the_nearest_cluster_as_the_temperature_falls) {
+  const auto &c = speech();
+  SynthOptions hard, cold, warm, half, post;
+  hard.selection = Selection::Hard;
+  cold.distance_weight = warm.distance_weight = 1;
+  cold.soft_temperature = 1e-6;
+  half.distance_weight = 0.5;
+  Synthesizer sh(tiny_model(), hard, c.sample_rate), sc(tiny_model(), cold, c.sample_rate),
+      sw(tiny_model(), warm, c.sample_rate), sf(tiny_model(), half, c.sample_rate),
+      sp(tiny_model(), post, c.sample_rate);
+  const Run rh = run(sh, c.audio, 4096, false), rc = run(sc, c.audio, 4096, false),
+            rw = run(sw, c.audio, 4096, false), rf = run(sf, c.audio, 4096, false),
+            rp = run(sp, c.audio, 4096, false);
+  auto gap = [](const std::vector<float> &a, const std::vector<float> &b) {
+    double m = 0;
+    for (size_t k = 0; k < a.size() && k < b.size(); ++k) m = std::max(m, double(std::abs(a[k] - b[k])));
+    return m;
+  };
+  // The mean over frames of the largest landmark difference, in pixels.
+  double cold_hard = 0, warm_hard = 0, warm_post = 0, half_post = 0, half_warm = 0;
+  size_t cold_same = 0;
+  const size_t n = std::min({rh.landmarks.size(), rc.landmarks.size(), rw.landmarks.size(), rf.landmarks.size(),
+                             rp.landmarks.size()});
+  for (size_t f = 0; f < n; ++f) {
+    const double g = gap(rh.landmarks[f], rc.landmarks[f]);
+    cold_hard += g / double(n);
+    cold_same += g < 1e-3;
+    warm_hard += gap(rh.landmarks[f], rw.landmarks[f]) / double(n);
+    warm_post += gap(rp.landmarks[f], rw.landmarks[f]) / double(n);
+    half_post += gap(rp.landmarks[f], rf.landmarks[f]) / double(n);
+    half_warm += gap(rw.landmarks[f], rf.landmarks[f]) / double(n);
+  }
+  std::printf("    %zu frames; mean largest landmark gap, weight 1: T = 1e-6 to the nearest cluster's %.4f px (the "
+              "same in %zu frames; the rest are exact ties of D), T = 1 to it %.3f px, to the posterior's %.3f px; "
+              "weight 0.5 to the posterior's %.3f px, to weight 1's %.3f px\n",
+              n, cold_hard, cold_same, warm_hard, warm_post, half_post, half_warm);
+  CHECK(n > 100);
+  CHECK(rh.landmarks.size() == rc.landmarks.size() && rh.landmarks.size() == rp.landmarks.size());
+  CHECK(cold_same >= n * 9 / 10);
+  CHECK(cold_hard < 0.05 * warm_hard);
+  CHECK(warm_post > 0.05);
+  CHECK(half_post > 0.01 && half_warm > 0.01);
+  CHECK(half_post < warm_post && half_warm < warm_post);
+  SynthOptions bad;
+  bad.distance_weight = 1.5;
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "distance_weight must be in [0, 1]");
+}
+
 TEST(blinks_are_natural_seeded_and_independent_of_the_speech) {
   // A minute of speech (the clip looped) and a minute of silence.
   const auto &c = speech();

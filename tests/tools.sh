@@ -23,6 +23,7 @@ M=$B/models/default.sfm
 expect "render without arguments shows usage" 2 "usage: speechface-render" -- $R
 expect "render with an unknown option" 2 "unknown argument '--bogus'" -- $R --bogus --audio x.wav -o x.mp4
 expect "render with a bad --drive-low-hz" 2 "--drive-low-hz must be a number in \\[50, 2999\\], got '3000'" -- $R --drive-low-hz 3000 --audio x.wav -o x.mp4
+expect "render with a bad --distance-weight" 2 "--distance-weight must be a number in \\[0, 1\\], got '2'" -- $R --distance-weight 2 --audio x.wav -o x.mp4
 expect "render with a bad --quiet-rest" 2 "--quiet-rest must be a number in \\[0, 1\\], got '2'" -- $R --quiet-rest 2 --audio x.wav -o x.mp4
 expect "train without -o shows usage" 2 "usage: speechface-train" -- $TR --video x.avi
 expect "train from a missing video" 1 "x.avi: cannot open video" -- $TR --video x.avi -o m.sfm

@@ -14,7 +14,10 @@ inline const char *kSynthUsage =
     "  --smoothing N      local averaging window in frames (default: the model's)\n"
     "  --mapping M        paper (d = R_s^T (s - s_i), eq. 11) or conditional (default)\n"
     "  --selection S      hard (nearest cluster, eq. 8) or soft (posterior blend, default)\n"
-    "  --temperature T    soft selection: weights p(cluster | s)^(1/T); below 1 sharpens (default 1)\n"
+    "  --temperature T    soft selection: weights exp(l / T) of each cluster's log weight l; below 1\n"
+    "                     sharpens (default 1)\n"
+    "  --distance-weight W  soft selection: l = (1 - W) log p(cluster | s) + W (-D / 2), D the eq. (8)\n"
+    "                     distance under the speech's shared covariance (default 0; 1 with a small T = hard)\n"
     "  --clamp SD         clamp c to +-SD s.d. of its cluster (default 3; 0 = off)\n"
     "  --no-feather       paste the mouth with a hard edge (the paper)\n"
     "  --no-match         no mean/variance intensity matching of the mouth\n"
@@ -38,7 +41,7 @@ inline const char *kSynthUsage =
     "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest\n"
     "                     pose, no energy drive, no quiet rest, no voice activity gate, eyes driven by speech\n";
 
-inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature",
+inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature", "--distance-weight",
                                                      "--gate-db", "--noise-margin-db", "--speech-hold-s", "--vad", "--eyes",
                                                      "--blink-seed", "--energy-drive", "--drive-low-hz", "--quiet-rest"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
@@ -59,7 +62,8 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   o.mapping = cli::named(a, "--mapping", speechface::mapping_names(), o.mapping);
   o.selection = cli::named(a, "--selection", speechface::selection_names(), o.selection);
   o.clamp_sd = a.get_double("--clamp", 3.0, 0.0, 100.0);
-  o.soft_temperature = a.get_double("--temperature", 1.0, 0.01, 100.0);
+  o.soft_temperature = a.get_double("--temperature", o.soft_temperature, 0.01, 100.0);
+  o.distance_weight = a.get_double("--distance-weight", o.distance_weight, 0.0, 1.0);
   if (a.flag("--no-feather")) o.feather = false;
   if (a.flag("--no-match")) o.intensity_match = false;
   if (a.flag("--root-only")) o.mouth_node = false;

@@ -58,6 +58,7 @@ std::string SynthOptions::to_string() const {
   std::ostringstream o;
   o << "smoothing=" << smoothing << " mapping=" << mapping_names().nick(int(mapping))
     << " selection=" << selection_names().nick(int(selection)) << " soft_temperature=" << soft_temperature
+    << " distance_weight=" << distance_weight
     << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
     << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose << " eyes=" << speechface::to_string(eyes);
   if (eyes == Eyes::Blink) o << " blink_seed=" << blink_seed;
@@ -106,6 +107,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   if (opt_.channels != 3 && opt_.channels != 4) throw Error("output must have 3 or 4 bytes per pixel");
   if (!(opt_.clamp_sd >= 0 && opt_.clamp_sd <= 100)) throw Error("clamp_sd must be in [0, 100]");
   if (!(opt_.soft_temperature > 0 && opt_.soft_temperature <= 1e6)) throw Error("soft_temperature must be > 0");
+  if (!(opt_.distance_weight >= 0 && opt_.distance_weight <= 1)) throw Error("distance_weight must be in [0, 1]");
   set_smoothing(opt_.smoothing);
   const double fps = double(fps_n_) / fps_d_;
   ff_ = std::make_unique<FrameFeatures>(m.speech.features.mfcc, rate_, fps_n_, fps_d_);
@@ -382,6 +384,7 @@ void Synthesizer::estimate(size_t ni, const float *s, float *c, int *cluster) {
   const std::vector<Model::Derived::ClusterMap> &maps = *st.maps;
   for (size_t i = 0; i < maps.size(); ++i) {
     const float d = ((sv - maps[i].sbar).array().square() / lam.array()).sum();
+    st.logp[i] = -0.5f * d;  // soft selection's distance term, eq. (8)
     if (d < bd) { bd = d; best = int(i); }
   }
   *cluster = best;
@@ -409,13 +412,19 @@ void Synthesizer::estimate(size_t ni, const float *s, float *c, int *cluster) {
   }
   cv.setZero();
   double wsum = 0;
-  // Posterior of each cluster under its own speech Gaussian and prior.
-  float best_lp = -1e30f;
-  for (size_t i = 0; i < maps.size(); ++i) {
-    st.diff = sv - maps[i].sbar;
-    st.tmp.noalias() = maps[i].Sinv * st.diff;
-    st.logp[i] = maps[i].logw - 0.5f * st.diff.dot(st.tmp);
-    best_lp = std::max(best_lp, st.logp[i]);
+  // Each cluster's log weight: (1 - w) log p(i | s), the posterior under its
+  // own speech Gaussian and prior, plus w (-D_i / 2), eq. (8)'s distance
+  // under the shared diagonal covariance (w = distance_weight).
+  float best_lp = -0.5f * bd;
+  const float w_dist = float(opt_.distance_weight);
+  if (w_dist < 1) {
+    best_lp = -1e30f;
+    for (size_t i = 0; i < maps.size(); ++i) {
+      st.diff = sv - maps[i].sbar;
+      st.tmp.noalias() = maps[i].Sinv * st.diff;
+      st.logp[i] = (1 - w_dist) * (maps[i].logw - 0.5f * st.diff.dot(st.tmp)) + w_dist * st.logp[i];
+      best_lp = std::max(best_lp, st.logp[i]);
+    }
   }
   const double T = opt_.soft_temperature;
   for (size_t i = 0; i < maps.size(); ++i) {

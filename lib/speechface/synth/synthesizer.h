@@ -46,6 +46,13 @@ struct SynthOptions {
   Mapping mapping = Mapping::Conditional;
   Selection selection = Selection::Soft;
   double soft_temperature = 1.0;  // Selection::Soft: weights p(i | s)^(1/T) under each cluster's speech Gaussian
+  // Selection::Soft: the share w of eq. (8)'s distance in each cluster's log
+  // weight, (1 - w) log p(i | s) + w (-D_i / 2), D_i under the speech's shared
+  // diagonal covariance. 0 = the posterior alone; 1 = a Gaussian kernel over
+  // the paper's distance, which is Selection::Hard as T -> 0. The posterior
+  // trusts each cluster's own covariance, learnt from the training voices;
+  // the shared one carries better to voices unlike them (docs/quality.md).
+  double distance_weight = 0.0;
   double clamp_sd = 3.0;          // clamp c to +- this many s.d. of its cluster (section 4.4); 0 = off
   bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
   bool intensity_match = true;    // mean/variance matching of the mouth patch (section 5)
