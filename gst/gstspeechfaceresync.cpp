@@ -47,6 +47,7 @@ enum {
   PROP_0,
   PROP_MODEL,
   PROP_REDETECT_INTERVAL,
+  PROP_FITS,
   PROP_SYNTHESIS_LATENCY,
   PROP_FRAMES_RESYNCED,
   PROP_FRAMES_PASSED,
@@ -85,6 +86,7 @@ struct _GstSpeechfaceResync {
   gchar *model;
   SynthOptions *synth;  // the synthesis properties; copied when a stream starts
   gint redetect_interval;
+  gint fits;
   guint64 resynced, passed;
   PublishedLatency *latency;
   /* streaming thread */
@@ -125,12 +127,11 @@ static void drop_stream(GstSpeechfaceResync *self) {
 static gboolean make_stream(GstSpeechfaceResync *self) {
   if (self->stream) return TRUE;
   if (!self->have_vinfo || self->rate <= 0) return FALSE;
-  gint redetect;
-  GST_OBJECT_LOCK(self);
-  redetect = self->redetect_interval;
-  GST_OBJECT_UNLOCK(self);
   TrackerOptions to;
-  to.redetect_interval = redetect;
+  GST_OBJECT_LOCK(self);
+  to.redetect_interval = self->redetect_interval;
+  to.fits = self->fits;
+  GST_OBJECT_UNLOCK(self);
   auto *s = new Stream;
   try {
     s->rs = std::make_unique<Resyncer>(self->loaded, synth_options(self), to, self->rate,
@@ -434,6 +435,7 @@ static void gst_speechface_resync_set_property(GObject *object, guint prop_id, c
   switch (prop_id) {
     case PROP_MODEL: g_free(self->model); self->model = g_value_dup_string(value); break;
     case PROP_REDETECT_INTERVAL: self->redetect_interval = g_value_get_int(value); break;
+    case PROP_FITS: self->fits = g_value_get_int(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, prop_id, pspec); break;
   }
   GST_OBJECT_UNLOCK(self);
@@ -449,6 +451,7 @@ static void gst_speechface_resync_get_property(GObject *object, guint prop_id, G
   switch (prop_id) {
     case PROP_MODEL: g_value_set_string(value, self->model); break;
     case PROP_REDETECT_INTERVAL: g_value_set_int(value, self->redetect_interval); break;
+    case PROP_FITS: g_value_set_int(value, self->fits); break;
     case PROP_SYNTHESIS_LATENCY: g_value_set_uint64(value, self->latency->get()); break;
     case PROP_FRAMES_RESYNCED: g_value_set_uint64(value, self->resynced); break;
     case PROP_FRAMES_PASSED: g_value_set_uint64(value, self->passed); break;
@@ -494,6 +497,12 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
       g_param_spec_int("redetect-interval", "Re-detection interval",
                        "Search the whole frame for the face at least every N frames (a local search between)", 1,
                        1000, DEFAULT_REDETECT_INTERVAL, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
+  g_object_class_install_property(
+      gobject_class, PROP_FITS,
+      g_param_spec_int("fits", "Shape fits",
+                       "Shape fits a frame the face tracker averages to place the mouth (from the face's box and "
+                       "from boxes shifted by a few pixels): more is steadier and slower",
+                       1, 5, TrackerOptions().fits, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   g_object_class_install_property(
       gobject_class, PROP_SYNTHESIS_LATENCY,
       g_param_spec_uint64("synthesis-latency", "Synthesis latency",
@@ -553,6 +562,7 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   self->model = nullptr;
   self->synth = new SynthOptions();  // the library's defaults
   self->redetect_interval = DEFAULT_REDETECT_INTERVAL;
+  self->fits = TrackerOptions().fits;
   self->resynced = self->passed = 0;
   self->latency = new PublishedLatency();
   new (&self->loaded) std::shared_ptr<const Model>();

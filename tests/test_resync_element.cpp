@@ -64,10 +64,10 @@ struct Result {
   std::string caps;
 };
 
-Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int w = 320, int h = 320) {
+Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int w = 320, int h = 320, int fits = 1) {
   const Feed &f = feed();
   GstHarness *hv = gst_harness_new_with_padnames("speechfaceresync", "video", "src");
-  g_object_set(hv->element, "model", g_model.c_str(), nullptr);
+  g_object_set(hv->element, "model", g_model.c_str(), "fits", fits, nullptr);
   GstHarness *ha = gst_harness_new_with_element(hv->element, "audio", nullptr);
   gst_harness_set_src_caps_str(
       hv, ("video/x-raw,format=RGB,width=" + std::to_string(w) + ",height=" + std::to_string(h) + ",framerate=25/1").c_str());
@@ -154,6 +154,25 @@ TEST(every_frame_out_with_its_timestamps_whatever_the_audio_buffers) {
     for (size_t k = 0; k < r.frames.size(); ++k) differ += r.frames[k] != f.frames[k];
     CHECK(differ > f.frames.size() / 2);
   }
+}
+
+// fits reaches the tracker that places the mouth: five fits a frame place it
+// a little differently from one, and every frame still comes out on time.
+TEST(fits_set_how_many_shape_fits_place_the_mouth) {
+  const Feed &f = feed();
+  const Result one = run(f.frames, Audio{1013}), five = run(f.frames, Audio{1013}, 320, 320, 5);
+  size_t differ = 0;
+  for (size_t k = 0; k < one.frames.size() && k < five.frames.size(); ++k) differ += one.frames[k] != five.frames[k];
+  std::printf("    fits=1: %llu re-synced; fits=5: %llu re-synced, %zu of %zu frames unlike fits=1's\n",
+              (unsigned long long)one.resynced, (unsigned long long)five.resynced, differ, f.frames.size());
+  CHECK(same_timing(one, f.frames.size()) && same_timing(five, f.frames.size()));
+  CHECK(five.resynced >= guint64(0.9 * double(f.frames.size())));
+  CHECK(differ > f.frames.size() / 2);
+  GstElement *e = gst_element_factory_make("speechfaceresync", nullptr);
+  gint fits = 0;
+  g_object_get(e, "fits", &fits, nullptr);
+  CHECK(fits == 1);
+  gst_object_unref(e);
 }
 
 TEST(frames_without_a_face_pass_through_untouched) {
