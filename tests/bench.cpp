@@ -1,6 +1,6 @@
 // speechface-bench: speed figures (prints, asserts nothing about time).
 //
-//   speechface-bench --model M.sfm [--repeats N] [--train]
+//   speechface-bench --model M.sfm [--repeats N] [--train] [synthesis options]
 //
 // Synthesis frames per second at the model's size, 512x512 and 1280x720, on
 // one core and on all cores (one synthesiser per thread), the real-time
@@ -9,7 +9,9 @@
 // output size only. Where the CPU runs the AVX2 kernels (simd.h) the generic
 // ones are timed too, alternating in each repeat, with their ratio and the
 // PSNR between the two levels' frames; --fast-only skips that. Medians of
-// --repeats runs; compare figures from one run, the machine is shared.
+// --repeats runs; compare figures from one run, the machine is shared. The
+// synthesis options are the tools' (--distance-weight 1, --paper, ...): the
+// speed of a setting, against a run without them.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +19,7 @@
 #include <thread>
 
 #include "../tools/cli.h"
+#include "../tools/synth_args.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/corpus/recipe.h"
 #include "speechface/error.h"
@@ -31,8 +34,10 @@ static double median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
+static SynthOptions g_options;  // the command line's synthesis options
+
 static SynthOptions bench_options(int w, int h) {
-  SynthOptions o;
+  SynthOptions o = g_options;
   o.width = w; o.height = h;
   return o;
 }
@@ -93,9 +98,15 @@ static double synth_fps(std::shared_ptr<const Model> m, const std::vector<float>
 }
 
 int main(int argc, char **argv) {
-  cli::Args args(argc, argv, {"--model", "--repeats", "--size"}, {"--train", "--fast-only"},
-                 "usage: speechface-bench --model M.sfm [--repeats N] [--size WxH] [--train] [--fast-only]\n");
+  std::set<std::string> opts = {"--model", "--repeats", "--size"}, flags = {"--train", "--fast-only"};
+  opts.insert(kSynthOptions.begin(), kSynthOptions.end());
+  flags.insert(kSynthFlags.begin(), kSynthFlags.end());
+  const std::string usage =
+      std::string("usage: speechface-bench --model M.sfm [--repeats N] [--size WxH] [--train] [--fast-only] "
+                  "[options]\n\n") + kSynthUsage;
+  cli::Args args(argc, argv, opts, flags, usage.c_str());
   try {
+    g_options = synth_options(args);
     const std::string path = args.require("--model");
     const int reps = args.get_int("--repeats", 5, 1, 100);
     std::vector<double> load;
@@ -113,7 +124,8 @@ int main(int argc, char **argv) {
     std::printf("model %s: %dx%d at %g fps, load %.1f ms (median of %d)\n", path.c_str(), m->frame_width,
                 m->frame_height, m->fps(), 1e3 * median(load), reps);
     {
-      Synthesizer s(m, SynthOptions{}, c.sample_rate);
+      Synthesizer s(m, g_options, c.sample_rate);
+      std::printf("synthesis: %s\n", g_options.to_string().c_str());
       std::printf("algorithmic latency: %.1f ms\n", 1e3 * s.latency_seconds());
     }
     std::printf("audio: %.1f s of speech; %d cores\n", c.duration(), cores);
