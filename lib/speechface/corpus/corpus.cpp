@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <mutex>
 
 #include <sys/wait.h>
@@ -165,12 +166,31 @@ std::string espeak_name(const std::string &cmu) {
 constexpr const char *kFlitePrefix = "flite:";
 bool is_flite(const std::string &voice) { return voice.rfind(kFlitePrefix, 0) == 0; }
 
+// flite's voices by name, each with the function its library registers it by.
+struct FliteVoice {
+  const char *name;
+  cst_voice *(*reg)(const char *);
+};
+constexpr FliteVoice kFliteVoices[] = {
+    {"slt", register_cmu_us_slt}, {"rms", register_cmu_us_rms}, {"awb", register_cmu_us_awb},
+    {"kal16", register_cmu_us_kal16}};
+
+// "flite:slt, flite:rms, flite:awb or flite:kal16", for error messages.
+std::string flite_voice_names() {
+  std::string s;
+  const size_t n = std::size(kFliteVoices);
+  for (size_t i = 0; i < n; ++i)
+    s += (i == 0 ? "" : i + 1 == n ? " or " : ", ") + std::string(kFlitePrefix) + kFliteVoices[i].name;
+  return s;
+}
+
 // flite's voice "flite:NAME", registered; null for an unknown name.
 cst_voice *flite_voice(const std::string &voice) {
   flite_init();
   const std::string n = voice.substr(std::strlen(kFlitePrefix));
-  return n == "slt" ? register_cmu_us_slt(nullptr) : n == "rms" ? register_cmu_us_rms(nullptr)
-         : n == "awb" ? register_cmu_us_awb(nullptr) : n == "kal16" ? register_cmu_us_kal16(nullptr) : nullptr;
+  for (const FliteVoice &v : kFliteVoices)
+    if (n == v.name) return v.reg(nullptr);
+  return nullptr;
 }
 
 // One sentence from flite: 0 ok, 2 synthesis error.
@@ -248,7 +268,7 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
     if (!read_all(fds[0], &status, 4) || !read_all(fds[0], &r, 4)) { error = engine + " stopped unexpectedly"; break; }
     if (status == 3) { error = "espeak-ng could not initialise (is espeak-ng-data installed?)"; break; }
     if (status == 1) {
-      error = flite ? "flite: unknown voice '" + voice + "' (flite:slt, flite:rms, flite:awb or flite:kal16)"
+      error = flite ? "flite: unknown voice '" + voice + "' (" + flite_voice_names() + ")"
                     : "espeak-ng: unknown voice '" + voice + "'";
       break;
     }
