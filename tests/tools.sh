@@ -9,10 +9,13 @@ trap 'rm -rf "$T"' EXIT
 pass=0; fail=0
 ok() { pass=$((pass + 1)); echo "ok   $1"; }
 bad() { fail=$((fail + 1)); echo "FAIL $1"; }
+# Every command is bounded: a hang fails the one check that hung, by name
+# (exit 124), instead of the whole test running into meson's timeout unnamed.
+# The slowest command takes about 10 s on an idle machine.
 expect() {  # expect NAME CODE PATTERN -- command...
   local name=$1 code=$2 pat=$3; shift 4
   local out rc
-  out=$("$@" 2>&1); rc=$?
+  out=$(timeout 120 "$@" 2>&1); rc=$?
   if [ "$rc" = "$code" ] && grep -q -- "$pat" <<<"$out"; then ok "$name"; else bad "$name (exit $rc): $(head -c 300 <<<"$out")"; fi
 }
 R=$B/tools/speechface-render
@@ -32,10 +35,10 @@ expect "corpus without -o shows usage" 2 "missing -o" -- $C
 expect "missing audio file" 1 "no such file" -- $R --model $M --audio "$T/none.wav" -o "$T/x.mp4"
 expect "missing model file" 1 "cannot open model file" -- $R --model "$T/none.sfm" --audio "$T/none.wav" -o "$T/x.mp4"
 head -c 100000 $M > "$T/cut.sfm"
-$C -o "$T/short" --sentences <(echo "Glue the sheet to the dark blue background.") >/dev/null 2>&1 || bad "corpus for the smoke tests"
+timeout 120 $C -o "$T/short" --sentences <(echo "Glue the sheet to the dark blue background.") >/dev/null 2>&1 || bad "corpus for the smoke tests"
 # A flite voice: real recorded speakers, with flite's CMU phones renamed to
 # espeak-ng's (the visemes' names), the lips closing on each b.
-$C -o "$T/flite" --voice flite:slt --sentences <(echo "Bobby bought a big blue balloon.") >/dev/null 2>&1 || bad "corpus with a flite voice"
+timeout 120 $C -o "$T/flite" --voice flite:slt --sentences <(echo "Bobby bought a big blue balloon.") >/dev/null 2>&1 || bad "corpus with a flite voice"
 if [ "$(grep -c ',b,0$' "$T/flite/phones.csv" 2>/dev/null)" = 6 ] && grep -q ',A:,0$' "$T/flite/phones.csv" &&
    [ "$(od -An -tu4 -j24 -N4 "$T/flite/audio.wav" 2>/dev/null | tr -d ' ')" = 16000 ]; then
   ok "flite voice: six b's and espeak-ng names in phones.csv, 16 kHz audio"
@@ -128,12 +131,12 @@ PY
 expect "rest pose from the shape model when the lips never touch" 0 "rest pose: made from the shape model" -- $TR \
   --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/apart.csv" -o "$T/rest2.sfm" --clusters 8
 for k in 1 2; do
-  $R --model "$T/rest$k.sfm" --audio "$T/silence.wav" --landmarks "$T/rest$k.csv" >/dev/null 2>&1
+  timeout 120 $R --model "$T/rest$k.sfm" --audio "$T/silence.wav" --landmarks "$T/rest$k.csv" >/dev/null 2>&1
   o=$(openness_max "$T/rest$k.csv")
   awk -v o="$o" 'BEGIN { exit !(o < 0.03) }' && ok "rest pose $k: silence shows the lips together (openness <= $o)" \
     || bad "rest pose $k: silence shows an open mouth (openness up to $o)"
 done
-$R --model "$T/rest2.sfm" --audio "$T/silence.wav" --landmarks "$T/rest2-paper.csv" --no-rest >/dev/null 2>&1
+timeout 120 $R --model "$T/rest2.sfm" --audio "$T/silence.wav" --landmarks "$T/rest2-paper.csv" --no-rest >/dev/null 2>&1
 o=$(openness_max "$T/rest2-paper.csv")
 awk -v o="$o" 'BEGIN { exit !(o >= 0.03) }' && ok "without the rest pose that model's silent mouth is open ($o)" \
   || bad "without the rest pose that model's silent mouth is open (only $o)"
@@ -167,10 +170,10 @@ if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
     $TR --video "$T/sizes.avi" --audio "$T/short/audio.wav" -o "$T/m8.sfm" --clusters 8
   expect "frames that change size mid-stream, re-synced" 0 "$((nf - nf / 2)) frames, the first from frame $((nf / 2)), were one picture repeated" -- \
     $B/tools/speechface-resync --video "$T/sizes.avi" --audio "$T/short/audio.wav" --model $M -o "$T/sizes.mp4"
-  gst-launch-1.0 -q videotestsrc pattern=smpte num-buffers=40 ! video/x-raw,width=320,height=240,framerate=25/1 \
+  timeout 120 gst-launch-1.0 -q videotestsrc pattern=smpte num-buffers=40 ! video/x-raw,width=320,height=240,framerate=25/1 \
     ! jpegenc ! avimux ! filesink location="$T/noface.avi" >/dev/null 2>&1
   # Variable frame rate (a phone dropping frames): timing kept on the nominal 25 fps timeline.
-  gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! identity drop-probability=0.25 \
+  timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! identity drop-probability=0.25 \
     ! videoconvert ! x264enc ! mp4mux ! filesink location="$T/vfr.mp4" >/dev/null 2>&1
   expect "variable frame rate footage" 0 "frame times with no frame (variable frame rate)" -- $TR --video "$T/vfr.mp4" \
     --audio "$T/short/audio.wav" -o "$T/m6.sfm" --clusters 8
@@ -178,7 +181,7 @@ if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
     --landmarks "$T/m6.csv"
   # Rotation metadata (phones record sideways and tag the track): the picture
   # is stored turned 90 degrees and the MP4's track matrix turns it back.
-  gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoconvert ! videoflip video-direction=90r \
+  timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoconvert ! videoflip video-direction=90r \
     ! x264enc ! mp4mux ! filesink location="$T/sideways.mp4" >/dev/null 2>&1
   python3 - "$T/sideways.mp4" "$T/rotated.mp4" <<'PY'
 import struct, sys
@@ -207,8 +210,8 @@ PY
   i=0
   for v in en-us+f3 en-us+m3; do
     i=$((i + 1))
-    $C -o "$T/ev$i" --voice $v --sentences "$T/ev$i.txt" >/dev/null 2>&1 || bad "corpus for eval ($v)"
-    gst-launch-1.0 -q filesrc location="$T/ev$i/video.avi" ! avidemux ! queue ! mux. \
+    timeout 120 $C -o "$T/ev$i" --voice $v --sentences "$T/ev$i.txt" >/dev/null 2>&1 || bad "corpus for eval ($v)"
+    timeout 120 gst-launch-1.0 -q filesrc location="$T/ev$i/video.avi" ! avidemux ! queue ! mux. \
       filesrc location="$T/ev$i/audio.wav" ! wavparse ! audioconvert ! queue ! mux. \
       matroskamux name=mux ! filesink location="$T/ev$i.mkv" >/dev/null 2>&1 || bad "mux eval clip $i"
   done
@@ -236,7 +239,7 @@ PY
   expect "eval with too many fits" 2 "--fits must be an integer in \\[1, 5\\], got '6'" -- $E --model $M --clip "$T/ev1.mkv" --fits 6
   # Several reads of the rendered mouth: each read but the first on a dithered
   # frame, and the pixel figure is their mean.
-  $E --model $M --clip "$T/ev1.mkv@f3" --cache "$T/evcache" --reads 3 --json "$T/ev3.json" --quiet >/dev/null 2>&1 \
+  timeout 120 $E --model $M --clip "$T/ev1.mkv@f3" --cache "$T/evcache" --reads 3 --json "$T/ev3.json" --quiet >/dev/null 2>&1 \
     || bad "eval with three reads"
   python3 - "$T/ev3.json" <<'PY' && ok "eval: three reads, their mean is the pixel figure, the dither changes the reading" || bad "eval reads (see above)"
 import json, math, sys
@@ -259,7 +262,7 @@ PY
   [ "$(ls "$T/evcache" | wc -l)" = 2 ] && ok "eval cached both true mouths" || bad "eval cached both true mouths"
   # Bad footage: audio only; an MP4 cut in half (its index is at the end: it cannot be opened).
   expect "audio-only file as footage" 1 "audio.wav: cannot open video" -- $TR --video "$T/short/audio.wav" -o "$T/m9.sfm"
-  gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoconvert ! x264enc \
+  timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoconvert ! x264enc \
     ! mp4mux ! filesink location="$T/full.mp4" >/dev/null 2>&1
   python3 - "$T/full.mp4" "$T/half.mp4" <<'PY'
 import sys
@@ -276,7 +279,7 @@ PY
   vframes() {  # video frames of an AVI or MP4: buffers out of its demuxer's video pad (no parser needed)
     local demux=qtdemux
     case "$1" in *.avi) demux=avidemux ;; esac
-    gst-launch-1.0 -v filesrc location="$1" ! $demux name=d d.video_0 ! fakesink sync=false silent=false 2>&1 |
+    timeout 120 gst-launch-1.0 -v filesrc location="$1" ! $demux name=d d.video_0 ! fakesink sync=false silent=false 2>&1 |
       grep -c "last-message = chain"
   }
   expect "resync without arguments shows usage" 2 "usage: speechface-resync" -- $RS

@@ -19,6 +19,7 @@
 #include "speechface/geometry/landmark_io.h"
 #include "speechface/resync/resync.h"
 #include "speechface/video/frozen.h"
+#include "speechface/video/open.h"
 #include "synth_args.h"
 
 static std::string usage() {
@@ -133,8 +134,8 @@ int main(int argc, char **argv) {
   TrackerOptions measure;  // --stats' readings, as speechface-eval's
   measure.fits = kSteadyFits;
   try {
-    cv::VideoCapture cap(video);
-    if (!cap.isOpened()) throw Error(video + ": cannot open video");
+    cv::VideoCapture cap;
+    if (!open_video(cap, video)) throw Error(video + ": cannot open video");
     const int W = int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), H = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
     const double fps = cap.get(cv::CAP_PROP_FPS);
     if (!(fps > 0 && fps < 1000)) throw Error(video + ": unknown frame rate");
@@ -179,8 +180,8 @@ int main(int argc, char **argv) {
     if (stats) {
       out_tracker = std::make_unique<FaceTracker>(measure);
       if (args.has("--truth")) {
-        truth_cap = std::make_unique<cv::VideoCapture>(args.get("--truth"));
-        if (!truth_cap->isOpened()) throw Error(args.get("--truth") + ": cannot open video");
+        truth_cap = std::make_unique<cv::VideoCapture>();
+        if (!open_video(*truth_cap, args.get("--truth"))) throw Error(args.get("--truth") + ": cannot open video");
         truth_tracker = std::make_unique<FaceTracker>(measure);
       }
     }

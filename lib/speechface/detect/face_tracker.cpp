@@ -19,6 +19,7 @@
 
 #include "speechface/error.h"
 #include "speechface/video/frozen.h"
+#include "speechface/video/open.h"
 
 namespace speechface {
 
@@ -391,8 +392,8 @@ struct Span {
 void track_span(const std::string &path, const TrackerOptions &opt, double fps, long first, long last, Span &out,
                 std::atomic<long> &done) {
   try {
-    cv::VideoCapture cap(path);
-    if (!cap.isOpened()) throw Error(path + ": cannot open video");
+    cv::VideoCapture cap;
+    if (!open_video(cap, path)) throw Error(path + ": cannot open video");
     // Frame by frame to `first` (grab decodes but does not convert): exact
     // whatever the container, where seeking may land near the frame asked for.
     for (long i = 0; i + 1 < first; ++i)
@@ -423,8 +424,8 @@ void track_span(const std::string &path, const TrackerOptions &opt, double fps, 
 
 VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt,
                               const std::function<void(double)> &progress) {
-  cv::VideoCapture cap(path);
-  if (!cap.isOpened()) throw Error(path + ": cannot open video");
+  cv::VideoCapture cap;
+  if (!open_video(cap, path)) throw Error(path + ": cannot open video");
   VideoLandmarks v;
   v.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
   v.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));

@@ -14,6 +14,7 @@
 #include "speechface/geometry/landmark_io.h"
 #include "speechface/detect/face_tracker.h"  // landmark_video, with landmarks
 #include "speechface/video/frozen.h"
+#include "speechface/video/open.h"
 
 namespace speechface {
 
@@ -38,8 +39,8 @@ struct Timeline {
 };
 
 Timeline make_timeline(const std::string &path, double container_fps) {
-  cv::VideoCapture cap(path);
-  if (!cap.isOpened()) throw speechface::Error(path + ": cannot open video");
+  cv::VideoCapture cap;
+  if (!speechface::open_video(cap, path)) throw speechface::Error(path + ": cannot open video");
   std::vector<double> t;
   while (cap.grab()) t.push_back(cap.get(cv::CAP_PROP_POS_MSEC) / 1000.0);
   if (t.empty()) throw speechface::Error(path + ": the video has no frames");
@@ -86,7 +87,7 @@ struct Footage::Reader {
   // frames cannot simply be left out as the landmarking pass does.
   bool read(int index, int w, int h, std::vector<uint8_t> &rgb) {
     if (index < position) {  // back to the start (long footage is read twice): open it again
-      if (!cap.open(path)) return false;
+      if (!open_video(cap, path)) return false;
       position = 0;
       last_index = -1;
       watch.forget();
@@ -126,7 +127,7 @@ Footage::Footage(const FootageOptions &o) {
     Reader &reader = *readers_.back();
     reader.path = videos[i];
     cv::VideoCapture &cap = reader.cap;
-    if (!cap.open(videos[i])) throw Error(videos[i] + ": cannot open video");
+    if (!open_video(cap, videos[i])) throw Error(videos[i] + ": cannot open video");
     TrainingSequence s;
     s.name = videos[i];
     s.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
