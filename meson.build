@@ -38,6 +38,7 @@ if espeak_dep.found()
 endif
 gst_dep    = dependency('gstreamer-1.0', version : '>= 1.20', required : get_option('tools'))
 gstapp_dep = dependency('gstreamer-app-1.0', version : '>= 1.20', required : get_option('tools'))
+gstpbutils_dep = dependency('gstreamer-pbutils-1.0', version : '>= 1.20', required : get_option('tools'))
 # dlib: the field's standard face detector and 68-point shape predictor, for
 # automatic landmarks (Debian: libdlib-dev, and libdlib-data for the model).
 dlib_dep   = dependency('dlib-1', version : '>= 19.20', required : get_option('landmarks'))

@@ -50,6 +50,16 @@ expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/sh
 printf 'garbage' > "$T/garbage.wav"
 expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"
 expect "video without an audio track" 1 "no audio track" -- $TR --video "$T/short/video.avi" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
+# Footage in an MPEG program stream (.mpg: camcorders, the GRID corpus), its
+# speech an MP2 track of its own; without the stream's demuxer (its rank set to
+# none, as when its plugin package is not installed) the error names it.
+timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! jpegdec ! videoconvert ! x264enc \
+  ! h264parse ! queue ! mpegpsmux name=m ! filesink location="$T/ps.mpg" filesrc location="$T/short/audio.wav" \
+  ! wavparse ! audioconvert ! audioresample ! avenc_mp2 ! queue ! m. >/dev/null 2>&1 || bad "mux an MPEG program stream"
+expect "train from an MPEG program stream with its own audio" 0 "wrote" -- $TR --video "$T/ps.mpg" \
+  --landmarks "$T/short/landmarks.csv" -o "$T/ps.sfm" --clusters 8
+expect "a missing demuxer is named" 1 "ps.mpg: cannot decode audio: GStreamer has no MPEG-2 System Stream demuxer" -- \
+  env GST_PLUGIN_FEATURE_RANK=mpegpsdemux:NONE $TR --video "$T/ps.mpg" --landmarks "$T/short/landmarks.csv" -o "$T/ps2.sfm"
 # Frames that change size mid-stream: OpenCV's reader keeps handing back the
 # last frame of the first size, a picture repeated exactly, which no camera
 # gives. The first half of the clip at 320x320, the rest at 480x480 (MJPEG AVI

@@ -9,6 +9,7 @@
 #include <gst/app/gstappsink.h>
 #include <gst/app/gstappsrc.h>
 #include <gst/gst.h>
+#include <gst/pbutils/pbutils.h>
 
 #include "speechface/error.h"
 
@@ -65,21 +66,31 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
   GstElement *sink = gst_bin_get_by_name(GST_BIN(pipe), "sink");
   std::vector<float> out;
   gst_element_set_state(pipe, GST_STATE_PLAYING);
-  std::string error;
+  std::string error, missing;
   GstBus *bus = gst_element_get_bus(pipe);
   for (;;) {
     GstSample *s = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 50 * GST_MSECOND);
     if (!s) {
       if (gst_app_sink_is_eos(GST_APP_SINK(sink))) break;
-      GstMessage *msg = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
-      if (msg) {
-        GError *e = nullptr;
-        gst_message_parse_error(msg, &e, nullptr);
-        error = e ? e->message : "unknown error";
-        g_clear_error(&e);
+      bool failed = false;
+      while (GstMessage *msg = gst_bus_pop_filtered(bus, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_ELEMENT))) {
+        if (gst_is_missing_plugin_message(msg)) {
+          // decodebin says what it lacked before it fails: "MPEG-2 System
+          // Stream demuxer", "MPEG-1 Layer 2 (MP2) decoder", ...
+          gchar *d = gst_missing_plugin_message_get_description(msg);
+          if (d && missing.find(d) == std::string::npos) missing += (missing.empty() ? "" : ", ") + std::string(d);
+          g_free(d);
+        } else if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR) {
+          GError *e = nullptr;
+          gst_message_parse_error(msg, &e, nullptr);
+          error = e ? e->message : "unknown error";
+          g_clear_error(&e);
+          failed = true;
+        }
         gst_message_unref(msg);
-        break;
+        if (failed) break;
       }
+      if (failed) break;
       continue;
     }
     GstBuffer *b = gst_sample_get_buffer(s);
@@ -97,6 +108,11 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
   gst_object_unref(sink);
   gst_object_unref(pipe);
   if (out.empty()) {
+    // Nothing decoded and something missing: name it (a missing piece for a
+    // stream that is not needed, the video's decoder, does not stop the audio).
+    if (!missing.empty())
+      throw Error(path + ": cannot decode audio: GStreamer has no " + missing +
+                  " (install the GStreamer plugin package that has it; debian-packages.txt lists the ones speechface uses)");
     if (!error.empty() && error.find("not-linked") == std::string::npos &&
         error.find("Internal data stream error") == std::string::npos)
       throw Error(path + ": cannot decode audio: " + error);

@@ -1,5 +1,5 @@
-tools_common = static_library('speechface-tools', 'media.cpp', dependencies : [speechface_dep, gst_dep, gstapp_dep])
-tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechface_dep, gst_dep, gstapp_dep])
+tools_common = static_library('speechface-tools', 'media.cpp', dependencies : [speechface_dep, gst_dep, gstapp_dep, gstpbutils_dep])
+tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechface_dep, gst_dep, gstapp_dep, gstpbutils_dep])
 train_deps = [tools_dep, footage_dep]
 speechface_train = executable('speechface-train', 'speechface-train.cpp', 'report.cpp', dependencies : train_deps,
   install : true)
