@@ -49,7 +49,9 @@ for name in offline live pair resync; do
     check awk -v a="$start" -v b="$end" 'BEGIN { exit !(b - a >= 3.5) }'
     check grep -q "EOS" "$name.log"
   else
-    set +e; bash -c "$cmd" > "$name.log" 2>&1; rc=$?; set -e
+    # Bounded (each takes a few seconds): a hang fails this pipeline by name.
+    set +e; timeout 120 bash -c "$cmd" > "$name.log" 2>&1; rc=$?; set -e
+    [ "$rc" = 124 ] && echo "FAIL: the $name pipeline was still running after 120 s"
     check [ "$rc" = 0 ]
   fi
   if grep -q "ERROR" "$name.log"; then cat "$name.log"; fail=$((fail+1)); fi
