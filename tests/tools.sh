@@ -58,6 +58,16 @@ timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux !
   ! wavparse ! audioconvert ! audioresample ! avenc_mp2 ! queue ! m. >/dev/null 2>&1 || bad "mux an MPEG program stream"
 expect "train from an MPEG program stream with its own audio" 0 "wrote" -- $TR --video "$T/ps.mpg" \
   --landmarks "$T/short/landmarks.csv" -o "$T/ps.sfm" --clusters 8
+# Speech that starts later than the picture in its container (the audio's
+# first buffer at 0.4 s): placed at its time, and said so; footage whose
+# streams both start at presentation time 0 (an MP4 of H.264 and AAC, whose
+# edit lists start the video at 80 ms and the AAC at 64 ms) is not moved.
+timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux ! queue ! mux. audiotestsrc \
+  timestamp-offset=400000000 num-buffers=50 samplesperbuffer=1600 ! audio/x-raw,rate=16000,channels=1 ! audioconvert \
+  ! queue ! mux. matroskamux name=mux ! filesink location="$T/late.mkv" >/dev/null 2>&1 || bad "mux footage with late speech"
+expect "speech that starts after the first frame is placed there" 0 \
+  "late.mkv: the speech starts 0.400 s after the first frame" -- $TR --video "$T/late.mkv" \
+  --landmarks "$T/short/landmarks.csv" -o "$T/late.sfm" --clusters 8
 expect "a missing demuxer is named" 1 "ps.mpg: cannot decode audio: GStreamer has no MPEG-2 System Stream demuxer" -- \
   env GST_PLUGIN_FEATURE_RANK=mpegpsdemux:NONE $TR --video "$T/ps.mpg" --landmarks "$T/short/landmarks.csv" -o "$T/ps2.sfm"
 # Frames that change size mid-stream: OpenCV's reader keeps handing back the
@@ -80,6 +90,9 @@ expect "render to MP4" 0 "frames" -- $R --model $M --audio "$T/short/audio.wav" 
 if gst-launch-1.0 -q filesrc location="$T/out.mp4" ! qtdemux name=d d.video_0 ! queue ! avdec_h264 ! fakesink \
      d.audio_0 ! queue ! avdec_aac ! fakesink >/dev/null 2>&1; then ok "MP4 has decodable H.264 video and AAC audio"
 else bad "MP4 has decodable H.264 video and AAC audio"; fi
+out=$(timeout 120 $TR --video "$T/out.mp4" --landmarks "$T/short/landmarks.csv" -o "$T/mp4.sfm" --clusters 8 2>&1)
+if grep -q "wrote" <<<"$out" && ! grep -q "the speech starts" <<<"$out"; then ok "an MP4's speech and picture both start at 0"
+else bad "an MP4's speech and picture both start at 0: $(grep -m1 'starts\|error' <<<"$out")"; fi
 frames=$(($(wc -l < "$T/out.csv") - 1))
 dur=$(python3 -c "import wave;w=wave.open('$T/short/audio.wav');print(w.getnframes()/w.getframerate())" 2>/dev/null || echo 0)
 want=$(python3 -c "import math;print(math.ceil($dur*25-1e-9))" 2>/dev/null || echo -1)

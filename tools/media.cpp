@@ -47,7 +47,118 @@ std::string bus_error(GstElement *pipe, GstClockTime timeout, bool *eos) {
 }
 }  // namespace
 
-std::vector<float> decode_audio(const std::string &path, int rate) {
+namespace {
+// Where a file's picture starts: the running time of its video's first frame,
+// the least presentation time among its first buffers (with B-frames, decode
+// order is not presentation order), or -1 without video. Read with parsebin,
+// so nothing is decoded, and only as far as those first buffers. Running time
+// applies the container's edit lists, as OpenCV's frame 0 and the decoded
+// speech do (an MP4's video starting at 80 ms and its AAC at 64 ms both
+// begin at 0). Frames stamped outside their own segment (seen with an MPEG
+// program stream) give no time, and the speech is then left as decoded.
+struct FirstFrame {
+  GMutex lock;
+  GstClockTimeDiff least = -1;
+  int seen = 0, video_pads = 0;
+  bool all_pads = false;
+  GstElement *pipe = nullptr;  // not owned
+};
+constexpr int kFirstBuffers = 16;
+
+GstPadProbeReturn first_frame_probe(GstPad *pad, GstPadProbeInfo *info, gpointer data) {
+  auto *ff = static_cast<FirstFrame *>(data);
+  GstBuffer *b = GST_PAD_PROBE_INFO_BUFFER(info);
+  GstEvent *ev = gst_pad_get_sticky_event(pad, GST_EVENT_SEGMENT, 0);
+  g_mutex_lock(&ff->lock);
+  // Some streams stamp only some frames (an MPEG program stream's H.264: the
+  // decode time where the presentation time is missing).
+  const GstClockTime t = b ? (GST_BUFFER_PTS_IS_VALID(b) ? GST_BUFFER_PTS(b) : GST_BUFFER_DTS(b)) : GST_CLOCK_TIME_NONE;
+  if (ev && GST_CLOCK_TIME_IS_VALID(t)) {
+    const GstSegment *seg = nullptr;
+    gst_event_parse_segment(ev, &seg);
+    GstClockTime rt = gst_segment_to_running_time(seg, GST_FORMAT_TIME, t);
+    if (GST_CLOCK_TIME_IS_VALID(rt) && (ff->least < 0 || GstClockTimeDiff(rt) < ff->least)) ff->least = GstClockTimeDiff(rt);
+  }
+  ++ff->seen;
+  g_mutex_unlock(&ff->lock);
+  if (ev) gst_event_unref(ev);
+  return GST_PAD_PROBE_OK;
+}
+
+GstClockTimeDiff first_video_time(const std::string &path) {
+  GstElement *pipe = gst_pipeline_new(nullptr);
+  GstElement *src = gst_element_factory_make("filesrc", nullptr);
+  GstElement *parse = gst_element_factory_make("parsebin", nullptr);
+  if (!pipe || !src || !parse) {
+    if (pipe) gst_object_unref(pipe);
+    if (src) gst_object_unref(src);
+    if (parse) gst_object_unref(parse);
+    return -1;
+  }
+  g_object_set(src, "location", path.c_str(), nullptr);
+  gst_bin_add_many(GST_BIN(pipe), src, parse, nullptr);
+  gst_element_link(src, parse);
+  FirstFrame ff;
+  ff.pipe = pipe;
+  g_mutex_init(&ff.lock);
+  g_signal_connect(parse, "pad-added", G_CALLBACK(+[](GstElement *, GstPad *pad, gpointer data) {
+                     auto *ff = static_cast<FirstFrame *>(data);
+                     GstElement *bin = ff->pipe;
+                     GstElement *sink = gst_element_factory_make("fakesink", nullptr);
+                     g_object_set(sink, "sync", FALSE, nullptr);
+                     gst_bin_add(GST_BIN(bin), sink);
+                     gst_element_sync_state_with_parent(sink);
+                     GstPad *sp = gst_element_get_static_pad(sink, "sink");
+                     gst_pad_link(pad, sp);
+                     gst_object_unref(sp);
+                     GstCaps *caps = gst_pad_get_current_caps(pad);
+                     if (!caps) caps = gst_pad_query_caps(pad, nullptr);
+                     const GstStructure *st = caps && gst_caps_get_size(caps) > 0 ? gst_caps_get_structure(caps, 0) : nullptr;
+                     // video/..., or image/jpeg for motion JPEG
+                     if (st && (g_str_has_prefix(gst_structure_get_name(st), "video/") ||
+                                g_str_has_prefix(gst_structure_get_name(st), "image/"))) {
+                       g_mutex_lock(&ff->lock);
+                       ++ff->video_pads;
+                       g_mutex_unlock(&ff->lock);
+                       gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, first_frame_probe, ff, nullptr);
+                     }
+                     if (caps) gst_caps_unref(caps);
+                   }),
+                   &ff);
+  g_signal_connect(parse, "no-more-pads", G_CALLBACK(+[](GstElement *, gpointer data) {
+                     auto *ff = static_cast<FirstFrame *>(data);
+                     g_mutex_lock(&ff->lock);
+                     ff->all_pads = true;
+                     g_mutex_unlock(&ff->lock);
+                   }),
+                   &ff);
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  GstBus *bus = gst_element_get_bus(pipe);
+  // At most 10 s: the first buffers of a local file come in milliseconds.
+  for (int i = 0; i < 500; ++i) {
+    GstMessage *msg = gst_bus_timed_pop_filtered(bus, 20 * GST_MSECOND, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
+    if (msg) {
+      gst_message_unref(msg);
+      break;
+    }
+    g_mutex_lock(&ff.lock);
+    const bool done = (ff.seen >= kFirstBuffers && ff.least >= 0) || ff.seen >= 16 * kFirstBuffers ||
+                      (ff.all_pads && ff.video_pads == 0);
+    g_mutex_unlock(&ff.lock);
+    if (done) break;
+  }
+  gst_object_unref(bus);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  g_mutex_lock(&ff.lock);
+  const GstClockTimeDiff least = ff.video_pads > 0 ? ff.least : -1;
+  g_mutex_unlock(&ff.lock);
+  g_mutex_clear(&ff.lock);
+  return least;
+}
+}  // namespace
+
+std::vector<float> decode_audio(const std::string &path, int rate, double *start_s) {
   init();
   if (!g_file_test(path.c_str(), G_FILE_TEST_IS_REGULAR)) throw Error(path + ": no such file");
   GError *err = nullptr;
@@ -67,6 +178,7 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
   std::vector<float> out;
   gst_element_set_state(pipe, GST_STATE_PLAYING);
   std::string error, missing;
+  GstClockTimeDiff audio_start = -1;  // the running time of the first decoded sample
   GstBus *bus = gst_element_get_bus(pipe);
   for (;;) {
     GstSample *s = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 50 * GST_MSECOND);
@@ -94,6 +206,10 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
       continue;
     }
     GstBuffer *b = gst_sample_get_buffer(s);
+    if (out.empty() && audio_start < 0 && b && GST_BUFFER_PTS_IS_VALID(b) && gst_sample_get_segment(s)) {
+      const GstClockTime rt = gst_segment_to_running_time(gst_sample_get_segment(s), GST_FORMAT_TIME, GST_BUFFER_PTS(b));
+      if (GST_CLOCK_TIME_IS_VALID(rt)) audio_start = GstClockTimeDiff(rt);
+    }
     GstMapInfo mi;
     if (gst_buffer_map(b, &mi, GST_MAP_READ)) {
       const float *f = reinterpret_cast<const float *>(mi.data);
@@ -119,12 +235,33 @@ std::vector<float> decode_audio(const std::string &path, int rate) {
     throw Error(path + ": no audio track found (give the speech with --audio FILE)");
   }
   if (!at_eos && !error.empty()) throw Error(path + ": audio decoding failed: " + error);
+  // Sample 0 at the first frame's time, when there is a picture.
+  double start = 0;
+  const GstClockTimeDiff video_start = audio_start >= 0 ? first_video_time(path) : -1;
+  if (video_start >= 0) {
+    start = double(audio_start - video_start) / GST_SECOND;
+    if (std::abs(start) > 600)
+      throw Error(path + ": the speech starts " + std::to_string(start) +
+                  " s from the first frame of the picture (the container's timestamps): more than 600 s");
+    const long long n = std::llround(start * rate);
+    if (n > 0) out.insert(out.begin(), size_t(n), 0.0f);
+    if (n < 0) out.erase(out.begin(), out.begin() + std::min<long long>(-n, (long long)out.size()));
+    if (out.empty()) throw Error(path + ": all of the speech comes before the first frame of the picture");
+  }
+  if (start_s) *start_s = start;
   return out;
 }
 
 speechface::FootageOptions footage_options(bool quiet) {
   speechface::FootageOptions fo;
-  fo.decode_audio = [](const std::string &path, int rate) { return decode_audio(path, rate); };
+  fo.decode_audio = [quiet](const std::string &path, int rate) {
+    double start = 0;
+    std::vector<float> a = decode_audio(path, rate, &start);
+    if (!quiet && std::abs(start) >= 0.0005)
+      std::printf("%s: the speech starts %.3f s %s the first frame (the container's timestamps); it is placed there\n",
+                  path.c_str(), std::abs(start), start > 0 ? "after" : "before");
+    return a;
+  };
   fo.audio_rate = kAnalysisRate;
   if (!quiet) {
     auto bar = std::make_shared<Progress>(false);

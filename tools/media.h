@@ -17,7 +17,14 @@ constexpr int kAnalysisRate = 16000;
 // Decodes the audio track of any file GStreamer can read to mono float at
 // `rate`. Throws speechface::Error naming the file when it cannot be read or
 // has no audio track.
-std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate);
+//
+// When the file also has video, sample 0 is the time of its first frame (the
+// frame OpenCV calls frame 0), whatever the container says about where each
+// stream starts: speech that starts later than the picture is preceded by
+// silence, speech before the first frame is cut. *start_s (if given) gets
+// how far after the first frame the speech started (negative: before; 0
+// without video).
+std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate, double *start_s = nullptr);
 
 // Footage options for the tools: GStreamer decodes the speech at
 // kAnalysisRate; what was found goes to stdout and a progress bar to stderr,
