@@ -259,6 +259,8 @@ ok &= m["pixels closed-in-silence"]["mean"] > 0.8
 sys.exit(0 if ok else 1)
 PY
   expect "eval with no reads" 2 "--reads must be an integer in \\[1, 16\\], got '0'" -- $E --model $M --clip "$T/ev1.mkv" --reads 0
+  expect "eval says where a clip's speech starts against its picture" 0 \
+    "note: the speech starts 0.400 s after the first frame" -- $E --model $M --clip "$T/late.mkv" --reads 1 --fits 1
   expect "eval with too many fits" 2 "--fits must be an integer in \\[1, 5\\], got '6'" -- $E --model $M --clip "$T/ev1.mkv" --fits 6
   # Several reads of the rendered mouth: each read but the first on a dithered
   # frame, and the pixel figure is their mean.

@@ -76,6 +76,7 @@ struct ClipResult {
   Figures px, lm, energy, truth_self;
   ls::Lag px_vs_lm;  // the rendered mouth against the model's own: the gap between what is meant and shown
   int frames = 0, pauses = 0, truth_found = 0, px_found = 0;
+  double speech_start_s = 0;  // where the container starts the speech against the first frame (media::decode_audio)
 };
 
 static std::string base_name(const std::string &p) {
@@ -176,7 +177,7 @@ static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> 
   r.clip = clip;
   Series &s = r.s;
   s.truth = true_mouth(clip.path, cache, to, &s.fps, bar);
-  const std::vector<float> audio = media::decode_audio(clip.path);
+  const std::vector<float> audio = media::decode_audio(clip.path, media::kAnalysisRate, &r.speech_start_s);
   // The clip's frame grid: 25, 30, or a rational NTSC rate.
   int fps_n = int(std::lround(s.fps)), fps_d = 1;
   if (std::abs(s.fps - fps_n) > 0.01) { fps_n = int(std::lround(s.fps * 1001)); fps_d = 1001; }
@@ -435,6 +436,9 @@ int main(int argc, char **argv) {
                   f5(r.lm).c_str(), num(r.energy.r0, 2).c_str(), num(r.energy.r0_hp, 2).c_str(),
                   num(r.truth_self.closed, 2).c_str());
       if (pixels) std::printf("  rendered against intended mouth: r %.2f at lag %+d\n", r.px_vs_lm.r, r.px_vs_lm.lag);
+      if (std::abs(r.speech_start_s) >= 0.0005)
+        std::printf("  note: the speech starts %.3f s %s the first frame (the container's timestamps); it is placed there\n",
+                    std::abs(r.speech_start_s), r.speech_start_s > 0 ? "after" : "before");
       if (r.truth_found < r.frames * 9 / 10)
         std::printf("  warning: the true face was found in only %d of %d frames\n", r.truth_found, r.frames);
       if (pixels && r.px_found < r.frames * 9 / 10)
@@ -519,6 +523,7 @@ int main(int argc, char **argv) {
         const ClipResult &r = rs[i];
         j += "    {\"clip\": \"" + r.clip.path + "\", \"speaker\": \"" + r.clip.speaker + "\", \"frames\": " +
              std::to_string(r.frames) + ", \"pause_frames\": " + std::to_string(r.pauses) +
+             ", \"speech_start_s\": " + json_num(r.speech_start_s) +
              ", \"pixels\": " + (pixels ? json_fig(r.px) : "null") + ", \"landmarks\": " + json_fig(r.lm) +
              ", \"energy\": " + json_fig(r.energy) + ", \"true_closed_in_silence\": " +
              json_num(r.truth_self.closed) + ", \"chance_r0\": " + json_num(chance_r0[i]) +
