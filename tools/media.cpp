@@ -45,9 +45,7 @@ std::string bus_error(GstElement *pipe, GstClockTime timeout, bool *eos) {
   gst_object_unref(bus);
   return err;
 }
-}  // namespace
 
-namespace {
 // Where a file's picture starts: the running time of its video's first frame,
 // the least presentation time among its first buffers (with B-frames, decode
 // order is not presentation order), or -1 without video. Read with parsebin,
@@ -252,14 +250,21 @@ std::vector<float> decode_audio(const std::string &path, int rate, double *start
   return out;
 }
 
+std::string speech_start_note(double start_s) {
+  if (std::abs(start_s) < 0.0005) return "";
+  char b[160];
+  std::snprintf(b, sizeof b, "the speech starts %.3f s %s the first frame (the container's timestamps); it is placed there",
+                std::abs(start_s), start_s > 0 ? "after" : "before");
+  return b;
+}
+
 speechface::FootageOptions footage_options(bool quiet) {
   speechface::FootageOptions fo;
   fo.decode_audio = [quiet](const std::string &path, int rate) {
     double start = 0;
     std::vector<float> a = decode_audio(path, rate, &start);
-    if (!quiet && std::abs(start) >= 0.0005)
-      std::printf("%s: the speech starts %.3f s %s the first frame (the container's timestamps); it is placed there\n",
-                  path.c_str(), std::abs(start), start > 0 ? "after" : "before");
+    const std::string note = speech_start_note(start);
+    if (!quiet && !note.empty()) std::printf("%s: %s\n", path.c_str(), note.c_str());
     return a;
   };
   fo.audio_rate = kAnalysisRate;

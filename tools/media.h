@@ -26,6 +26,10 @@ constexpr int kAnalysisRate = 16000;
 // without video).
 std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate, double *start_s = nullptr);
 
+// What decode_audio's *start_s means to a user, or "" when the speech starts
+// with the picture (within half a millisecond).
+std::string speech_start_note(double start_s);
+
 // Footage options for the tools: GStreamer decodes the speech at
 // kAnalysisRate; what was found goes to stdout and a progress bar to stderr,
 // unless quiet.

@@ -436,9 +436,8 @@ int main(int argc, char **argv) {
                   f5(r.lm).c_str(), num(r.energy.r0, 2).c_str(), num(r.energy.r0_hp, 2).c_str(),
                   num(r.truth_self.closed, 2).c_str());
       if (pixels) std::printf("  rendered against intended mouth: r %.2f at lag %+d\n", r.px_vs_lm.r, r.px_vs_lm.lag);
-      if (std::abs(r.speech_start_s) >= 0.0005)
-        std::printf("  note: the speech starts %.3f s %s the first frame (the container's timestamps); it is placed there\n",
-                    std::abs(r.speech_start_s), r.speech_start_s > 0 ? "after" : "before");
+      const std::string start_note = media::speech_start_note(r.speech_start_s);
+      if (!start_note.empty()) std::printf("  note: %s\n", start_note.c_str());
       if (r.truth_found < r.frames * 9 / 10)
         std::printf("  warning: the true face was found in only %d of %d frames\n", r.truth_found, r.frames);
       if (pixels && r.px_found < r.frames * 9 / 10)
