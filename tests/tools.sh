@@ -258,6 +258,25 @@ ok &= abs(m["chance r0_hp"]["mean"]) < 0.15
 ok &= m["pixels closed-in-silence"]["mean"] > 0.8
 sys.exit(0 if ok else 1)
 PY
+  # A clip in which the tracker never finds a face: its figures are undefined
+  # ("-"), not 0, and it stays out of the means; with no other clip there is
+  # nothing to measure, which is an error.
+  timeout 120 gst-launch-1.0 -q videotestsrc pattern=smpte num-buffers=100 ! video/x-raw,width=320,height=240,framerate=25/1 \
+    ! jpegenc ! queue ! mux. filesrc location="$T/ev1/audio.wav" ! wavparse ! audioconvert ! queue ! mux. \
+    matroskamux name=mux ! filesink location="$T/evnoface.mkv" >/dev/null 2>&1 || bad "mux a clip with no face"
+  expect "eval of a clip with no face" 1 "error: no clip can be measured" -- $E --model $M --clip "$T/evnoface.mkv" --no-pixels
+  expect "eval: a clip with no face is left out of the means" 0 "left out of the r means" -- $E --model $M \
+    --clip "$T/evnoface.mkv@none" --clip "$T/ev2.mkv@m3" --no-pixels --json "$T/evnf.json"
+  python3 - "$T/evnf.json" <<'PY' && ok "eval: no face gives undefined figures (null), the means are the other clip's" || bad "eval with a face-less clip (see above)"
+import json, sys
+j = json.load(open(sys.argv[1]))
+nf, good = j["clips"]
+print("  no face: landmarks", nf["landmarks"], "; means:", j["speaker_means"]["landmarks r0"])
+ok = nf["landmarks"]["r0"] is None and nf["landmarks"]["best_lag"] is None and nf["energy"]["r0"] is None
+ok &= good["landmarks"]["r0"] is not None and j["speaker_means"]["landmarks r0"]["speakers"] == 1
+ok &= abs(j["speaker_means"]["landmarks r0"]["mean"] - good["landmarks"]["r0"]) < 1e-3
+sys.exit(0 if ok else 1)
+PY
   expect "eval with no reads" 2 "--reads must be an integer in \\[1, 16\\], got '0'" -- $E --model $M --clip "$T/ev1.mkv" --reads 0
   expect "eval says where a clip's speech starts against its picture" 0 \
     "note: the speech starts 0.400 s after the first frame" -- $E --model $M --clip "$T/late.mkv" --reads 1 --fits 1

@@ -153,14 +153,27 @@ static std::vector<double> true_mouth(const std::string &path, const std::string
   return v;
 }
 
+// Whether a correlation of a and b means anything: at least 10 frames where
+// both are known (the tracker found the face), over which both vary. A clip
+// whose face was never found has none; its r is undefined, not 0, and it is
+// left out of the means.
+static bool correlatable(const std::vector<double> &a, const std::vector<double> &b) {
+  std::vector<double> x, y;
+  for (size_t n = 0; n < a.size() && n < b.size(); ++n)
+    if (!std::isnan(a[n]) && !std::isnan(b[n])) { x.push_back(a[n]); y.push_back(b[n]); }
+  return x.size() >= 10 && ls::stddev(x) > 1e-9 && ls::stddev(y) > 1e-9;
+}
+
 static Figures figures(const std::vector<double> &syn, const std::vector<double> &truth,
                        const std::vector<bool> &pause, double closed_below) {
   Figures f;
-  f.r0 = ls::pearson(syn, truth);
-  f.r0_hp = ls::pearson(ls::highpass(syn), ls::highpass(truth));
-  const ls::Lag l = ls::best_lag(syn, truth);
-  f.lag = l.lag;
-  f.lag_r = l.r;
+  if (correlatable(syn, truth)) {
+    f.r0 = ls::pearson(syn, truth);
+    f.r0_hp = ls::pearson(ls::highpass(syn), ls::highpass(truth));
+    const ls::Lag l = ls::best_lag(syn, truth);
+    f.lag = l.lag;
+    f.lag_r = l.r;
+  }
   int p = 0, c = 0;
   for (size_t n = 0; n < syn.size() && n < pause.size(); ++n)
     if (pause[n] && !std::isnan(syn[n])) { ++p; c += syn[n] < closed_below; }
@@ -304,7 +317,7 @@ static std::string json_num(double v) { return std::isnan(v) ? "null" : num(v, 4
 
 static std::string json_fig(const Figures &f) {
   return "{\"r0\": " + json_num(f.r0) + ", \"r0_hp\": " + json_num(f.r0_hp) + ", \"best_lag\": " +
-         std::to_string(f.lag) + ", \"best_lag_r\": " + json_num(f.lag_r) + ", \"closed_in_silence\": " +
+         (std::isnan(f.r0) ? std::string("null") : std::to_string(f.lag)) + ", \"best_lag_r\": " + json_num(f.lag_r) + ", \"closed_in_silence\": " +
          json_num(f.closed) + ", \"sd_ratio\": " + json_num(f.sd_ratio) + "}";
 }
 
@@ -411,6 +424,7 @@ int main(int argc, char **argv) {
       for (size_t j = 0; j < rs.size(); ++j) {
         if (i == j) continue;
         const auto &syn = pixels ? rs[j].s.px : rs[j].s.lm;
+        if (!correlatable(syn, rs[i].s.truth)) continue;
         a += ls::pearson(syn, rs[i].s.truth);
         b += ls::pearson(ls::highpass(syn), ls::highpass(rs[i].s.truth));
         ++k;
@@ -427,7 +441,9 @@ int main(int argc, char **argv) {
       const ClipResult &r = rs[i];
       auto f5 = [&](const Figures &f) {
         char b[128];
-        std::snprintf(b, sizeof b, "%6s %6s %+d %5s %5s", num(f.r0, 2).c_str(), num(f.r0_hp, 2).c_str(), f.lag,
+        char lag[8] = " -";
+        if (!std::isnan(f.r0)) std::snprintf(lag, sizeof lag, "%+d", f.lag);
+        std::snprintf(b, sizeof b, "%6s %6s %2s %5s %5s", num(f.r0, 2).c_str(), num(f.r0_hp, 2).c_str(), lag,
                       num(f.closed, 2).c_str(), num(f.sd_ratio, 2).c_str());
         return std::string(b);
       };
@@ -439,10 +455,16 @@ int main(int argc, char **argv) {
       const std::string start_note = media::speech_start_note(r.speech_start_s);
       if (!start_note.empty()) std::printf("  note: %s\n", start_note.c_str());
       if (r.truth_found < r.frames * 9 / 10)
-        std::printf("  warning: the true face was found in only %d of %d frames\n", r.truth_found, r.frames);
+        std::printf("  warning: the true face was found in only %d of %d frames%s\n", r.truth_found, r.frames,
+                    std::isnan(r.lm.r0) ? ": too few to correlate, the clip is left out of the r means" : "");
       if (pixels && r.px_found < r.frames * 9 / 10)
         std::printf("  warning: the tracker found the synthesised face in only %d of %d frames\n", r.px_found,
                     r.frames);
+    }
+    if (std::none_of(rs.begin(), rs.end(), [](const ClipResult &r) { return !std::isnan(r.lm.r0); })) {
+      std::fprintf(stderr, "error: no clip can be measured: the face tracker did not find the true face in enough "
+                           "frames of any of them (at least 10, with the mouth moving)\n");
+      return 1;
     }
     struct Row { const char *name; std::function<double(const ClipResult &)> get; };
     const std::vector<Row> rows = {
@@ -480,7 +502,7 @@ int main(int argc, char **argv) {
       const Mean m = speaker_mean(rs, row.get);
       std::printf("  %-34s %7s +- %s\n", row.name, num(m.mean).c_str(), num(m.se).c_str());
       json_means += std::string(json_means.empty() ? "" : ",\n") + "    \"" + row.name + "\": {\"mean\": " +
-                    json_num(m.mean) + ", \"se\": " + json_num(m.se) + "}";
+                    json_num(m.mean) + ", \"se\": " + json_num(m.se) + ", \"speakers\": " + std::to_string(m.n) + "}";
     }
 
     if (args.has("--against")) {
