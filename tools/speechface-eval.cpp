@@ -68,6 +68,8 @@ struct Series {
 struct Figures {
   double r0 = NAN, r0_hp = NAN, lag_r = NAN, closed = NAN, sd_ratio = NAN;
   int lag = 0;
+  // Whether the r figures (and the lag) are defined: see correlatable.
+  bool correlated() const { return !std::isnan(r0); }
 };
 
 struct ClipResult {
@@ -158,10 +160,15 @@ static std::vector<double> true_mouth(const std::string &path, const std::string
 // whose face was never found has none; its r is undefined, not 0, and it is
 // left out of the means.
 static bool correlatable(const std::vector<double> &a, const std::vector<double> &b) {
-  std::vector<double> x, y;
-  for (size_t n = 0; n < a.size() && n < b.size(); ++n)
-    if (!std::isnan(a[n]) && !std::isnan(b[n])) { x.push_back(a[n]); y.push_back(b[n]); }
-  return x.size() >= 10 && ls::stddev(x) > 1e-9 && ls::stddev(y) > 1e-9;
+  long n = 0;
+  double alo = INFINITY, ahi = -INFINITY, blo = INFINITY, bhi = -INFINITY;
+  for (size_t k = 0; k < a.size() && k < b.size(); ++k) {
+    if (std::isnan(a[k]) || std::isnan(b[k])) continue;
+    ++n;
+    alo = std::min(alo, a[k]); ahi = std::max(ahi, a[k]);
+    blo = std::min(blo, b[k]); bhi = std::max(bhi, b[k]);
+  }
+  return n >= 10 && ahi - alo > 1e-9 && bhi - blo > 1e-9;
 }
 
 static Figures figures(const std::vector<double> &syn, const std::vector<double> &truth,
@@ -317,7 +324,7 @@ static std::string json_num(double v) { return std::isnan(v) ? "null" : num(v, 4
 
 static std::string json_fig(const Figures &f) {
   return "{\"r0\": " + json_num(f.r0) + ", \"r0_hp\": " + json_num(f.r0_hp) + ", \"best_lag\": " +
-         (std::isnan(f.r0) ? std::string("null") : std::to_string(f.lag)) + ", \"best_lag_r\": " + json_num(f.lag_r) + ", \"closed_in_silence\": " +
+         (f.correlated() ? std::to_string(f.lag) : std::string("null")) + ", \"best_lag_r\": " + json_num(f.lag_r) + ", \"closed_in_silence\": " +
          json_num(f.closed) + ", \"sd_ratio\": " + json_num(f.sd_ratio) + "}";
 }
 
@@ -442,7 +449,7 @@ int main(int argc, char **argv) {
       auto f5 = [&](const Figures &f) {
         char b[128];
         char lag[8] = " -";
-        if (!std::isnan(f.r0)) std::snprintf(lag, sizeof lag, "%+d", f.lag);
+        if (f.correlated()) std::snprintf(lag, sizeof lag, "%+d", f.lag);
         std::snprintf(b, sizeof b, "%6s %6s %2s %5s %5s", num(f.r0, 2).c_str(), num(f.r0_hp, 2).c_str(), lag,
                       num(f.closed, 2).c_str(), num(f.sd_ratio, 2).c_str());
         return std::string(b);
@@ -456,12 +463,12 @@ int main(int argc, char **argv) {
       if (!start_note.empty()) std::printf("  note: %s\n", start_note.c_str());
       if (r.truth_found < r.frames * 9 / 10)
         std::printf("  warning: the true face was found in only %d of %d frames%s\n", r.truth_found, r.frames,
-                    std::isnan(r.lm.r0) ? ": too few to correlate, the clip is left out of the r means" : "");
+                    !r.lm.correlated() ? ": too few to correlate, the clip is left out of the r means" : "");
       if (pixels && r.px_found < r.frames * 9 / 10)
         std::printf("  warning: the tracker found the synthesised face in only %d of %d frames\n", r.px_found,
                     r.frames);
     }
-    if (std::none_of(rs.begin(), rs.end(), [](const ClipResult &r) { return !std::isnan(r.lm.r0); })) {
+    if (std::none_of(rs.begin(), rs.end(), [](const ClipResult &r) { return r.lm.correlated(); })) {
       std::fprintf(stderr, "error: no clip can be measured: the face tracker did not find the true face in enough "
                            "frames of any of them (at least 10, with the mouth moving)\n");
       return 1;
