@@ -68,6 +68,40 @@ timeout 120 gst-launch-1.0 -q filesrc location="$T/short/video.avi" ! avidemux !
 expect "speech that starts after the first frame is placed there" 0 \
   "late.mkv: the speech starts 0.400 s after the first frame" -- $TR --video "$T/late.mkv" \
   --landmarks "$T/short/landmarks.csv" -o "$T/late.sfm" --clusters 8
+# Audio with a hole in its timestamps: 1 s of speech, 1 s missing, 1 s more.
+# Against a 3 s picture the hole is lost audio, filled with silence so that
+# what follows stays in step (75 frames, 3 s); against a 2 s picture the same
+# stamps would run the speech past the picture's end, so they are false (as
+# in the GRID corpus's program streams) and the samples play in order (50).
+for n in 75 50; do
+  timeout 120 gst-launch-1.0 -q videotestsrc num-buffers=$n ! video/x-raw,width=160,height=120,framerate=25/1 ! jpegenc \
+    ! queue ! mux. concat name=c adjust-base=false ! audioconvert ! queue ! mux. audiotestsrc num-buffers=10 \
+    samplesperbuffer=1600 ! audio/x-raw,rate=16000,channels=1 ! c. audiotestsrc num-buffers=10 samplesperbuffer=1600 \
+    timestamp-offset=2000000000 ! audio/x-raw,rate=16000,channels=1 ! c. matroskamux name=mux \
+    ! filesink location="$T/gap$n.mkv" >/dev/null 2>&1 || bad "mux audio with a gap against $n frames"
+done
+out=$(timeout 120 $R --model $M --audio "$T/gap75.mkv" -o "$T/gap75.mp4" 2>&1)
+if grep -q "gap75.mkv: the audio has 1 gap in its timestamps, 1.000 s in all" <<<"$out" && grep -q "^75 frames (3.00 s" <<<"$out"
+then ok "a gap in the audio is filled with silence when the picture spans it"
+else bad "a gap in the audio is filled: $(grep -v '^ *$' <<<"$out" | head -c 300)"; fi
+out=$(timeout 120 $R --model $M --audio "$T/gap50.mkv" -o "$T/gap50.mp4" 2>&1)
+if grep -q "gap50.mkv: the audio's timestamps jump 1 time, 1.000 s in all, which would run the speech past the picture's 2.000 s" <<<"$out" &&
+   grep -q "^50 frames (2.00 s" <<<"$out"
+then ok "a timestamp jump the picture cannot hold is taken as false"
+else bad "a false timestamp jump: $(grep -v '^ *$' <<<"$out" | head -c 300)"; fi
+# Both streams jump 1 s at 1 s while the picture's 75 frames run on (the GRID
+# corpus's .mpg files): the samples in order stay in step with the frames.
+timeout 120 gst-launch-1.0 -q concat name=v adjust-base=false ! jpegenc ! queue ! mux. videotestsrc num-buffers=25 \
+  ! video/x-raw,width=160,height=120,framerate=25/1 ! v. videotestsrc num-buffers=50 timestamp-offset=2000000000 \
+  ! video/x-raw,width=160,height=120,framerate=25/1 ! v. concat name=c adjust-base=false ! audioconvert ! queue ! mux. \
+  audiotestsrc num-buffers=10 samplesperbuffer=1600 ! audio/x-raw,rate=16000,channels=1 ! c. audiotestsrc num-buffers=10 \
+  samplesperbuffer=1600 timestamp-offset=2000000000 ! audio/x-raw,rate=16000,channels=1 ! c. matroskamux name=mux \
+  ! filesink location="$T/jump.mkv" >/dev/null 2>&1 || bad "mux a jump in both streams"
+out=$(timeout 120 $R --model $M --audio "$T/jump.mkv" -o "$T/jump.mp4" 2>&1)
+if grep -q "jump.mkv: the audio's timestamps jump 1 time, 1.000 s in all, and the picture's jump too" <<<"$out" &&
+   grep -q "^50 frames (2.00 s" <<<"$out"
+then ok "a jump in both streams' timestamps keeps the samples in order"
+else bad "a jump in both streams: $(grep -v '^ *$' <<<"$out" | head -c 300)"; fi
 expect "a missing demuxer is named" 1 "ps.mpg: cannot decode audio: GStreamer has no MPEG-2 System Stream demuxer" -- \
   env GST_PLUGIN_FEATURE_RANK=mpegpsdemux:NONE $TR --video "$T/ps.mpg" --landmarks "$T/short/landmarks.csv" -o "$T/ps2.sfm"
 # Frames that change size mid-stream: OpenCV's reader keeps handing back the

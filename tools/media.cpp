@@ -54,10 +54,15 @@ std::string bus_error(GstElement *pipe, GstClockTime timeout, bool *eos) {
 // speech do (an MP4's video starting at 80 ms and its AAC at 64 ms both
 // begin at 0). Frames stamped outside their own segment (seen with an MPEG
 // program stream) give no time, and the speech is then left as decoded.
+//
+// With `whole`, the scan reads the whole file (still without decoding) and
+// counts the picture's frames: one parsed buffer a frame.
 struct FirstFrame {
   GMutex lock;
-  GstClockTimeDiff least = -1;
+  GstClockTimeDiff least = -1, most = -1;  // the least and greatest running times seen
   int seen = 0, video_pads = 0;
+  long long frames = 0;
+  double fps = 0;  // from the video pad's caps; 0 when they give none (variable rate)
   bool all_pads = false;
   GstElement *pipe = nullptr;  // not owned
 };
@@ -76,14 +81,34 @@ GstPadProbeReturn first_frame_probe(GstPad *pad, GstPadProbeInfo *info, gpointer
     gst_event_parse_segment(ev, &seg);
     GstClockTime rt = gst_segment_to_running_time(seg, GST_FORMAT_TIME, t);
     if (GST_CLOCK_TIME_IS_VALID(rt) && (ff->least < 0 || GstClockTimeDiff(rt) < ff->least)) ff->least = GstClockTimeDiff(rt);
+    if (GST_CLOCK_TIME_IS_VALID(rt) && GstClockTimeDiff(rt) > ff->most) ff->most = GstClockTimeDiff(rt);
   }
   ++ff->seen;
+  // A frame, unless an unstamped header (Theora's three setup packets); an
+  // H.264 key frame carrying its parameter sets is flagged a header too.
+  if (b && (GST_CLOCK_TIME_IS_VALID(t) || !GST_BUFFER_FLAG_IS_SET(b, GST_BUFFER_FLAG_HEADER))) ++ff->frames;
+  if (ff->fps <= 0) {
+    if (GstCaps *caps = gst_pad_get_current_caps(pad)) {
+      int n = 0, d = 0;
+      if (gst_caps_get_size(caps) > 0 &&
+          gst_structure_get_fraction(gst_caps_get_structure(caps, 0), "framerate", &n, &d) && n > 0 && d > 0)
+        ff->fps = double(n) / d;
+      gst_caps_unref(caps);
+    }
+  }
   g_mutex_unlock(&ff->lock);
   if (ev) gst_event_unref(ev);
   return GST_PAD_PROBE_OK;
 }
 
-GstClockTimeDiff first_video_time(const std::string &path) {
+struct VideoScan {
+  GstClockTimeDiff first = -1;  // the first frame's running time; -1 without video
+  double picture_s = -1;        // frames / fps (whole scans with a known rate only)
+  double stamped_s = -1;        // the same by the frames' timestamps: last - first + one frame
+  double fps = 0;
+};
+
+VideoScan scan_video(const std::string &path, bool whole) {
   GstElement *pipe = gst_pipeline_new(nullptr);
   GstElement *src = gst_element_factory_make("filesrc", nullptr);
   GstElement *parse = gst_element_factory_make("parsebin", nullptr);
@@ -91,7 +116,7 @@ GstClockTimeDiff first_video_time(const std::string &path) {
     if (pipe) gst_object_unref(pipe);
     if (src) gst_object_unref(src);
     if (parse) gst_object_unref(parse);
-    return -1;
+    return {};
   }
   g_object_set(src, "location", path.c_str(), nullptr);
   gst_bin_add_many(GST_BIN(pipe), src, parse, nullptr);
@@ -103,7 +128,9 @@ GstClockTimeDiff first_video_time(const std::string &path) {
                      auto *ff = static_cast<FirstFrame *>(data);
                      GstElement *bin = ff->pipe;
                      GstElement *sink = gst_element_factory_make("fakesink", nullptr);
-                     g_object_set(sink, "sync", FALSE, nullptr);
+                     // async=false: a sink waiting for its preroll would hold the demuxer's one
+                     // streaming thread, and the other streams' sinks would never preroll.
+                     g_object_set(sink, "sync", FALSE, "async", FALSE, nullptr);
                      gst_bin_add(GST_BIN(bin), sink);
                      gst_element_sync_state_with_parent(sink);
                      GstPad *sp = gst_element_get_static_pad(sink, "sink");
@@ -132,31 +159,44 @@ GstClockTimeDiff first_video_time(const std::string &path) {
                    &ff);
   gst_element_set_state(pipe, GST_STATE_PLAYING);
   GstBus *bus = gst_element_get_bus(pipe);
-  // At most 10 s: the first buffers of a local file come in milliseconds.
-  for (int i = 0; i < 500; ++i) {
+  // The first buffers of a local file come in milliseconds: at most 10 s for
+  // them; a whole scan reads on to the end (parsing only, far faster than
+  // decoding), or until nothing has arrived for 10 s.
+  bool at_end = false;
+  for (int idle = 0, last_seen = 0; idle < 500;) {
     GstMessage *msg = gst_bus_timed_pop_filtered(bus, 20 * GST_MSECOND, GstMessageType(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
     if (msg) {
+      at_end = GST_MESSAGE_TYPE(msg) == GST_MESSAGE_EOS;
       gst_message_unref(msg);
       break;
     }
     g_mutex_lock(&ff.lock);
-    const bool done = (ff.seen >= kFirstBuffers && ff.least >= 0) || ff.seen >= 16 * kFirstBuffers ||
-                      (ff.all_pads && ff.video_pads == 0);
+    const bool no_video = ff.all_pads && ff.video_pads == 0;
+    const bool done = no_video || (!whole && ((ff.seen >= kFirstBuffers && ff.least >= 0) || ff.seen >= 16 * kFirstBuffers));
+    const int seen = ff.seen;
     g_mutex_unlock(&ff.lock);
     if (done) break;
+    if (whole && seen != last_seen) idle = 0, last_seen = seen;
+    else ++idle;
   }
   gst_object_unref(bus);
   gst_element_set_state(pipe, GST_STATE_NULL);
   gst_object_unref(pipe);
+  VideoScan v;
   g_mutex_lock(&ff.lock);
-  const GstClockTimeDiff least = ff.video_pads > 0 ? ff.least : -1;
+  v.first = ff.video_pads > 0 ? ff.least : -1;
+  if (whole && at_end && ff.video_pads == 1 && ff.fps > 0 && ff.frames > 0 && ff.least >= 0) {
+    v.fps = ff.fps;
+    v.picture_s = double(ff.frames) / ff.fps;
+    v.stamped_s = double(ff.most - ff.least) / GST_SECOND + 1.0 / ff.fps;
+  }
   g_mutex_unlock(&ff.lock);
   g_mutex_clear(&ff.lock);
-  return least;
+  return v;
 }
 }  // namespace
 
-std::vector<float> decode_audio(const std::string &path, int rate, double *start_s) {
+std::vector<float> decode_audio(const std::string &path, int rate, AudioTiming *timing) {
   init();
   if (!g_file_test(path.c_str(), G_FILE_TEST_IS_REGULAR)) throw Error(path + ": no such file");
   GError *err = nullptr;
@@ -177,6 +217,11 @@ std::vector<float> decode_audio(const std::string &path, int rate, double *start
   gst_element_set_state(pipe, GST_STATE_PLAYING);
   std::string error, missing;
   GstClockTimeDiff audio_start = -1;  // the running time of the first decoded sample
+  // Holes in the timestamps: (where in the samples, how many samples long).
+  std::vector<std::pair<size_t, size_t>> gaps;
+  bool backwards = false;             // a buffer stamped before the previous one's end
+  GstClockTimeDiff last_rt = -1;      // the last stamped buffer's running time
+  size_t last_at = 0;                 // ... and where its samples begin
   GstBus *bus = gst_element_get_bus(pipe);
   for (;;) {
     GstSample *s = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 50 * GST_MSECOND);
@@ -204,10 +249,23 @@ std::vector<float> decode_audio(const std::string &path, int rate, double *start
       continue;
     }
     GstBuffer *b = gst_sample_get_buffer(s);
-    if (out.empty() && audio_start < 0 && b && GST_BUFFER_PTS_IS_VALID(b) && gst_sample_get_segment(s)) {
-      const GstClockTime rt = gst_segment_to_running_time(gst_sample_get_segment(s), GST_FORMAT_TIME, GST_BUFFER_PTS(b));
-      if (GST_CLOCK_TIME_IS_VALID(rt)) audio_start = GstClockTimeDiff(rt);
+    GstClockTimeDiff rt = -1;  // this buffer's running time
+    if (b && GST_BUFFER_PTS_IS_VALID(b) && gst_sample_get_segment(s)) {
+      const GstClockTime t = gst_segment_to_running_time(gst_sample_get_segment(s), GST_FORMAT_TIME, GST_BUFFER_PTS(b));
+      if (GST_CLOCK_TIME_IS_VALID(t)) rt = GstClockTimeDiff(t);
     }
+    if (out.empty() && audio_start < 0 && rt >= 0) audio_start = rt;
+    if (rt >= 0 && last_rt >= 0) {
+      // Where this buffer should start if the samples since the last stamp had no holes.
+      const GstClockTimeDiff expect = last_rt + GstClockTimeDiff(double(out.size() - last_at) * GST_SECOND / rate);
+      const GstClockTimeDiff d = rt - expect;
+      if (d >= GstClockTimeDiff(kAudioGapS * GST_SECOND)) {
+        gaps.push_back({out.size(), size_t(std::llround(double(d) * rate / GST_SECOND))});
+      } else if (-d >= GstClockTimeDiff(kAudioGapS * GST_SECOND)) {
+        backwards = true;
+      }
+    }
+    if (rt >= 0) last_rt = rt, last_at = out.size();
     GstMapInfo mi;
     if (gst_buffer_map(b, &mi, GST_MAP_READ)) {
       const float *f = reinterpret_cast<const float *>(mi.data);
@@ -234,37 +292,95 @@ std::vector<float> decode_audio(const std::string &path, int rate, double *start
   }
   if (!at_eos && !error.empty()) throw Error(path + ": audio decoding failed: " + error);
   // Sample 0 at the first frame's time, when there is a picture.
+  AudioTiming tm;
+  size_t gap_samples = 0;
+  for (const auto &g : gaps) gap_samples += g.second;
+  tm.gaps = int(gaps.size());
+  tm.backwards = backwards;
+  tm.gap_s = double(gap_samples) / rate;
+  // A whole scan only when there are gaps to judge: it reads the whole file.
+  const VideoScan video = audio_start >= 0 ? scan_video(path, !gaps.empty() && !backwards) : VideoScan{};
+  const GstClockTimeDiff video_start = video.first;
   double start = 0;
-  const GstClockTimeDiff video_start = audio_start >= 0 ? first_video_time(path) : -1;
   if (video_start >= 0) {
     start = double(audio_start - video_start) / GST_SECOND;
     if (std::abs(start) > 600)
       throw Error(path + ": the speech starts " + std::to_string(start) +
                   " s from the first frame of the picture (the container's timestamps): more than 600 s");
+  }
+  if (!gaps.empty() && !backwards && video.picture_s > 0) {
+    tm.picture_s = video.picture_s;
+    // The picture is read frame after frame (OpenCV's frame n is the n-th):
+    // when its own timestamps jump too (they span more than its frames do),
+    // the jump is the file's timeline, not lost audio, and the samples in
+    // order stay in step with the frames in order.
+    const double two_frames = 2.0 / video.fps;
+    tm.picture_jumps = std::abs(video.stamped_s - video.picture_s) > two_frames;
+    const double filled_end = start + double(out.size() + gap_samples) / rate;
+    if (!tm.picture_jumps && filled_end <= video.picture_s + std::max(0.1, two_frames)) {
+      std::vector<float> filled;
+      filled.reserve(out.size() + gap_samples);
+      size_t from = 0;
+      for (const auto &g : gaps) {
+        filled.insert(filled.end(), out.begin() + long(from), out.begin() + long(g.first));
+        filled.insert(filled.end(), g.second, 0.0f);
+        from = g.first;
+      }
+      filled.insert(filled.end(), out.begin() + long(from), out.end());
+      out.swap(filled);
+      tm.gaps_filled = true;
+    }
+  }
+  if (video_start >= 0) {
     const long long n = std::llround(start * rate);
     if (n > 0) out.insert(out.begin(), size_t(n), 0.0f);
     if (n < 0) out.erase(out.begin(), out.begin() + std::min<long long>(-n, (long long)out.size()));
     if (out.empty()) throw Error(path + ": all of the speech comes before the first frame of the picture");
   }
-  if (start_s) *start_s = start;
+  tm.start_s = start;
+  if (timing) *timing = tm;
   return out;
 }
 
-std::string speech_start_note(double start_s) {
-  if (std::abs(start_s) < 0.0005) return "";
-  char b[160];
-  std::snprintf(b, sizeof b, "the speech starts %.3f s %s the first frame (the container's timestamps); it is placed there",
-                std::abs(start_s), start_s > 0 ? "after" : "before");
-  return b;
+std::vector<std::string> audio_timing_notes(const AudioTiming &t) {
+  std::vector<std::string> notes;
+  char b[320];
+  if (std::abs(t.start_s) >= 0.0005) {
+    std::snprintf(b, sizeof b, "the speech starts %.3f s %s the first frame (the container's timestamps); it is placed there",
+                  std::abs(t.start_s), t.start_s > 0 ? "after" : "before");
+    notes.push_back(b);
+  }
+  if (t.gaps > 0 && t.gaps_filled) {
+    std::snprintf(b, sizeof b, "the audio has %d gap%s in its timestamps, %.3f s in all (audio lost in recording or transmission): filled with silence "
+                  "to keep the speech in step with the picture", t.gaps, t.gaps == 1 ? "" : "s", t.gap_s);
+    notes.push_back(b);
+  } else if (t.gaps > 0 || t.backwards) {
+    if (t.backwards)
+      std::snprintf(b, sizeof b, "the audio's timestamps run backwards: taken as false stamps, the samples are played in order");
+    else if (t.picture_jumps)
+      std::snprintf(b, sizeof b, "the audio's timestamps jump %d time%s, %.3f s in all, and the picture's jump too while its "
+                    "frames run on: the samples are played in order, in step with the frames", t.gaps, t.gaps == 1 ? "" : "s",
+                    t.gap_s);
+    else if (t.picture_s > 0)
+      std::snprintf(b, sizeof b, "the audio's timestamps jump %d time%s, %.3f s in all, which would run the speech past the "
+                    "picture's %.3f s: taken as false stamps, the samples are played in order", t.gaps, t.gaps == 1 ? "" : "s",
+                    t.gap_s, t.picture_s);
+    else
+      std::snprintf(b, sizeof b, "the audio's timestamps jump %d time%s, %.3f s in all, and no picture's length tells lost "
+                    "audio from false stamps: the samples are played in order (if the speech drifts, give it with --audio)",
+                    t.gaps, t.gaps == 1 ? "" : "s", t.gap_s);
+    notes.push_back(b);
+  }
+  return notes;
 }
 
 speechface::FootageOptions footage_options(bool quiet) {
   speechface::FootageOptions fo;
   fo.decode_audio = [quiet](const std::string &path, int rate) {
-    double start = 0;
-    std::vector<float> a = decode_audio(path, rate, &start);
-    const std::string note = speech_start_note(start);
-    if (!quiet && !note.empty()) std::printf("%s: %s\n", path.c_str(), note.c_str());
+    AudioTiming timing;
+    std::vector<float> a = decode_audio(path, rate, &timing);
+    if (!quiet)
+      for (const std::string &note : audio_timing_notes(timing)) std::printf("%s: %s\n", path.c_str(), note.c_str());
     return a;
   };
   fo.audio_rate = kAnalysisRate;

@@ -14,6 +14,20 @@ namespace media {
 // The rate the tools analyse speech at: every input is resampled to it.
 constexpr int kAnalysisRate = 16000;
 
+// How decode_audio placed the speech against the picture.
+struct AudioTiming {
+  double start_s = 0;        // how far after the first frame the speech started (negative: before; 0 without video)
+  int gaps = 0;              // holes in the audio's timestamps longer than kAudioGapS (lost packets, or false stamps)
+  double gap_s = 0;          // their total length
+  bool gaps_filled = false;  // filled with silence (true), or the samples kept in order (false)
+  bool backwards = false;    // some audio stamped before the end of the audio before it
+  double picture_s = -1;     // the picture's length by its frame count, when gaps made it matter
+  bool picture_jumps = false;  // ... and its timestamps span more than its frames (by two frames or more)
+};
+
+// A hole in the audio's timestamps this long or longer counts as a gap.
+constexpr double kAudioGapS = 0.02;
+
 // Decodes the audio track of any file GStreamer can read to mono float at
 // `rate`. Throws speechface::Error naming the file when it cannot be read or
 // has no audio track.
@@ -21,14 +35,25 @@ constexpr int kAnalysisRate = 16000;
 // When the file also has video, sample 0 is the time of its first frame (the
 // frame OpenCV calls frame 0), whatever the container says about where each
 // stream starts: speech that starts later than the picture is preceded by
-// silence, speech before the first frame is cut. *start_s (if given) gets
-// how far after the first frame the speech started (negative: before; 0
-// without video).
-std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate, double *start_s = nullptr);
+// silence, speech before the first frame is cut.
+//
+// Gaps in the audio's timestamps (packets lost in a recording or a stream)
+// are filled with silence, so that the speech after a gap stays in step with
+// the picture, but only when the file has a picture whose own timestamps run
+// on without a jump (they span its frame count over its frame rate, within
+// two frames) and the filled speech still ends within two frames (at least
+// 0.1 s) of the picture's end. Timestamps lie as often as audio goes
+// missing: the GRID corpus's MPEG program streams jump by 0.16-0.68 s in
+// both streams while their samples and frames run on unbroken, and filling
+// that jump would put the speech that much late. Such a jump, one in a file
+// without a picture, and audio whose timestamps run backwards are played in
+// order, the samples concatenated. *timing (if given) says what was done.
+std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate, AudioTiming *timing = nullptr);
 
-// What decode_audio's *start_s means to a user, or "" when the speech starts
-// with the picture (within half a millisecond).
-std::string speech_start_note(double start_s);
+// What decode_audio did that a user should know, one line each: where the
+// speech starts against the picture (when not within half a millisecond of
+// its first frame), and the gaps it filled or ignored. Empty when nothing.
+std::vector<std::string> audio_timing_notes(const AudioTiming &timing);
 
 // Footage options for the tools: GStreamer decodes the speech at
 // kAnalysisRate; what was found goes to stdout and a progress bar to stderr,

@@ -78,7 +78,7 @@ struct ClipResult {
   Figures px, lm, energy, truth_self;
   ls::Lag px_vs_lm;  // the rendered mouth against the model's own: the gap between what is meant and shown
   int frames = 0, pauses = 0, truth_found = 0, px_found = 0;
-  double speech_start_s = 0;  // where the container starts the speech against the first frame (media::decode_audio)
+  media::AudioTiming timing;  // where the container starts the speech against the first frame, its gaps (media::decode_audio)
 };
 
 static std::string base_name(const std::string &p) {
@@ -197,7 +197,7 @@ static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> 
   r.clip = clip;
   Series &s = r.s;
   s.truth = true_mouth(clip.path, cache, to, &s.fps, bar);
-  const std::vector<float> audio = media::decode_audio(clip.path, media::kAnalysisRate, &r.speech_start_s);
+  const std::vector<float> audio = media::decode_audio(clip.path, media::kAnalysisRate, &r.timing);
   // The clip's frame grid: 25, 30, or a rational NTSC rate.
   int fps_n = int(std::lround(s.fps)), fps_d = 1;
   if (std::abs(s.fps - fps_n) > 0.01) { fps_n = int(std::lround(s.fps * 1001)); fps_d = 1001; }
@@ -459,8 +459,7 @@ int main(int argc, char **argv) {
                   f5(r.lm).c_str(), num(r.energy.r0, 2).c_str(), num(r.energy.r0_hp, 2).c_str(),
                   num(r.truth_self.closed, 2).c_str());
       if (pixels) std::printf("  rendered against intended mouth: r %.2f at lag %+d\n", r.px_vs_lm.r, r.px_vs_lm.lag);
-      const std::string start_note = media::speech_start_note(r.speech_start_s);
-      if (!start_note.empty()) std::printf("  note: %s\n", start_note.c_str());
+      for (const std::string &note : media::audio_timing_notes(r.timing)) std::printf("  note: %s\n", note.c_str());
       if (r.truth_found < r.frames * 9 / 10)
         std::printf("  warning: the true face was found in only %d of %d frames%s\n", r.truth_found, r.frames,
                     !r.lm.correlated() ? ": too few to correlate, the clip is left out of the r means" : "");
@@ -551,7 +550,9 @@ int main(int argc, char **argv) {
         const ClipResult &r = rs[i];
         j += "    {\"clip\": \"" + r.clip.path + "\", \"speaker\": \"" + r.clip.speaker + "\", \"frames\": " +
              std::to_string(r.frames) + ", \"pause_frames\": " + std::to_string(r.pauses) +
-             ", \"speech_start_s\": " + json_num(r.speech_start_s) +
+             ", \"speech_start_s\": " + json_num(r.timing.start_s) + ", \"audio_gaps\": " +
+             std::to_string(r.timing.gaps) + ", \"audio_gap_s\": " + json_num(r.timing.gap_s) +
+             ", \"audio_gaps_filled\": " + (r.timing.gaps_filled ? "true" : "false") +
              ", \"pixels\": " + (pixels ? json_fig(r.px) : "null") + ", \"landmarks\": " + json_fig(r.lm) +
              ", \"energy\": " + json_fig(r.energy) + ", \"true_closed_in_silence\": " +
              json_num(r.truth_self.closed) + ", \"chance_r0\": " + json_num(chance_r0[i]) +

@@ -47,7 +47,10 @@ int main(int argc, char **argv) {
   try {
     const std::string model_path = args.get("--model", default_model_path());
     auto model = load_model(model_path);
-    const std::vector<float> audio = media::decode_audio(audio_path);
+    media::AudioTiming timing;
+    const std::vector<float> audio = media::decode_audio(audio_path, media::kAnalysisRate, &timing);
+    if (!args.flag("--quiet"))
+      for (const std::string &note : media::audio_timing_notes(timing)) std::printf("%s: %s\n", audio_path.c_str(), note.c_str());
     Synthesizer syn(model, so, media::kAnalysisRate, fps, fps > 0 ? 1 : 0);
     const int W = syn.width(), H = syn.height();
     std::unique_ptr<media::Mp4Writer> mp4;

@@ -144,7 +144,10 @@ int main(int argc, char **argv) {
     fps_fraction(fps, fps_n, fps_d);
     // The speech first: an unreadable NEW fails before any training.
     constexpr int kRate = 48000;
-    std::vector<float> audio = media::decode_audio(speech, kRate);
+    media::AudioTiming timing;
+    std::vector<float> audio = media::decode_audio(speech, kRate, &timing);
+    if (!quiet)
+      for (const std::string &note : media::audio_timing_notes(timing)) std::printf("%s: %s\n", speech.c_str(), note.c_str());
     std::shared_ptr<const Model> model;
     if (args.has("--model")) {
       model = load_model(args.get("--model"));
