@@ -5,6 +5,7 @@ project('speechface', 'cpp',
   default_options : ['cpp_std=c++17', 'buildtype=release', 'warning_level=2', 'b_ndebug=if-release'])
 
 cxx = meson.get_compiler('cpp')
+fs = import('fs')
 add_project_arguments('-DEIGEN_NO_DEBUG', '-DEIGEN_DONT_PARALLELIZE', language : 'cpp')
 # The version, written once (here): the plugins' and the models' generator field use it.
 add_project_arguments('-DSPEECHFACE_VERSION="' + meson.project_version() + '"', language : 'cpp')
@@ -35,6 +36,15 @@ if espeak_dep.found()
                'flite_usenglish', 'flite_cmulex', 'flite']
     flite_dep += cxx.find_library(l, required : get_option('corpus'))
   endforeach
+endif
+# festival (Debian: festival, festvox-kdlpc16k): the recording of a real man
+# that is one of the default model's training voices (models/default.recipe),
+# run as a program by the virtual speaker (corpus/corpus.h).
+if espeak_dep.found()
+  find_program('festival', required : get_option('corpus'))
+  if get_option('corpus').enabled() and not fs.is_dir('/usr/share/festival/voices/english/ked_diphone')
+    error('festival\'s voice ked_diphone is not installed (Debian: festvox-kdlpc16k); the default model is trained with it')
+  endif
 endif
 gst_dep    = dependency('gstreamer-1.0', version : '>= 1.20', required : get_option('tools'))
 gstapp_dep = dependency('gstreamer-app-1.0', version : '>= 1.20', required : get_option('tools'))

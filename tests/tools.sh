@@ -46,6 +46,19 @@ else
   bad "flite voice phones: $(head -c 300 "$T/flite/phones.csv" 2>&1)"
 fi
 expect "corpus with an unknown flite voice" 1 "flite: unknown voice 'flite:nobody'" -- $C -o "$T/fl2" --voice flite:nobody --sentences <(echo "Hi.")
+# A festival voice (a real man's diphones, one of the default model's voices):
+# the same phone names, six b's, 16 kHz, and no temporary files left behind.
+fest_tmp=$(mktemp -d)
+TMPDIR=$fest_tmp timeout 120 $C -o "$T/fest" --voice festival:ked_diphone --sentences <(echo "Bobby bought a big blue balloon.") >/dev/null 2>&1 || bad "corpus with a festival voice"
+if [ "$(grep -c ',b,0$' "$T/fest/phones.csv" 2>/dev/null)" = 6 ] && grep -q ',A:,0$' "$T/fest/phones.csv" &&
+   [ "$(od -An -tu4 -j24 -N4 "$T/fest/audio.wav" 2>/dev/null | tr -d ' ')" = 16000 ] && [ -z "$(ls -A "$fest_tmp")" ]; then
+  ok "festival voice: six b's and espeak-ng names in phones.csv, 16 kHz audio, nothing left in TMPDIR"
+else
+  bad "festival voice phones: $(head -c 300 "$T/fest/phones.csv" 2>&1); TMPDIR holds: $(ls -A "$fest_tmp")"
+fi
+rm -rf "$fest_tmp"
+expect "corpus with an unknown festival voice" 1 "festival: unknown voice 'festival:nobody' (installed: festival:ked_diphone" -- $C -o "$T/fe2" --voice festival:nobody --sentences <(echo "Hi.")
+expect "corpus with a festival voice name that is not a name" 1 "festival: unknown voice 'festival:a\"b'" -- $C -o "$T/fe3" --voice 'festival:a"b' --sentences <(echo "Hi.")
 expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/short/audio.wav" -o "$T/x.mp4"
 printf 'garbage' > "$T/garbage.wav"
 expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"

@@ -8,6 +8,8 @@
 #include <iterator>
 #include <mutex>
 
+#include <dirent.h>
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <cerrno>
@@ -211,6 +213,149 @@ int32_t flite_speak(cst_voice *v, const std::string &text, SynthOut &out, int32_
   return 0;
 }
 
+
+// --- festival ---------------------------------------------------------------
+// festival's voices (Debian: festival and a festvox-* package) are run as the
+// festival program: it has no library in Debian that a C++ program can link
+// without its whole Scheme interpreter. One festival process speaks every
+// sentence of a corpus into a private temporary directory, each as a RIFF
+// wave and its segment times (the CMU phone set of festival's US English
+// voices, renamed to espeak-ng's like flite's).
+
+constexpr const char *kFestivalPrefix = "festival:";
+bool is_festival(const std::string &voice) { return voice.rfind(kFestivalPrefix, 0) == 0; }
+
+// The festival voices installed, "festival:NAME, ..." (voices live in
+// /usr/share/festival/voices/LANGUAGE/NAME), for error messages.
+std::string festival_voice_names() {
+  std::vector<std::string> names;
+  const std::string root = "/usr/share/festival/voices";
+  if (DIR *d = ::opendir(root.c_str())) {
+    while (const dirent *e = ::readdir(d)) {
+      if (e->d_name[0] == '.') continue;
+      if (DIR *l = ::opendir((root + "/" + e->d_name).c_str())) {
+        while (const dirent *v = ::readdir(l))
+          if (v->d_name[0] != '.') names.push_back(std::string(kFestivalPrefix) + v->d_name);
+        ::closedir(l);
+      }
+    }
+    ::closedir(d);
+  }
+  std::sort(names.begin(), names.end());
+  std::string s;
+  for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
+  return names.empty() ? "none installed" : "installed: " + s;
+}
+
+// A festival voice's name is a Scheme symbol made of these characters only.
+bool festival_name_ok(const std::string &name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (char ch : name)
+    if (!((ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_')) return false;
+  return true;
+}
+
+// Runs festival on every text of the corpus, into dir/N.wav and dir/N.segs.
+// 0 ok, 1 unknown voice, 4 festival missing, 2 any other failure.
+int32_t festival_run(const std::string &voice, const std::vector<std::string> &texts, const std::string &dir) {
+  const std::string name = voice.substr(std::strlen(kFestivalPrefix));
+  if (!festival_name_ok(name)) return 1;
+  const std::string script = dir + "/speak.scm";
+  {
+    std::ofstream f(script);
+    f << "(voice_" << name << ")\n";
+    for (size_t i = 0; i < texts.size(); ++i) {
+      std::string q;
+      for (char ch : texts[i]) {
+        if (ch == '"' || ch == '\\') q += '\\';
+        q += ch;
+      }
+      f << "(set! u (utt.synth (Utterance Text \"" << q << "\")))\n"
+        << "(utt.save.wave u \"" << dir << "/" << i << ".wav\" 'riff)\n"
+        << "(utt.save.segs u \"" << dir << "/" << i << ".segs\")\n";
+    }
+    if (!f) return 2;
+  }
+  const std::string log = dir + "/festival.log";
+  const pid_t pid = ::fork();
+  if (pid < 0) return 2;
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    if (fd >= 0) { ::dup2(fd, 1); ::dup2(fd, 2); ::close(fd); }
+    ::execlp("festival", "festival", "--batch", script.c_str(), static_cast<char *>(nullptr));
+    ::_exit(127);
+  }
+  int st = 0;
+  while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {}
+  if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return 4;
+  if (WIFEXITED(st) && WEXITSTATUS(st) == 0) return 0;
+  std::ifstream l(log);
+  const std::string text((std::istreambuf_iterator<char>(l)), std::istreambuf_iterator<char>());
+  return text.find("unbound variable : voice_" + name) != std::string::npos ? 1 : 2;
+}
+
+// One sentence festival spoke: the samples of N.wav (16-bit mono RIFF) and
+// the phones of N.segs ("end 100 name" lines after a "#" line). 0 ok, 2 not.
+int32_t festival_read(const std::string &dir, size_t i, SynthOut &out, int32_t &rate) {
+  std::ifstream w(dir + "/" + std::to_string(i) + ".wav", std::ios::binary);
+  const std::vector<unsigned char> b((std::istreambuf_iterator<char>(w)), std::istreambuf_iterator<char>());
+  auto u16 = [&](size_t o) { return uint32_t(b[o]) | uint32_t(b[o + 1]) << 8; };
+  auto u32 = [&](size_t o) { return u16(o) | u16(o + 2) << 16; };
+  if (b.size() < 12 || std::memcmp(b.data(), "RIFF", 4) != 0 || std::memcmp(&b[8], "WAVE", 4) != 0) return 2;
+  rate = 0;
+  bool pcm16 = false;
+  for (size_t o = 12; o + 8 <= b.size();) {
+    const size_t len = u32(o + 4);
+    if (std::memcmp(&b[o], "fmt ", 4) == 0 && len >= 16 && o + 24 <= b.size()) {
+      pcm16 = u16(o + 8) == 1 && u16(o + 10) == 1 && u16(o + 22) == 16;
+      rate = int32_t(u32(o + 12));
+    } else if (std::memcmp(&b[o], "data", 4) == 0) {
+      const size_t n = std::min(len, b.size() - o - 8) / 2;
+      out.pcm.resize(n);
+      std::memcpy(out.pcm.data(), &b[o + 8], n * 2);  // little-endian, as the host
+      break;
+    }
+    o += 8 + len + (len & 1);
+  }
+  if (!pcm16 || rate <= 0 || out.pcm.empty()) return 2;
+  std::ifstream sg(dir + "/" + std::to_string(i) + ".segs");
+  std::string line;
+  bool body = false;
+  double start = 0;
+  while (std::getline(sg, line)) {
+    if (!body) { body = !line.empty() && line[0] == '#'; continue; }
+    double end = 0;
+    int colour = 0;
+    char ph[16] = {0};
+    if (std::sscanf(line.c_str(), "%lf %d %15s", &end, &colour, ph) != 3) continue;
+    out.events.emplace_back(espeak_name(ph), long(std::lround(start * rate)));
+    start = end;
+  }
+  return out.events.empty() ? 2 : 0;
+}
+
+// A private temporary directory, removed with what is in it.
+struct TempDir {
+  std::string path;
+  explicit TempDir(bool make) {
+    if (!make) return;
+    const char *t = std::getenv("TMPDIR");
+    std::string tmpl = std::string(t && *t ? t : "/tmp") + "/speechface-festival-XXXXXX";
+    if (::mkdtemp(tmpl.data())) path = tmpl;
+  }
+  ~TempDir() { remove(); }
+  void remove() {
+    if (path.empty()) return;
+    if (DIR *d = ::opendir(path.c_str())) {
+      while (const dirent *e = ::readdir(d))
+        if (e->d_name[0] != '.') ::unlink((path + "/" + e->d_name).c_str());
+      ::closedir(d);
+    }
+    ::rmdir(path.c_str());
+    path.clear();
+  }
+};
+
 // espeak-ng keeps synthesis state from one utterance to the next (the same
 // sentence comes out a few samples longer or shorter the second time), so a
 // corpus is spoken by a fresh espeak-ng in a child process: the same options
@@ -224,10 +369,13 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
   if (pid < 0) { ::close(fds[0]); ::close(fds[1]); throw Error("corpus: cannot fork for espeak-ng"); }
   if (pid == 0) {
     ::close(fds[0]);
-    const bool flite = is_flite(voice);
+    const bool flite = is_flite(voice), festival = is_festival(voice);
     cst_voice *fv = flite ? flite_voice(voice) : nullptr;
     int r = 0;
-    if (!flite) {
+    TempDir fdir(festival);
+    int32_t fstatus = 0;
+    if (festival) fstatus = fdir.path.empty() ? 2 : festival_run(voice, texts, fdir.path);
+    if (!flite && !festival) {
       r = espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, 0, nullptr,
                             espeakINITIALIZE_PHONEME_EVENTS | espeakINITIALIZE_DONT_EXIT);
       espeak_SetSynthCallback(synth_cb);
@@ -236,7 +384,8 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
       SynthOut out;
       g_out = &out;
       int32_t status = 0;
-      if (flite) status = fv ? flite_speak(fv, text, out, r) : 1;
+      if (festival) status = fstatus != 0 ? fstatus : festival_read(fdir.path, size_t(&text - texts.data()), out, r);
+      else if (flite) status = fv ? flite_speak(fv, text, out, r) : 1;
       else if (r <= 0) status = 3;
       else if (espeak_SetVoiceByName(voice.c_str()) != EE_OK) status = 1;
       else if (espeak_Synth(text.c_str(), text.size() + 1, 0, POS_CHARACTER, 0, espeakCHARS_UTF8, nullptr, nullptr) != EE_OK)
@@ -255,21 +404,24 @@ std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std:
       if (!ok || status != 0) break;
     }
     ::close(fds[1]);
+    fdir.remove();  // _exit runs no destructors
     ::_exit(0);
   }
   ::close(fds[1]);
   std::vector<SynthOut> outs;
   std::string error;
-  const bool flite = is_flite(voice);
-  const std::string engine = flite ? "flite" : "espeak-ng";
+  const bool flite = is_flite(voice), festival = is_festival(voice);
+  const std::string engine = festival ? "festival" : flite ? "flite" : "espeak-ng";
   for (const std::string &text : texts) {
     int32_t status = 0, r = 0;
     uint64_t ns = 0, ne = 0;
     if (!read_all(fds[0], &status, 4) || !read_all(fds[0], &r, 4)) { error = engine + " stopped unexpectedly"; break; }
     if (status == 3) { error = "espeak-ng could not initialise (is espeak-ng-data installed?)"; break; }
+    if (status == 4) { error = "festival is not installed (Debian: festival, and a voice such as festvox-kdlpc16k)"; break; }
     if (status == 1) {
-      error = flite ? "flite: unknown voice '" + voice + "' (" + flite_voice_names() + ")"
-                    : "espeak-ng: unknown voice '" + voice + "'";
+      error = festival ? "festival: unknown voice '" + voice + "' (" + festival_voice_names() + ")"
+              : flite  ? "flite: unknown voice '" + voice + "' (" + flite_voice_names() + ")"
+                       : "espeak-ng: unknown voice '" + voice + "'";
       break;
     }
     if (status == 2) { error = engine + " could not speak: " + text; break; }

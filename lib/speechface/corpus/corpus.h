@@ -2,8 +2,9 @@
 // test data with exact ground truth.
 //
 // Speech comes from espeak-ng (through its library, with phoneme events and
-// their sample positions) or from flite's voices, made from recordings of real
-// people (with its segment times; its CMU phones renamed to espeak-ng's); the face is a procedural, shaded human face whose
+// their sample positions), from flite's voices or from festival's US English
+// voices, made from recordings of real people (with their segment times; their
+// CMU phones renamed to espeak-ng's); the face is a procedural, shaded human face whose
 // mouth (jaw opening, lip width and rounding, protrusion, upper and lower lip,
 // teeth, tongue and mouth interior) follows viseme targets per phoneme with
 // coarticulation (dominance blending in the manner of Cohen and Massaro),
@@ -11,7 +12,8 @@
 // the very points the renderer draws with, so they are exact.
 //
 // Determinism: the same options give the same audio, landmarks and pixels.
-// espeak-ng is not re-entrant: make_corpus runs it (and flite) in a child process, fresh for every corpus.
+// espeak-ng is not re-entrant: make_corpus runs it (and flite) in a child process, fresh for every corpus;
+// festival runs as the festival program, once a corpus, into a private temporary directory.
 #pragma once
 
 #include <cstdint>
@@ -43,8 +45,9 @@ struct FaceState {
 };
 
 struct CorpusOptions {
-  // espeak-ng voice name ("en-us", "en-us+f3", ...) or flite voice (flite:slt,
-  // flite:rms, flite:awb, flite:kal16); "VOICE*F" plays it F times as fast
+  // espeak-ng voice name ("en-us", "en-us+f3", ...), flite voice (flite:slt,
+  // flite:rms, flite:awb, flite:kal16) or festival voice (festival:ked_diphone,
+  // any installed US English one); "VOICE*F" plays it F times as fast
   // (0.7-1.4: speed perturbation, pitch, formants and tempo together).
   std::string voice = "en-us";
   std::vector<std::string> sentences;
