@@ -57,7 +57,7 @@ else
   bad "festival voice phones: $(head -c 300 "$T/fest/phones.csv" 2>&1); TMPDIR holds: $(ls -A "$fest_tmp")"
 fi
 rm -rf "$fest_tmp"
-expect "corpus with an unknown festival voice" 1 "festival: unknown voice 'festival:nobody' (installed: festival:ked_diphone" -- $C -o "$T/fe2" --voice festival:nobody --sentences <(echo "Hi.")
+expect "corpus with an unknown festival voice" 1 "festival: unknown voice 'festival:nobody' (installed: [^)]*festival:ked_diphone" -- $C -o "$T/fe2" --voice festival:nobody --sentences <(echo "Hi.")
 expect "corpus with a festival voice name that is not a name" 1 "festival: unknown voice 'festival:a\"b'" -- $C -o "$T/fe3" --voice 'festival:a"b' --sentences <(echo "Hi.")
 expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/short/audio.wav" -o "$T/x.mp4"
 printf 'garbage' > "$T/garbage.wav"

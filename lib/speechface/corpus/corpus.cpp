@@ -225,6 +225,14 @@ int32_t flite_speak(cst_voice *v, const std::string &text, SynthOut &out, int32_
 constexpr const char *kFestivalPrefix = "festival:";
 bool is_festival(const std::string &voice) { return voice.rfind(kFestivalPrefix, 0) == 0; }
 
+// A festival voice's name is a Scheme symbol made of these characters only.
+bool festival_name_ok(const std::string &name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (char ch : name)
+    if (!((ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_')) return false;
+  return true;
+}
+
 // The festival voices installed, "festival:NAME, ..." (voices live in
 // /usr/share/festival/voices/LANGUAGE/NAME), for error messages.
 std::string festival_voice_names() {
@@ -234,8 +242,8 @@ std::string festival_voice_names() {
     while (const dirent *e = ::readdir(d)) {
       if (e->d_name[0] == '.') continue;
       if (DIR *l = ::opendir((root + "/" + e->d_name).c_str())) {
-        while (const dirent *v = ::readdir(l))
-          if (v->d_name[0] != '.') names.push_back(std::string(kFestivalPrefix) + v->d_name);
+        while (const dirent *v = ::readdir(l))  // not the shared files, e.g. finnish/suopuhe.common
+          if (festival_name_ok(v->d_name)) names.push_back(std::string(kFestivalPrefix) + v->d_name);
         ::closedir(l);
       }
     }
@@ -245,14 +253,6 @@ std::string festival_voice_names() {
   std::string s;
   for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
   return names.empty() ? "none installed" : "installed: " + s;
-}
-
-// A festival voice's name is a Scheme symbol made of these characters only.
-bool festival_name_ok(const std::string &name) {
-  if (name.empty() || name.size() > 64) return false;
-  for (char ch : name)
-    if (!((ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_')) return false;
-  return true;
 }
 
 // Runs festival on every text of the corpus, into dir/N.wav and dir/N.segs.
