@@ -36,11 +36,9 @@ if espeak_dep.found()
                'flite_usenglish', 'flite_cmulex', 'flite']
     flite_dep += cxx.find_library(l, required : get_option('corpus'))
   endforeach
-endif
-# festival (Debian: festival, festvox-kdlpc16k): the recording of a real man
-# that is one of the default model's training voices (models/default.recipe),
-# run as a program by the virtual speaker (corpus/corpus.h).
-if espeak_dep.found()
+  # festival (Debian: festival, festvox-kdlpc16k): the recording of a real man
+  # that is one of the default model's training voices (models/default.recipe),
+  # run as a program by the virtual speaker (corpus/corpus.h).
   find_program('festival', required : get_option('corpus'))
   if get_option('corpus').enabled() and not fs.is_dir('/usr/share/festival/voices/english/ked_diphone')
     error('festival\'s voice ked_diphone is not installed (Debian: festvox-kdlpc16k); the default model is trained with it')

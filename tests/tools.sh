@@ -38,9 +38,14 @@ head -c 100000 $M > "$T/cut.sfm"
 timeout 120 $C -o "$T/short" --sentences <(echo "Glue the sheet to the dark blue background.") >/dev/null 2>&1 || bad "corpus for the smoke tests"
 # A flite voice: real recorded speakers, with flite's CMU phones renamed to
 # espeak-ng's (the visemes' names), the lips closing on each b.
+# bobby_ok DIR: the corpus in DIR says "Bobby bought a big blue balloon." in
+# espeak-ng's phone names (six b's and an A:) at 16 kHz.
+bobby_ok() {
+  [ "$(grep -c ',b,0$' "$1/phones.csv" 2>/dev/null)" = 6 ] && grep -q ',A:,0$' "$1/phones.csv" &&
+    [ "$(od -An -tu4 -j24 -N4 "$1/audio.wav" 2>/dev/null | tr -d ' ')" = 16000 ]
+}
 timeout 120 $C -o "$T/flite" --voice flite:slt --sentences <(echo "Bobby bought a big blue balloon.") >/dev/null 2>&1 || bad "corpus with a flite voice"
-if [ "$(grep -c ',b,0$' "$T/flite/phones.csv" 2>/dev/null)" = 6 ] && grep -q ',A:,0$' "$T/flite/phones.csv" &&
-   [ "$(od -An -tu4 -j24 -N4 "$T/flite/audio.wav" 2>/dev/null | tr -d ' ')" = 16000 ]; then
+if bobby_ok "$T/flite"; then
   ok "flite voice: six b's and espeak-ng names in phones.csv, 16 kHz audio"
 else
   bad "flite voice phones: $(head -c 300 "$T/flite/phones.csv" 2>&1)"
@@ -50,8 +55,7 @@ expect "corpus with an unknown flite voice" 1 "flite: unknown voice 'flite:nobod
 # the same phone names, six b's, 16 kHz, and no temporary files left behind.
 fest_tmp=$(mktemp -d)
 TMPDIR=$fest_tmp timeout 120 $C -o "$T/fest" --voice festival:ked_diphone --sentences <(echo "Bobby bought a big blue balloon.") >/dev/null 2>&1 || bad "corpus with a festival voice"
-if [ "$(grep -c ',b,0$' "$T/fest/phones.csv" 2>/dev/null)" = 6 ] && grep -q ',A:,0$' "$T/fest/phones.csv" &&
-   [ "$(od -An -tu4 -j24 -N4 "$T/fest/audio.wav" 2>/dev/null | tr -d ' ')" = 16000 ] && [ -z "$(ls -A "$fest_tmp")" ]; then
+if bobby_ok "$T/fest" && [ -z "$(ls -A "$fest_tmp")" ]; then
   ok "festival voice: six b's and espeak-ng names in phones.csv, 16 kHz audio, nothing left in TMPDIR"
 else
   bad "festival voice phones: $(head -c 300 "$T/fest/phones.csv" 2>&1); TMPDIR holds: $(ls -A "$fest_tmp")"

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -213,7 +214,6 @@ int32_t flite_speak(cst_voice *v, const std::string &text, SynthOut &out, int32_
   return 0;
 }
 
-
 // --- festival ---------------------------------------------------------------
 // festival's voices (Debian: festival and a festvox-* package) are run as the
 // festival program: it has no library in Debian that a C++ program can link
@@ -360,7 +360,8 @@ struct TempDir {
 // sentence comes out a few samples longer or shorter the second time), so a
 // corpus is spoken by a fresh espeak-ng in a child process: the same options
 // give the same audio in any process, whatever was spoken before.
-// Wire format per sentence: i32 status (0 ok, 1 unknown voice, 2 synth error),
+// Wire format per sentence: i32 status (0 ok, 1 unknown voice, 2 synth error,
+// 3 espeak-ng cannot initialise, 4 festival missing),
 // i32 rate, u64 n samples, samples, u64 n events, {u8 len, name, i64 sample}.
 std::vector<SynthOut> speak_all(const std::string &voice, const std::vector<std::string> &texts, int &rate) {
   int fds[2];
