@@ -89,6 +89,7 @@ struct _GstSpeechfaceResync {
   gint fits;
   guint64 resynced, passed;
   PublishedLatency *latency;
+  gulong unlinked_probe[2];  // require_other_pad on the video and the audio pad, while it waits for a first buffer
   /* streaming thread */
   std::shared_ptr<const Model> loaded;
   std::shared_ptr<const void> predictor;  // the tracker's landmark model, loaded in start()
@@ -103,6 +104,19 @@ G_DEFINE_TYPE_WITH_CODE(GstSpeechfaceResync, gst_speechface_resync, GST_TYPE_AGG
                         GST_DEBUG_CATEGORY_INIT(gst_speechface_resync_debug, "speechfaceresync", 0,
                                                 "lip re-sync"));
 GST_ELEMENT_REGISTER_DEFINE(speechfaceresync, "speechfaceresync", GST_RANK_NONE, GST_TYPE_SPEECHFACE_RESYNC);
+
+static GstPadProbeReturn require_other_pad(GstPad *pad, GstPadProbeInfo *info, gpointer element);
+
+static void remove_unlinked_probes(GstSpeechfaceResync *self) {
+  GstAggregatorPad *pads[2] = {self->vpad, self->apad};
+  for (int k = 0; k < 2; ++k) {
+    GST_OBJECT_LOCK(self);
+    const gulong id = self->unlinked_probe[k];
+    self->unlinked_probe[k] = 0;
+    GST_OBJECT_UNLOCK(self);
+    if (id) gst_pad_remove_probe(GST_PAD(pads[k]), id);
+  }
+}
 
 static SynthOptions synth_options(GstSpeechfaceResync *self) {
   GST_OBJECT_LOCK(self);
@@ -181,11 +195,22 @@ static gboolean gst_speechface_resync_start(GstAggregator *agg) {
   }
   self->have_vinfo = FALSE;
   self->rate = 0;
+  remove_unlinked_probes(self);
+  GstAggregatorPad *pads[2] = {self->vpad, self->apad};
+  for (int k = 0; k < 2; ++k) {
+    const gulong id = gst_pad_add_probe(
+        GST_PAD(pads[k]), GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_BUFFER_LIST),
+        require_other_pad, self, nullptr);
+    GST_OBJECT_LOCK(self);
+    self->unlinked_probe[k] = id;
+    GST_OBJECT_UNLOCK(self);
+  }
   return TRUE;
 }
 
 static gboolean gst_speechface_resync_stop(GstAggregator *agg) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
+  remove_unlinked_probes(self);
   drop_stream(self);
   self->loaded.reset();
   self->predictor.reset();
@@ -533,6 +558,46 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
   agg_class->get_next_time = GST_DEBUG_FUNCPTR(gst_speechface_resync_get_next_time);
 }
 
+/* An always sink pad that nothing feeds would hold a non-live aggregator in
+ * PAUSED for ever: GstAggregator waits for data on every pad and has no
+ * deadline unless the pipeline is live. So when the first buffer reaches one
+ * pad, the other must have a peer. A peer linked late (a demuxer's pad linked
+ * from pad-added) gets kUnlinkedGraceUs to arrive; a pad still without one is
+ * an error naming it. A live pipeline is left alone: the aggregator's deadline
+ * already goes on without the late stream (silence, for the audio). */
+static constexpr gint64 kUnlinkedGraceUs = G_USEC_PER_SEC;
+
+static gboolean upstream_is_live(GstPad *pad) {
+  GstQuery *q = gst_query_new_latency();
+  gboolean live = FALSE;
+  if (gst_pad_peer_query(pad, q)) gst_query_parse_latency(q, &live, nullptr, nullptr);
+  gst_query_unref(q);
+  return live;
+}
+
+static GstPadProbeReturn require_other_pad(GstPad *pad, GstPadProbeInfo *info, gpointer element) {
+  GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(element);
+  GstPad *other = pad == GST_PAD(self->vpad) ? GST_PAD(self->apad) : GST_PAD(self->vpad);
+  const gint64 until = g_get_monotonic_time() + kUnlinkedGraceUs;
+  while (!gst_pad_is_linked(other) && !GST_PAD_IS_FLUSHING(pad) && g_get_monotonic_time() < until)
+    g_usleep(10000);
+  if (gst_pad_is_linked(other) || GST_PAD_IS_FLUSHING(pad) || upstream_is_live(pad)) {
+    // Checked once a stream (start() adds the probe again).
+    GST_OBJECT_LOCK(self);
+    self->unlinked_probe[pad == GST_PAD(self->vpad) ? 0 : 1] = 0;
+    GST_OBJECT_UNLOCK(self);
+    return GST_PAD_PROBE_REMOVE;
+  }
+  GST_ELEMENT_ERROR(self, CORE, PAD,
+                    ("The \"%s\" pad of speechfaceresync is not linked.", GST_PAD_NAME(other)),
+                    ("data arrived on the \"%s\" pad, but nothing feeds the \"%s\" pad; a re-sync needs both the "
+                     "footage (video) and the new speech (audio)",
+                     GST_PAD_NAME(pad), GST_PAD_NAME(other)));
+  gst_mini_object_unref(GST_MINI_OBJECT(GST_PAD_PROBE_INFO_DATA(info)));
+  GST_PAD_PROBE_INFO_FLOW_RETURN(info) = GST_FLOW_NOT_LINKED;
+  return GST_PAD_PROBE_HANDLED;
+}
+
 /* A segment of negative rate is refused before GstAggregator queues it: its
  * time level of a reverse segment without a stop raises GStreamer criticals
  * before sink_event would see the segment. */
@@ -565,6 +630,7 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   self->fits = TrackerOptions().fits;
   self->resynced = self->passed = 0;
   self->latency = new PublishedLatency();
+  self->unlinked_probe[0] = self->unlinked_probe[1] = 0;
   new (&self->loaded) std::shared_ptr<const Model>();
   new (&self->predictor) std::shared_ptr<const void>();
   self->have_vinfo = FALSE;

@@ -226,7 +226,7 @@ TEST(latency_is_the_synthesis_latency) {
   CHECK(r.latency > 20 * GST_MSECOND && r.latency < 100 * GST_MSECOND);  // the limit: 100 ms
 }
 
-static std::string error_of(const std::string &desc) {
+static std::string error_of(const std::string &desc, GstClockTime timeout = 30 * GST_SECOND) {
   GError *err = nullptr;
   GstElement *pipe = gst_parse_launch(desc.c_str(), &err);
   if (!pipe) {
@@ -235,7 +235,7 @@ static std::string error_of(const std::string &desc) {
     return "parse: " + m;
   }
   gst_element_set_state(pipe, GST_STATE_PLAYING);
-  const std::string out = bus_outcome(pipe);
+  const std::string out = bus_outcome(pipe, timeout);
   gst_element_set_state(pipe, GST_STATE_NULL);
   gst_object_unref(pipe);
   return out;
@@ -257,6 +257,28 @@ TEST(a_missing_landmark_model_posts_an_error_naming_it) {
   unsetenv("SPEECHFACE_SHAPE_PREDICTOR");
   std::printf("    %s\n", e.c_str());
   CHECK(e.find("landmark model") != std::string::npos && e.find("/nonexistent/predictor.dat") != std::string::npos);
+}
+
+// A pad nothing feeds held the pipeline in PAUSED for ever, with nothing on
+// the bus (GstAggregator waits for data on every pad unless it is live).
+TEST(an_unlinked_pad_is_an_error_naming_it_not_a_hang) {
+  const std::string video = "videotestsrc num-buffers=8 ! video/x-raw,format=RGB,width=96,height=64,framerate=25/1";
+  const std::string audio = "audiotestsrc num-buffers=6 samplesperbuffer=1600 ! "
+                            "audio/x-raw,format=F32LE,channels=1,rate=16000";
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::string no_audio = error_of(video + " ! speechfaceresync model=" + g_model + " ! fakesink", 20 * GST_SECOND);
+  const std::string no_video = error_of(audio + " ! speechfaceresync model=" + g_model + " ! fakesink", 20 * GST_SECOND);
+  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("    audio unlinked: %s\n    video unlinked: %s\n    both in %.1f s\n", no_audio.c_str(),
+              no_video.c_str(), sec);
+  CHECK(no_audio.find("\"audio\" pad of speechfaceresync is not linked") != std::string::npos);
+  CHECK(no_video.find("\"video\" pad of speechfaceresync is not linked") != std::string::npos);
+  // Linked pads are never refused, however late the other stream starts.
+  CHECK(error_of(video + " ! speechfaceresync name=r model=" + g_model + " ! fakesink " + audio +
+                 " ! queue ! identity sleep-time=300000 ! r.audio") == "eos");
+  // Live, the aggregator's deadline goes on without the missing speech: silence.
+  CHECK(error_of("videotestsrc is-live=true num-buffers=8 ! video/x-raw,format=RGB,width=96,height=64,framerate=25/1"
+                 " ! speechfaceresync model=" + g_model + " ! fakesink", 20 * GST_SECOND) == "eos");
 }
 
 TEST(state_cycles) {
