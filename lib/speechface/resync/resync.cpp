@@ -20,7 +20,8 @@ Resyncer::Resyncer(std::shared_ptr<const Model> model, const SynthOptions &synth
   SynthOptions o = synth;
   o.width = o.height = 64;  // the synthesiser's own canvas is unused: frames are drawn into
   o.channels = 3;
-  syn_ = std::make_unique<Synthesizer>(std::move(model), o, sample_rate, fps_n, fps_d);
+  syn_ = std::make_unique<Synthesizer>(model, o, sample_rate, fps_n, fps_d);
+  compositor_ = std::make_unique<MouthCompositor>(*model, o);
   face_.resize(136);
   errors_.reserve(kFitFrames);
 }
@@ -37,7 +38,8 @@ ResyncResult Resyncer::process(const ImageView &frame, FrameInfo *info) {
     return r;
   }
   for (size_t k = 0; k < 136; ++k) face_[k] = float(fit.shape(Eigen::Index(k)));
-  syn_->render_into(frame, face_.data(), &fi);
+  syn_->skip(&fi);
+  compositor_->draw(*syn_, frame, face_.data(), &fi);
   r.face = true;
   r.fit_error = fi.fit_error;
   r.openness = fi.openness;

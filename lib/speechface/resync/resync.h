@@ -5,7 +5,7 @@
 // face is tracked (FaceTracker: a full detection every few frames, a local
 // search between), the mouth node is synthesised from the speech at that
 // frame's time and drawn in at the tracked pose with intensity matching and a
-// feathered seam (Synthesizer::render_into). Frames without a face pass
+// feathered seam (MouthCompositor). Frames without a face pass
 // through untouched. No look-ahead beyond the synthesiser's own latency.
 #pragma once
 
@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "speechface/detect/face_tracker.h"
+#include "speechface/resync/compositor.h"
 #include "speechface/synth/synthesizer.h"
 
 namespace speechface {
@@ -52,6 +53,7 @@ public:
 private:
   float shape_misfit() const;
   std::unique_ptr<Synthesizer> syn_;
+  std::unique_ptr<MouthCompositor> compositor_;
   FaceTracker tracker_;
   std::vector<float> face_;
   std::vector<float> errors_;   // fit errors of the first faces (bounded)

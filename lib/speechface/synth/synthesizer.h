@@ -24,6 +24,10 @@
 
 #include "speechface/model/model.h"
 #include "speechface/model/speech.h"
+#include "speechface/synth/estimator.h"
+#include "speechface/synth/eyes.h"
+#include "speechface/synth/renderer.h"
+#include "speechface/synth/shaping.h"
 
 namespace speechface {
 
@@ -114,7 +118,7 @@ struct FrameInfo {
   float openness = 0.0f;          // mean inner-lip gap / eye-corner distance
   float eye_openness = 0.0f;      // mean lid gap (37-41, 38-40, 43-47, 44-46) / eye-corner distance
   float blink = 0.0f;             // Eyes::Blink: how far the lids are closed, 0 open .. 1 shut
-  float fit_error = 0.0f;         // render_into: RMS distance of the tracked rigid points from the
+  float fit_error = 0.0f;         // re-sync (MouthCompositor): RMS distance of the tracked rigid points from the
                                   // model's after the fit, over the eye-corner distance
 };
 
@@ -150,19 +154,12 @@ public:
   // Parameters only (no pixels): fills info for the next frame and advances.
   void skip(FrameInfo *info);
 
-  // Lip re-sync: draws the next frame's mouth node into `frame`, a real frame
-  // of the model's speaker, in place, and advances. `face` is that frame's 68
-  // tracked landmarks (frame pixels). A similarity fitted from the synthesised
-  // face to the tracked one at the rigid points (eye corners, nose bridge,
-  // upper jaw) places the mouth: the head's pose, not the model's mean pose.
-  // The patch is matched in mean and variance to the frame's own skin under
-  // its feathered border (section 5's intensity matching, with the footage in
-  // the root's place) and blended with the feathered seam; pixels outside the
-  // patch are not touched. info->landmarks: the tracked face with the mouth
-  // node's points replaced; info->fit_error: how far the tracked rigid points
-  // are from the model's (RMS over the eye-corner distance).
-  // frame may be any size; its channels/bgr are its own.
-  void render_into(const ImageView &frame, const float *face, FrameInfo *info);
+  // The last frame shaped (by render() or skip()): the composite aligned
+  // shape (2N, the model's aligned coordinates, before its pose) and each
+  // node's smoothed appearance parameters c. For compositors that draw the
+  // frame elsewhere (resync/compositor.h).
+  const std::vector<float> &aligned_shape() const { return shape_; }
+  const VecF &appearance(size_t node) const;
 
   void reset();
 
@@ -176,10 +173,7 @@ public:
 private:
   struct NodeState;
   void pump();
-  void estimate(size_t node, const float *s, float *c, int *cluster);
   void shape_for(long n, FrameInfo *info);
-  void place_eyes(long n);
-  float blink_at(long n);
   void frame_key(float *k) const;
   std::shared_ptr<const Model> model_;
   SynthOptions opt_;
@@ -187,50 +181,17 @@ private:
   std::unique_ptr<FrameFeatures> ff_;
   std::unique_ptr<SpeechPipeline> sp_;
   std::vector<NodeState> nodes_;
+  std::unique_ptr<Shaping> shaping_;
+  std::unique_ptr<EyeAnimator> eyes_;
+  std::unique_ptr<Renderer> renderer_;
+  std::vector<const VecF *> node_c_;  // each node's smoothed c, for the renderer
   std::vector<float> mfcc_, s_, a_;
-  static constexpr double kQuietRestHoldS = 0.12;
-  static constexpr int kQuietRestRing = 8;        // frames of drive kept for quiet_rest's hold
-  float level_hist_[kQuietRestRing] = {};          // the last frames' voice-band level (0 when silent)
-  int quiet_hold_ = 0;                            // kQuietRestHoldS in frames, at most kQuietRestRing - 1
-  // A band's amplitude by frame index (a ring) and its running peak.
-  struct BandLevel {
-    std::vector<float> ring;
-    double peak = 0;
-    // Frame `slot`'s amplitude over the running peak, which it updates; 0 when silent.
-    double level(size_t slot, double decay, bool silent) {
-      const double amp = ring[slot];
-      peak = std::max(amp, peak * decay);
-      return silent || !(peak > 0) ? 0.0 : amp / peak;
-    }
-  };
-  BandLevel voice_band_;        // 300-3000 Hz, for quiet_rest
-  BandLevel drive_band_;        // drive_low_hz-3000 Hz, for energy_drive
-  long band_frames_ = 0;        // frames whose band amplitudes are in the rings
-  double band_decay_ = 1;       // the peaks' decay per frame
   long estimated_ = 0;  // frames whose raw c is known
   long rendered_ = 0;
   bool finished_ = false;
   int half_ = 1;        // smoothing half-width
-  std::vector<uint8_t> plate_;  // plate at output size and layout
   std::vector<float> shape_;    // composite aligned shape (2N)
   std::vector<float> img_shape_;
-  float scale_ = 1, ox_ = 0, oy_ = 0;  // model frame -> output: uniform scale, centred
-  // Eyes (Open/Blink): per eye, the outline's points and their mean position in
-  // the frame of the eye's two corners; the root texture's eye samples and
-  // their weights (1 inside the eyes, feathered outward).
-  struct EyeRef {
-    std::vector<int> pts;        // 6 landmark indices: corner, 2 upper lid, corner, 2 lower lid
-    std::vector<float> uv;       // 2 per point: along and across the corner-to-corner axis
-  };
-  std::vector<EyeRef> eyes_;
-  std::vector<std::pair<int, float>> eye_tex_;  // (root texture sample, weight)
-  std::vector<int> rigid_;       // render_into: points the pose is fitted on
-  std::vector<int> ring_;        // render_into: mouth samples under the feathered border
-  std::vector<int> lid_at_;      // root texture samples inside the eyes
-  std::vector<float> lid_tex_;   // 3 per lid_at_ sample: the closed eye (lid skin, lash line)
-  uint64_t blink_rng_ = 0;
-  double blink_start_ = 0;       // start time of the current or next blink, seconds
-  double blink_t_ = -1;          // the last frame time asked
   float blink_ = 0;
   // The held frame: the pixels of the last frame whose parameters came twice
   // in a row, and those parameters (frame_key). key_ and last_key_ are scratch.
