@@ -23,6 +23,11 @@ GType eyes_get_type() {
   return option_enum_type("GstSpeechfaceEyes", eyes_names(), &t);
 }
 
+GType texture_get_type() {
+  static GType t = 0;
+  return option_enum_type("GstSpeechfaceTexture", texture_names(), &t);
+}
+
 GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
   const SynthOptions d;  // the defaults are the library's
   const GParamFlags rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
@@ -68,6 +73,11 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                   gboolean(d.rest_pose), rw);
     case SYNTH_PROP_EYES:
       return g_param_spec_enum("eyes", "Eyes", "What moves the eyelids", eyes_get_type(), int(d.eyes), rw);
+    case SYNTH_PROP_TEXTURE:
+      return g_param_spec_enum("texture", "Mouth texture",
+                               "Where the mouth's texture comes from: the speaker's own frames (models trained on "
+                               "footage keep them) or the paper's texture PCA",
+                               texture_get_type(), int(d.texture), rw);
     case SYNTH_PROP_BLINK_SEED:
       return g_param_spec_uint64("blink-seed", "Blink seed",
                                  "Seed of the blink timing (eyes=blink): the same seed, the same blinks", 0,
@@ -134,6 +144,7 @@ bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
     case SYNTH_PROP_FEATHER: o.feather = g_value_get_boolean(v); return true;
     case SYNTH_PROP_REST_POSE: o.rest_pose = g_value_get_boolean(v); return true;
     case SYNTH_PROP_EYES: o.eyes = Eyes(g_value_get_enum(v)); return true;
+    case SYNTH_PROP_TEXTURE: o.texture = MouthTexture(g_value_get_enum(v)); return true;
     case SYNTH_PROP_BLINK_SEED: o.blink_seed = g_value_get_uint64(v); return true;
     case SYNTH_PROP_INTENSITY_MATCH: o.intensity_match = g_value_get_boolean(v); return true;
     case SYNTH_PROP_GATE_DB: o.gate_db = g_value_get_double(v); return true;
@@ -158,6 +169,7 @@ bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
     case SYNTH_PROP_FEATHER: g_value_set_boolean(v, o.feather); return true;
     case SYNTH_PROP_REST_POSE: g_value_set_boolean(v, o.rest_pose); return true;
     case SYNTH_PROP_EYES: g_value_set_enum(v, int(o.eyes)); return true;
+    case SYNTH_PROP_TEXTURE: g_value_set_enum(v, int(o.texture)); return true;
     case SYNTH_PROP_BLINK_SEED: g_value_set_uint64(v, o.blink_seed); return true;
     case SYNTH_PROP_INTENSITY_MATCH: g_value_set_boolean(v, o.intensity_match); return true;
     case SYNTH_PROP_GATE_DB: g_value_set_double(v, o.gate_db); return true;
@@ -177,4 +189,5 @@ void mark_synth_prop_types() {
   gst_type_mark_as_plugin_api(mapping_get_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(selection_get_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(eyes_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(texture_get_type(), GstPluginAPIFlags(0));
 }

@@ -32,6 +32,7 @@ enum SynthProp : guint {
   SYNTH_PROP_DRIVE_LOW_HZ,
   SYNTH_PROP_TEMPERATURE,
   SYNTH_PROP_DISTANCE_WEIGHT,
+  SYNTH_PROP_TEXTURE,
 };
 
 // Installs `which`. All are mutable in READY; smoothing also while playing

@@ -16,7 +16,7 @@ if sanitize
 endif
 
 if espeak_dep.found()
-  foreach name : ['model_io', 'synth']
+  foreach name : ['model_io', 'synth', 'synth_parts']
     test(name, executable('test-' + name, 'test_' + name + '.cpp', dependencies : [corpus_dep]),
       suite : 'unit', timeout : 120)
   endforeach

@@ -7,7 +7,8 @@
 #include "speechface/corpus/corpus.h"
 #include "speechface/corpus/recipe.h"
 
-inline speechface::Model make_tiny_model(const std::string &voice = "en-us", double texture_scale = 1.0) {
+inline speechface::Model make_tiny_model(const std::string &voice = "en-us", double texture_scale = 1.0,
+                                         int mouth_frames = 0) {
   using namespace speechface;
   corpus::CorpusOptions o;
   o.voice = voice;
@@ -20,7 +21,15 @@ inline speechface::Model make_tiny_model(const std::string &voice = "en-us", dou
   t.clusters = 12;
   t.max_texture_modes = 30;
   t.texture_scale = texture_scale;
+  t.mouth_frames = mouth_frames;
   return train_model(corpus::training_sequences({keep.back()}), t, nullptr);
+}
+
+// The same, keeping its mouth frames (texture=frames), as a footage model does.
+inline std::shared_ptr<const speechface::Model> tiny_model_with_frames() {
+  static std::shared_ptr<const speechface::Model> m =
+      std::make_shared<speechface::Model>(make_tiny_model("en-us", 1.0, 100000));
+  return m;
 }
 
 inline std::shared_ptr<const speechface::Model> tiny_model() {

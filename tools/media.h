@@ -59,6 +59,8 @@ std::vector<std::string> audio_timing_notes(const AudioTiming &timing);
 // kAnalysisRate; what was found goes to stdout and a progress bar to stderr,
 // unless quiet.
 speechface::FootageOptions footage_options(bool quiet);
+// The mouth frames a model trained on footage keeps (TrainOptions::mouth_frames).
+inline constexpr int kFootageMouthFrames = 3000;
 
 // Writes an MP4 (H.264 video, AAC audio) from RGB frames pushed one by one.
 class Mp4Writer {

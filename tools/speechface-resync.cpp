@@ -41,7 +41,8 @@ static std::string usage() {
              "  --landmarks F.csv  the output's landmarks: the tracked face with the re-synced mouth\n"
              "  --stats            measure the re-sync and print the figures (docs/quality.md): PSNR over\n"
              "                     the mouth against IN (the truth when NEW is IN's own speech), pixels\n"
-             "                     changed outside the mouth, the seam's gradient ratio, the mouth\n"
+             "                     changed outside the mouth, the mouth's sharpness and flicker against\n"
+             "                     IN's, the seam's gradient ratio, the mouth\n"
              "                     corners against IN's, the mouth's openness (tracked on the output)\n"
              "                     against IN's and against --truth's, and the speed\n"
              "  --truth V          with --stats: a video whose real mouth the re-synced one should follow\n"
@@ -105,6 +106,39 @@ FrameStats frame_stats(const cv::Mat &in, const cv::Mat &out, const std::vector<
   return fs;
 }
 
+// The mouth box: the lips' (48-67) bounding box on IN's tracked face, grown by
+// a quarter of its width on every side, clipped to the frame.
+cv::Rect mouth_box(const std::vector<float> &face, int W, int H) {
+  float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
+  for (int p = 48; p < 68; ++p) {
+    x0 = std::min(x0, face[2 * size_t(p)]); x1 = std::max(x1, face[2 * size_t(p)]);
+    y0 = std::min(y0, face[2 * size_t(p) + 1]); y1 = std::max(y1, face[2 * size_t(p) + 1]);
+  }
+  const float m = 0.25f * (x1 - x0);
+  const cv::Rect r(cv::Point(int(std::floor(x0 - m)), int(std::floor(y0 - m))),
+                   cv::Point(int(std::ceil(x1 + m)), int(std::ceil(y1 + m))));
+  return r & cv::Rect(0, 0, W, H);
+}
+
+// Detail inside a box: the variance of the grey image's Laplacian.
+double laplacian_variance(const cv::Mat &rgb, const cv::Rect &box) {
+  cv::Mat grey, lap;
+  cv::cvtColor(rgb(box), grey, cv::COLOR_RGB2GRAY);
+  cv::Laplacian(grey, lap, CV_64F);
+  cv::Scalar mu, sd;
+  cv::meanStdDev(lap, mu, sd);
+  return sd[0] * sd[0];
+}
+
+// Mean absolute change of the grey level inside a box between two frames.
+double frame_change(const cv::Mat &a, const cv::Mat &b, const cv::Rect &box) {
+  cv::Mat ga, gb, d;
+  cv::cvtColor(a(box), ga, cv::COLOR_RGB2GRAY);
+  cv::cvtColor(b(box), gb, cv::COLOR_RGB2GRAY);
+  cv::absdiff(ga, gb, d);
+  return cv::mean(d)[0];
+}
+
 double median(std::vector<double> v) {
   v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return std::isnan(x); }), v.end());
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
@@ -157,6 +191,7 @@ int main(int argc, char **argv) {
       fo.videos = {video};
       Footage footage(fo);
       TrainOptions to;
+      to.mouth_frames = media::kFootageMouthFrames;
       to.fps_n = footage.fps_n;
       to.fps_d = footage.fps_d;
       Progress tbar(quiet);
@@ -201,6 +236,12 @@ int main(int argc, char **argv) {
     double t0 = 0, last_t = 0;
     double process_s = 0;
     std::vector<double> open_out, open_placed, open_truth, corner_err, psnr_frames, seam_ratio;
+    // Sharpness and flicker over the mouth box, output and IN: Laplacian
+    // variance per frame, and the change from the frame before.
+    double lap_out = 0, lap_in = 0, change_out = 0, change_in = 0;
+    long lap_frames = 0, change_frames = 0;
+    cv::Mat prev_in, prev_out;
+    bool prev_face = false;
     long changed_outside = 0;
     cv::Mat bgr, rgb, before;
     // A picture repeated exactly for half a second: the video froze, or its
@@ -277,7 +318,23 @@ int main(int argc, char **argv) {
           }
           changed_outside += fs.changed_outside;
           if (fs.grad_in > 0) seam_ratio.push_back(fs.grad_out / fs.grad_in);
+          const cv::Rect box = mouth_box(rs.tracked(), W, H);
+          if (box.width >= 4 && box.height >= 4) {
+            lap_out += laplacian_variance(rgb, box);
+            lap_in += laplacian_variance(before, box);
+            ++lap_frames;
+            if (prev_face) {
+              change_out += frame_change(prev_out, rgb, box);
+              change_in += frame_change(prev_in, before, box);
+              ++change_frames;
+            }
+          }
         }
+        if (r.face) {
+          before.copyTo(prev_in);
+          rgb.copyTo(prev_out);
+        }
+        prev_face = r.face;
         if (truth_tracker) {
           cv::Mat tb, tr;
           double ot = nan;
@@ -334,6 +391,11 @@ int main(int argc, char **argv) {
       std::printf("  PSNR over the mouth vs IN   %.2f dB (median over frames; mean %.2f)\n", median(psnr_frames),
                   mean(psnr_frames));
       std::printf("  pixels changed outside      %ld (over %ld frames)\n", changed_outside, n);
+      std::printf("  sharpness over the mouth    %.3f (Laplacian variance in the mouth box, output over IN, %ld frames)\n",
+                  lap_in > 0 ? lap_out / lap_in : std::numeric_limits<double>::quiet_NaN(), lap_frames);
+      std::printf("  flicker over the mouth      %.3f (mean absolute change from the frame before in the mouth box,\n"
+                  "                              output over IN, %ld frame pairs)\n",
+                  change_in > 0 ? change_out / change_in : std::numeric_limits<double>::quiet_NaN(), change_frames);
       std::printf("  seam gradient ratio         %.3f (median; output over input on the patch border)\n",
                   median(seam_ratio));
       std::vector<double> ce = corner_err;

@@ -54,6 +54,10 @@ static const char *kUsage =
     "  --photometric P    texture normalisation: meanvar (default) or none\n"
     "  --texture-scale S  texture resolution against the default (0.1-4, default 1): smaller models\n"
     "                     load and synthesise faster and show less detail\n"
+    "  --mouth-frames N   keep up to N of the footage's frames of the mouth (evenly spaced), so that\n"
+    "                     synthesis can take the mouth's texture from the speaker's own frames\n"
+    "                     (texture=frames; default 3000, about 2 minutes at 25 fps; 0 = none, the\n"
+    "                     paper's texture PCA only). Each frame adds 3 bytes a mouth texture sample\n"
     "  --seed N           k-means seed (default 1)\n"
     "  --quiet            no progress bar or summary\n";
 
@@ -61,7 +65,7 @@ int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
                   "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--vad", "--save-landmarks", "--report",
-                  "--landmark-smoothing", "--landmark-fits", "--texture-scale"},
+                  "--landmark-smoothing", "--landmark-fits", "--texture-scale", "--mouth-frames"},
                  {"--quiet", "--no-level-norm"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
@@ -87,6 +91,7 @@ int main(int argc, char **argv) {
   opt.features.vad = args.get_int("--vad", opt.features.vad, 0, 4);
   opt.features.level_norm = !args.flag("--no-level-norm");
   opt.texture_scale = args.get_double("--texture-scale", 1.0, 0.1, 4.0);
+  opt.mouth_frames = args.get_int("--mouth-frames", media::kFootageMouthFrames, 0, 100000);
   const bool quiet = args.flag("--quiet");
   try {
     opt.features.norm = cli::named(args, "--norm", feature_norm_names(), FeatureNorm::None);

@@ -22,6 +22,8 @@ inline const char *kSynthUsage =
     "  --no-feather       paste the mouth with a hard edge (the paper)\n"
     "  --no-match         no mean/variance intensity matching of the mouth\n"
     "  --root-only        synthesise the root node only (no mouth node)\n"
+    "  --texture T        the mouth's texture: frames (default: the speaker's own nearest training frame,\n"
+    "                     where the model keeps them, as speechface-train does) or pca (the paper, eq. 2)\n"
     "  --no-rest          silent frames go through the clusters (the paper) instead of the rest pose\n"
     "  --gate-db DB       silence gate below the speech peak (default: the model's; 0 = off)\n"
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
@@ -39,9 +41,10 @@ inline const char *kSynthUsage =
     "                     its departure from it, a being the voice band's largest amplitude over its\n"
     "                     running peak in the last 0.12 s (default 0.25; 0 = off, the paper)\n"
     "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest\n"
-    "                     pose, no energy drive, no quiet rest, no voice activity gate, eyes driven by speech\n";
+    "                     pose, no energy drive, no quiet rest, no voice activity gate, eyes driven by speech,\n"
+    "                     the texture PCA\n";
 
-inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--clamp", "--temperature", "--distance-weight",
+inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--texture", "--clamp", "--temperature", "--distance-weight",
                                                      "--gate-db", "--noise-margin-db", "--speech-hold-s", "--vad", "--eyes",
                                                      "--blink-seed", "--energy-drive", "--drive-low-hz", "--quiet-rest"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
@@ -57,6 +60,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.quiet_rest = 0;
     o.vad = 0;
     o.eyes = speechface::Eyes::Speech;
+    o.texture = speechface::MouthTexture::Pca;
   }
   o.smoothing = a.get_int("--smoothing", 0, 0, 25);
   o.mapping = cli::named(a, "--mapping", speechface::mapping_names(), o.mapping);
@@ -69,6 +73,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   if (a.flag("--root-only")) o.mouth_node = false;
   if (a.flag("--no-rest")) o.rest_pose = false;
   o.eyes = cli::named(a, "--eyes", speechface::eyes_names(), o.eyes);
+  o.texture = cli::named(a, "--texture", speechface::texture_names(), o.texture);
   o.blink_seed = uint64_t(a.get_int("--blink-seed", 1, 0, 2147483647));
   o.gate_db = a.get_double("--gate-db", -1.0, -1.0, 120.0);
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);

@@ -54,6 +54,15 @@ const OptionTable &eyes_names() {
   return t;
 }
 
+const OptionTable &texture_names() {
+  static const OptionTable t{
+      "texture",
+      {{int(MouthTexture::Pca), "pca", "The mouth's texture from the texture PCA, eq. (2) (the paper)"},
+       {int(MouthTexture::Frames), "frames",
+        "The mouth's texture from the speaker's own nearest training frame, where the model has them"}}};
+  return t;
+}
+
 const OptionTable &feature_norm_names() {
   static const OptionTable t{
       "feature normalisation",

@@ -3,7 +3,7 @@
 // The command-line tools, the recipe reader and the elements' GEnums all read
 // these tables, so a value has one name and one description everywhere
 // (docs/element.md, the tools' --help and recipes use the same words).
-// Values are the enums' integers: Mapping, Selection, Eyes (synth/synthesizer.h),
+// Values are the enums' integers: Mapping, Selection, Eyes, MouthTexture (synth/synthesizer.h),
 // FeatureNorm and Photometric (model/model.h).
 #pragma once
 
@@ -30,6 +30,7 @@ struct OptionTable {
 const OptionTable &mapping_names();
 const OptionTable &selection_names();
 const OptionTable &eyes_names();
+const OptionTable &texture_names();
 const OptionTable &feature_norm_names();
 const OptionTable &photometric_names();
 

@@ -177,13 +177,38 @@ static inline void bilinear_rgb8(const ConstImageView &img, float x, float y, fl
   }
 }
 
-void sample_texture(const TextureFrame &f, const ConstImageView &img, const float *shape, float *g) {
+// Catmull-Rom read of an RGB8 image, the taps clamped at its border.
+static inline void cubic_rgb8(const ConstImageView &img, float x, float y, float *out) {
+  x = std::min(std::max(x, 0.0f), float(img.width - 1));
+  y = std::min(std::max(y, 0.0f), float(img.height - 1));
+  const int ix = int(x), iy = int(y);
+  const float tx = x - float(ix), ty = y - float(iy), tx2 = tx * tx, ty2 = ty * ty;
+  const float wx[4] = {0.5f * (-tx2 * tx + 2 * tx2 - tx), 0.5f * (3 * tx2 * tx - 5 * tx2 + 2),
+                       0.5f * (-3 * tx2 * tx + 4 * tx2 + tx), 0.5f * (tx2 * tx - tx2)};
+  const float wy[4] = {0.5f * (-ty2 * ty + 2 * ty2 - ty), 0.5f * (3 * ty2 * ty - 5 * ty2 + 2),
+                       0.5f * (-3 * ty2 * ty + 4 * ty2 + ty), 0.5f * (ty2 * ty - ty2)};
+  const int c = img.channels;
+  float acc[3] = {0, 0, 0};
+  for (int j = 0; j < 4; ++j) {
+    const int yy = std::min(std::max(iy - 1 + j, 0), img.height - 1);
+    const uint8_t *r = img.data + size_t(yy) * img.stride;
+    for (int i = 0; i < 4; ++i) {
+      const int xx = std::min(std::max(ix - 1 + i, 0), img.width - 1);
+      const float w = wx[i] * wy[j];
+      for (int k = 0; k < 3; ++k) acc[k] += w * r[xx * c + k];
+    }
+  }
+  for (int k = 0; k < 3; ++k) out[k] = std::min(255.0f, std::max(0.0f, acc[k]));
+}
+
+void sample_texture(const TextureFrame &f, const ConstImageView &img, const float *shape, float *g, bool cubic) {
   for (size_t i = 0; i < f.pixels.size(); ++i) {
     const auto &t = f.triangles[size_t(f.pixel_tri[i])];
     const float *b = &f.bary[3 * i];
     const float x = b[0] * shape[2 * t[0]] + b[1] * shape[2 * t[1]] + b[2] * shape[2 * t[2]];
     const float y = b[0] * shape[2 * t[0] + 1] + b[1] * shape[2 * t[1] + 1] + b[2] * shape[2 * t[2] + 1];
-    bilinear_rgb8(img, x, y, g + 3 * i);
+    if (cubic) cubic_rgb8(img, x, y, g + 3 * i);
+    else bilinear_rgb8(img, x, y, g + 3 * i);
   }
 }
 
@@ -247,6 +272,17 @@ inline void bilinear_rgba(const float *tex, int tw, float su, float sv, float *c
 
 inline uint8_t to_u8(float v) { return uint8_t(v <= 0.0f ? 0.0f : v >= 255.0f ? 255.0f : v + 0.5f); }
 
+// Colour c over the pixel with alpha al, without SIMD.
+inline void blend_scalar(uint8_t *px, int ri, int bi, const float *c, float al) {
+  if (al >= 1.0f) {
+    px[ri] = to_u8(c[0]); px[1] = to_u8(c[1]); px[bi] = to_u8(c[2]);
+  } else {
+    px[ri] = to_u8(px[ri] + al * (c[0] - px[ri]));
+    px[1] = to_u8(px[1] + al * (c[1] - px[1]));
+    px[bi] = to_u8(px[bi] + al * (c[2] - px[bi]));
+  }
+}
+
 // One span of render_texture (simd.h's warp_span_avx2 is the same with AVX2).
 void warp_span(const float *tex, int tw, float su, float sv, float du, float dv, float umax, float vmax, int n,
                uint8_t *px, int ch, int ri, int bi, float opacity) {
@@ -267,14 +303,49 @@ void warp_span(const float *tex, int tw, float su, float sv, float du, float dv,
     const uint32_t rgb = uint32_t(_mm_cvtsi128_si32(_mm_packus_epi16(_mm_packs_epi32(i32, i32), i32)));
     px[ri] = uint8_t(rgb); px[1] = uint8_t(rgb >> 8); px[bi] = uint8_t(rgb >> 16);
 #else
-    if (al >= 1.0f) {
-      px[ri] = to_u8(c[0]); px[1] = to_u8(c[1]); px[bi] = to_u8(c[2]);
-    } else {
-      px[ri] = to_u8(px[ri] + al * (c[0] - px[ri]));
-      px[1] = to_u8(px[1] + al * (c[1] - px[1]));
-      px[bi] = to_u8(px[bi] + al * (c[2] - px[bi]));
-    }
+    blend_scalar(px, ri, bi, c, al);
 #endif
+    if (ch == 4) px[3] = 255;
+  }
+}
+
+// Catmull-Rom weights (Keys' cubic, a = -1/2) for a tap at fraction t.
+inline void cubic_weights(float t, float w[4]) {
+  const float t2 = t * t, t3 = t2 * t;
+  w[0] = 0.5f * (-t3 + 2 * t2 - t);
+  w[1] = 0.5f * (3 * t3 - 5 * t2 + 2);
+  w[2] = 0.5f * (-3 * t3 + 4 * t2 + t);
+  w[3] = 0.5f * (t3 - t2);
+}
+
+// One span as warp_span, with Catmull-Rom reads of the colour where the
+// bilinear alpha says the whole neighbourhood is inside the patch (the feathered
+// border and the padding keep bilinear reads): a single interpolation keeps
+// more of the texture's detail than bilinear's low-pass.
+void warp_span_cubic(const float *tex, int tw, int th, float su, float sv, float du, float dv, float umax, float vmax,
+                     int n, uint8_t *px, int ch, int ri, int bi, float opacity) {
+  for (int x = 0; x < n; ++x, px += ch, su += du, sv += dv) {
+    float c[4];
+    const float cu = su > 0.0f ? (su < umax ? su : umax) : 0.0f, cv = sv > 0.0f ? (sv < vmax ? sv : vmax) : 0.0f;
+    bilinear_rgba(tex, tw, cu, cv, c);
+    const float al = c[3] * opacity;
+    if (al <= 0.0f) continue;
+    const int iu = int(cu), iv = int(cv);
+    if (c[3] >= 0.999f && iu >= 1 && iv >= 1 && iu + 2 < tw && iv + 2 < th) {
+      float wu[4], wv[4];
+      cubic_weights(cu - float(iu), wu);
+      cubic_weights(cv - float(iv), wv);
+      float acc[3] = {0, 0, 0};
+      for (int j = 0; j < 4; ++j) {
+        const float *row = tex + 4 * (size_t(iv - 1 + j) * size_t(tw) + size_t(iu - 1));
+        float r[3] = {0, 0, 0};
+        for (int i = 0; i < 4; ++i)
+          for (int k = 0; k < 3; ++k) r[k] += wu[i] * row[4 * i + k];
+        for (int k = 0; k < 3; ++k) acc[k] += wv[j] * r[k];
+      }
+      c[0] = acc[0]; c[1] = acc[1]; c[2] = acc[2];
+    }
+    blend_scalar(px, ri, bi, c, al);
     if (ch == 4) px[3] = 255;
   }
 }
@@ -282,7 +353,7 @@ void warp_span(const float *tex, int tw, float su, float sv, float du, float dv,
 }  // namespace
 
 void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const float *dst, const ImageView &out,
-                    float opacity) {
+                    float opacity, bool cubic) {
   const float *tex = canvas.rgba.data();
   const int tw = f.width, th = f.height;
   const float umax = float(tw - 1) - 1e-3f, vmax = float(th - 1) - 1e-3f;
@@ -332,7 +403,9 @@ void render_texture(const TextureFrame &f, const TextureCanvas &canvas, const fl
       const int xs = int(lo), xe = int(hi);
       uint8_t *px = out.data + size_t(y) * out.stride + size_t(xs) * size_t(ch);
       const float su = du * float(xs) + eu * float(y) + gu, sv = dv * float(xs) + ev * float(y) + gv;
-      if (avx2)
+      if (cubic)
+        warp_span_cubic(tex, tw, th, su, sv, du, dv, umax, vmax, xe - xs + 1, px, ch, ri, bi, opacity);
+      else if (avx2)
         simd::warp_span_avx2(tex, tw, su, sv, du, dv, umax, vmax, xe - xs + 1, px, ch, ri, bi, opacity);
       else
         warp_span(tex, tw, su, sv, du, dv, umax, vmax, xe - xs + 1, px, ch, ri, bi, opacity);

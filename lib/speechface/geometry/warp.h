@@ -63,8 +63,9 @@ std::vector<std::array<int, 3>> delaunay(const std::vector<float> &pts);
 
 // in: RGB8 image, node points in image pixels (2P, same order as frame.vertices).
 // out: g, 3 * samples() floats in [0, 255] (R, G, B per sample), bilinear reads,
-// clamped at the image border.
-void sample_texture(const TextureFrame &frame, const ConstImageView &img, const float *shape, float *g);
+// clamped at the image border; cubic: Catmull-Rom reads instead (sharper).
+void sample_texture(const TextureFrame &frame, const ConstImageView &img, const float *shape, float *g,
+                    bool cubic = false);
 
 // Per-frame render scratch: a padded RGBA float image of the texture frame.
 struct TextureCanvas {
@@ -81,7 +82,9 @@ void fill_canvas(const TextureFrame &frame, const float *g, const float *gain, c
 
 // Warps the canvas onto dst with the destination points dst_shape (2P, output
 // pixels), blending by the canvas alpha times `opacity`. Allocation-free.
+// cubic: Catmull-Rom reads of the colour inside the patch (one
+// interpolation's low-pass instead of bilinear's; about 4 times the time).
 void render_texture(const TextureFrame &frame, const TextureCanvas &canvas, const float *dst_shape,
-                    const ImageView &dst, float opacity = 1.0f);
+                    const ImageView &dst, float opacity = 1.0f, bool cubic = false);
 
 }  // namespace speechface

@@ -158,6 +158,22 @@ void Model::prepare() {
     }
     for (int k = 0; k < 3; ++k)
       if (!(n.tex_sd[k] > 0)) bad(nn + "texture s.d.");
+    NodeModel::Frames &fr = n.frames;
+    if (fr.count > 0) {
+      if (int(fr.frame.vertices.size()) != 2 * P) bad(nn + "its training frames' texture frame vertex count");
+      fr.frame.prepare();
+    }
+    const int FS = fr.count > 0 ? fr.frame.samples() : 0;
+    if (fr.count < 0 || fr.c.size() != size_t(fr.count) * size_t(n.n_c()) || fr.stats.size() != size_t(fr.count) * 6 ||
+        fr.seq.size() != size_t(fr.count) || fr.index.size() != size_t(fr.count) ||
+        fr.tex.size() != size_t(fr.count) * 3 * size_t(FS))
+      bad(nn + "its " + std::to_string(fr.count) + " training frames do not match its " + std::to_string(n.n_c()) +
+          " appearance modes and " + std::to_string(FS) + " texture samples");
+    for (size_t k = 0; k < fr.c.size(); ++k)
+      if (!std::isfinite(fr.c[k])) bad(nn + "a training frame's appearance parameters are not finite");
+    for (size_t k = 0; k < fr.stats.size(); ++k)
+      if (!std::isfinite(fr.stats[k]) || (k % 6 >= 3 && !(fr.stats[k] > 0)))
+        bad(nn + "a training frame's texture statistics are not usable");
     Derived &d = derived[ni];
     const int nsh = n.n_shape();
     // eq. (1): x = x̄ + P_s W_s^-1 Q_s c ; eq. (2): g = ḡ + P_g Q_g c

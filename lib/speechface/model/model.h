@@ -127,6 +127,19 @@ struct NodeModel {
   // the lips together, shown for frames the silence gate marks silent. Empty:
   // none (models from before it; silence then goes through the clusters).
   VecF rest_c;
+  // The speaker's own training frames of this node (child nodes of footage
+  // models; texture=frames): each frame's shape-free texture as sampled, in
+  // a texture frame of its own at the footage's resolution (the PCA's is
+  // coarser), and where the frame is in appearance space. Empty: none (the
+  // paper's PCA texture only; models from before them).
+  struct Frames {
+    int count = 0;
+    TextureFrame frame;          // the node's mean shape at about the footage's own pixel size
+    std::vector<float> c;        // count x n_c: each frame's appearance parameters, eq. (3)
+    std::vector<float> stats;    // count x 6: its texture's per-channel mean (3), then s.d. (3)
+    std::vector<int32_t> seq, index;  // its sequence and frame number in the footage (continuity)
+    std::vector<uint8_t> tex;    // count x 3 * frame.samples(): RGB per sample, 0-255
+  } frames;
 
   int n_shape() const { return int(shape.P.cols()); }
   int n_tex() const { return int(texture.P.cols()); }

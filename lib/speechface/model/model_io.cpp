@@ -13,6 +13,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "speechface/error.h"
 #include "speechface/model/model.h"
 
@@ -20,6 +22,9 @@ namespace speechface {
 
 static const char kMagic[8] = {'S', 'P', 'E', 'E', 'C', 'H', 'F', 'M'};
 static const uint32_t kVersion = 1;
+// The kept frames' textures (FRMS) are stored as JPEGs of this quality: a
+// tenth of their raw size, and nothing a viewer or the sharpness figure sees.
+static const int kFrameJpegQuality = 95;
 
 uint32_t crc32(const uint8_t *data, size_t n, uint32_t crc) {
   static uint32_t table[256];
@@ -152,6 +157,61 @@ private:
   std::string file_, sec_;
 };
 
+// A texture frame's stored part: size, mean-shape vertices, triangles, feather.
+void write_frame_geometry(Writer &w, const TextureFrame &f) {
+  w.i32(f.width); w.i32(f.height); w.fvec(f.vertices);
+  w.u64(f.triangles.size());
+  for (const auto &t : f.triangles) { w.i32(t[0]); w.i32(t[1]); w.i32(t[2]); }
+  w.f32(f.feather_px);
+}
+
+void read_frame_geometry(Reader &s, TextureFrame &f, int max_side) {
+  f.width = s.i32(); f.height = s.i32();
+  if (f.width < 2 || f.height < 2 || f.width > max_side || f.height > max_side) s.fail("texture frame size out of range");
+  f.vertices = s.fvec("vertices");
+  const uint64_t nt = s.u64("triangle count");
+  s.need_n(nt, 12, "triangle list");
+  f.triangles.resize(nt);
+  for (auto &tr : f.triangles) { tr[0] = s.i32(); tr[1] = s.i32(); tr[2] = s.i32(); }
+  f.feather_px = s.f32();
+}
+
+// A kept frame's texture (3 bytes a sample) as a JPEG of its texture frame,
+// the pixels outside the mesh at the texture's mean so that the encoder's
+// blocks on the border do not ring; and back.
+std::vector<uint8_t> encode_frame_texture(const TextureFrame &f, const uint8_t *tex) {
+  double mean[3] = {0, 0, 0};
+  const size_t n = f.pixels.size();
+  for (size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k) mean[k] += tex[3 * i + size_t(k)];
+  cv::Mat img(f.height, f.width, CV_8UC3,
+              cv::Scalar(mean[2] / double(std::max<size_t>(n, 1)), mean[1] / double(std::max<size_t>(n, 1)),
+                         mean[0] / double(std::max<size_t>(n, 1))));
+  for (size_t i = 0; i < n; ++i) {
+    uint8_t *p = img.data + 3 * size_t(f.pixels[i]);
+    p[0] = tex[3 * i + 2]; p[1] = tex[3 * i + 1]; p[2] = tex[3 * i];  // OpenCV's BGR
+  }
+  std::vector<uint8_t> out;
+  cv::imencode(".jpg", img, out, {cv::IMWRITE_JPEG_QUALITY, kFrameJpegQuality});
+  return out;
+}
+
+bool decode_frame_texture(const TextureFrame &f, const std::vector<uint8_t> &jpg, uint8_t *tex) {
+  if (jpg.size() < 4 || jpg[0] != 0xFF || jpg[1] != 0xD8) return false;  // not a JPEG: never handed to other decoders
+  cv::Mat img;
+  try {
+    img = cv::imdecode(jpg, cv::IMREAD_COLOR);
+  } catch (const cv::Exception &) {
+    return false;
+  }
+  if (img.empty() || img.cols != f.width || img.rows != f.height || img.type() != CV_8UC3) return false;
+  for (size_t i = 0; i < f.pixels.size(); ++i) {
+    const uint8_t *p = img.data + 3 * size_t(f.pixels[i]);
+    tex[3 * i] = p[2]; tex[3 * i + 1] = p[1]; tex[3 * i + 2] = p[0];
+  }
+  return true;
+}
+
 void write_section(Writer &out, const char tag[4], const Writer &payload) {
   out.raw(tag, 4);
   out.u64(payload.b.size());
@@ -203,10 +263,7 @@ std::vector<uint8_t> serialize_model(const Model &m) {
   for (const NodeModel &n : m.nodes) {
     Writer w;
     w.str(n.name); w.i32(n.parent); w.ivec(n.points);
-    w.i32(n.frame.width); w.i32(n.frame.height); w.fvec(n.frame.vertices);
-    w.u64(n.frame.triangles.size());
-    for (const auto &t : n.frame.triangles) { w.i32(t[0]); w.i32(t[1]); w.i32(t[2]); }
-    w.f32(n.frame.feather_px);
+    write_frame_geometry(w, n.frame);
     w.f64(n.px_per_unit);
     w.u32(uint32_t(n.photometric));
     for (int k = 0; k < 3; ++k) { w.f32(n.tex_mean[k]); w.f32(n.tex_sd[k]); }
@@ -229,6 +286,26 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     w.u32(uint32_t(m.nodes.size()));
     for (const NodeModel &n : m.nodes) w.vec(n.rest_c);
     secs.emplace_back("REST", std::move(w));
+  }
+  // The speaker's own frames of a node (texture=frames), one section a node
+  // that has them: node index, frame count; then the frames' appearance
+  // parameters, texture statistics, sequence and frame numbers, and textures.
+  for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
+    const NodeModel::Frames &f = m.nodes[ni].frames;
+    if (f.count == 0) continue;
+    Writer w;
+    w.u32(uint32_t(ni)); w.u32(uint32_t(f.count));
+    write_frame_geometry(w, f.frame);
+    w.fvec(f.c); w.fvec(f.stats);
+    w.u64(f.seq.size()); for (int32_t v : f.seq) w.i32(v);
+    w.u64(f.index.size()); for (int32_t v : f.index) w.i32(v);
+    const size_t n = size_t(3) * size_t(f.frame.samples());
+    for (int q = 0; q < f.count; ++q) {  // each frame's texture as a JPEG of its texture frame
+      const std::vector<uint8_t> jpg = encode_frame_texture(f.frame, &f.tex[size_t(q) * n]);
+      w.u64(jpg.size());
+      w.raw(jpg.data(), jpg.size());
+    }
+    secs.emplace_back("FRMS", std::move(w));
   }
   Writer out;
   out.raw(kMagic, 8);
@@ -340,15 +417,7 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
     } else if (t == "NODE") {
       NodeModel nd;
       nd.name = s.str("name"); nd.parent = s.i32(); nd.points = s.ivec("points");
-      nd.frame.width = s.i32(); nd.frame.height = s.i32();
-      if (nd.frame.width < 2 || nd.frame.height < 2 || nd.frame.width > 8192 || nd.frame.height > 8192)
-        s.fail("texture frame size out of range");
-      nd.frame.vertices = s.fvec("vertices");
-      const uint64_t nt = s.u64("triangle count");
-      s.need_n(nt, 12, "triangle list");
-      nd.frame.triangles.resize(nt);
-      for (auto &tr : nd.frame.triangles) { tr[0] = s.i32(); tr[1] = s.i32(); tr[2] = s.i32(); }
-      nd.frame.feather_px = s.f32();
+      read_frame_geometry(s, nd.frame, 8192);
       nd.px_per_unit = s.f64();
       const uint32_t ph = s.u32("photometric");
       if (ph > 1) s.fail("unknown photometric normalisation " + std::to_string(ph));
@@ -376,6 +445,40 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
       const uint32_t k = s.u32("node count");
       if (k != m->nodes.size()) s.fail("rest poses for " + std::to_string(k) + " nodes, the model has " + std::to_string(m->nodes.size()));
       for (NodeModel &nd : m->nodes) nd.rest_c = s.vec("rest pose");
+    } else if (t == "FRMS") {
+      const uint32_t ni = s.u32("node index");
+      if (ni >= m->nodes.size()) s.fail("frames of node " + std::to_string(ni) + ", which comes after it or does not exist");
+      NodeModel::Frames &f = m->nodes[ni].frames;
+      if (f.count != 0) s.fail("a second set of frames for node " + std::to_string(ni));
+      const uint32_t count = s.u32("frame count");
+      if (count == 0 || count > (1u << 20)) s.fail("claims " + std::to_string(count) + " frames");
+      f.count = int(count);
+      read_frame_geometry(s, f.frame, 4096);
+      try {
+        f.frame.prepare();
+      } catch (const Error &e) {
+        s.fail(e.what());
+      }
+      f.c = s.fvec("appearance parameters");
+      f.stats = s.fvec("texture statistics");
+      for (std::vector<int32_t> *v : {&f.seq, &f.index}) {
+        const uint64_t n = s.u64("frame numbers");
+        s.need4(n, "frame numbers");
+        v->resize(n);
+        for (auto &x : *v) x = s.i32("frame number");
+      }
+      const size_t n = size_t(3) * size_t(f.frame.samples());
+      f.tex.resize(size_t(count) * n);
+      std::vector<uint8_t> jpg;
+      for (uint32_t q = 0; q < count; ++q) {
+        const uint64_t len = s.u64("texture size");
+        s.need(len, "texture");
+        jpg.resize(len);
+        s.raw(jpg.data(), len, "texture");
+        if (!decode_frame_texture(f.frame, jpg, &f.tex[size_t(q) * n]))
+          s.fail("frame " + std::to_string(q) + "'s texture is not a JPEG of " + std::to_string(f.frame.width) + "x" +
+                 std::to_string(f.frame.height) + " pixels");
+      }
     }  // unknown sections are skipped (forward compatible within a version)
     else {
       s.skip(s.left());

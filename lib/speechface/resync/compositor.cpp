@@ -20,7 +20,8 @@ constexpr double kGainLo = 0.5, kGainHi = 2.0;
 }  // namespace
 
 MouthCompositor::MouthCompositor(const Model &m, const SynthOptions &opt)
-    : m_(m), intensity_match_(opt.intensity_match), mouth_node_(opt.mouth_node) {
+    : m_(m), intensity_match_(opt.intensity_match), mouth_node_(opt.mouth_node),
+      frames_(m.nodes.size() > 1 && opt.texture == MouthTexture::Frames && m.nodes[1].frames.count > 0) {
   const LandmarkScheme &sch = m.scheme();
   const NodeModel &root = m.nodes[0];
   std::vector<int> local(size_t(sch.n_points), -1);
@@ -28,14 +29,14 @@ MouthCompositor::MouthCompositor(const Model &m, const SynthOptions &opt)
   for (int p : kRigidPoints)
     if (p < sch.n_points && local[size_t(p)] >= 0) rigid_.push_back(p);
   if (m.nodes.size() > 1) {
-    const TextureFrame &mf = m.nodes[1].frame;
+    const TextureFrame &mf = tex_frame();
     for (size_t j = 0; j < mf.alpha.size(); ++j)
       if (mf.alpha[j] < 1.0f) ring_.push_back(int(j));
     if (ring_.size() < kMinRing) {
       ring_.clear();
       for (size_t j = 0; j < mf.alpha.size(); ++j) ring_.push_back(int(j));
     }
-    g_.resize(m.nodes[1].texture.mean.size());
+    g_.resize(3 * Eigen::Index(mf.samples()));
     canvas_.resize(mf);
     pts_.resize(2 * m.nodes[1].points.size());
   }
@@ -83,8 +84,11 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
   }
   if (m.nodes.size() < 2 || !mouth_node_) return;
   const NodeModel &node = m.nodes[1];
+  const TextureFrame &tf = tex_frame();
   for (size_t k = 0; k < node.points.size(); ++k) place(size_t(node.points[k]), &pts_[2 * k]);
-  pca_texture(m.derived[1], node.texture.mean, syn.appearance(1), g_);  // eq. (2)
+  if (syn.uses_frames(1) != frames_) throw Error("re-sync: the compositor and the synthesiser disagree on the texture");
+  if (frames_) frames_texture(node, syn.frame_choice(1), g_);  // texture=frames
+  else pca_texture(m.derived[1], node.texture.mean, syn.appearance(1), g_);  // eq. (2)
   float gain[3], offset[3];
   for (int k = 0; k < 3; ++k) { gain[k] = node.tex_sd[k]; offset[k] = node.tex_mean[k]; }
   if (intensity_match_) {
@@ -94,11 +98,11 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
     double fm[3] = {0, 0, 0}, fq[3] = {0, 0, 0}, sm[3] = {0, 0, 0}, sq[3] = {0, 0, 0};
     int cnt = 0;
     for (int j : ring_) {
-      const auto &t = node.frame.triangles[size_t(node.frame.pixel_tri[size_t(j)])];
+      const auto &t = tf.triangles[size_t(tf.pixel_tri[size_t(j)])];
       float x = 0, y = 0;
       for (int k = 0; k < 3; ++k) {
-        x += node.frame.bary[3 * size_t(j) + size_t(k)] * pts_[2 * size_t(t[size_t(k)])];
-        y += node.frame.bary[3 * size_t(j) + size_t(k)] * pts_[2 * size_t(t[size_t(k)]) + 1];
+        x += tf.bary[3 * size_t(j) + size_t(k)] * pts_[2 * size_t(t[size_t(k)])];
+        y += tf.bary[3 * size_t(j) + size_t(k)] * pts_[2 * size_t(t[size_t(k)]) + 1];
       }
       const int ix = int(std::lround(x)), iy = int(std::lround(y));
       if (ix < 0 || iy < 0 || ix >= frame.width || iy >= frame.height) continue;
@@ -119,8 +123,9 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
         offset[k] = float(gk * (offset[k] - smu) + fmu);
       }
   }
-  fill_canvas(node.frame, g_.data(), gain, offset, canvas_, true);
-  render_texture(node.frame, canvas_, pts_.data(), frame);
+  fill_canvas(tf, g_.data(), gain, offset, canvas_, true);
+  // The speaker's frames are read with Catmull-Rom, to keep their detail.
+  render_texture(tf, canvas_, pts_.data(), frame, 1.0f, frames_);
   if (info) {
     for (size_t k = 0; k < node.points.size(); ++k) {
       info->landmarks[2 * size_t(node.points[k])] = pts_[2 * k];

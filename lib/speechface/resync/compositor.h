@@ -36,6 +36,8 @@ public:
 private:
   const Model &m_;
   bool intensity_match_, mouth_node_;
+  bool frames_;              // texture=frames, and the model has the mouth's frames
+  const TextureFrame &tex_frame() const { return frames_ ? m_.nodes[1].frames.frame : m_.nodes[1].frame; }
   std::vector<int> rigid_;   // points the pose is fitted on
   std::vector<int> ring_;    // mouth samples under the feathered border
   // Scratch, sized once.

@@ -1,7 +1,18 @@
 // speechface: how a node's shape-free texture is made for a frame.
 //
-// Today: the paper's texture PCA, eq. (2), g = ḡ + P_g Q_g c. This is where
-// other ways to make a node's texture (from the speaker's own frames) go.
+// - texture=pca, the paper: eq. (2), g = ḡ + P_g Q_g c. A frame's c is
+//   estimated, blended over clusters and smoothed, so its texture averages
+//   many of the footage's frames: teeth and lip edges lose their detail.
+// - texture=frames: the speaker's own training frame nearest to c in
+//   appearance space (eq. (3)'s c, so shape and texture both count), chosen
+//   with continuity, as Video Rewrite (Bregler et al. 1997) and "Synthesizing
+//   Obama" (Suwajanakorn et al. 2017) build mouths from real frames. The shape
+//   stays the synthesised one (eq. 1): the frame's texture is warped to it.
+//   A frame's natural successor in the footage (the next frame, or itself)
+//   costs nothing to go on to; any other frame costs kSwitchCost times the
+//   footage's typical frame-to-frame change, so a held sound holds one frame
+//   and speech plays runs of real frames. A jump cross-fades over
+//   kFadeFrames frames.
 #pragma once
 
 #include "speechface/model/model.h"
@@ -12,5 +23,40 @@ namespace speechface {
 // runs the AVX2 kernel (half the bytes streamed per frame). g keeps its size
 // after the first call, so the per-frame path allocates nothing.
 void pca_texture(const Model::Derived &d, const VecF &mean, const VecF &c, VecF &g);
+
+// Which training frames a frame's texture comes from: (1 - alpha) of frame
+// `from` and alpha of frame `to` (indices into NodeModel::frames).
+struct FrameChoice {
+  int from = 0, to = 0;
+  float alpha = 1;
+};
+
+// Chooses each stream frame's training frame from its c, in order.
+// Allocation-free after construction; one per node and stream.
+class FrameChooser {
+public:
+  static constexpr double kSwitchCost = 2.0;  // in the footage's median squared frame-to-frame change of c
+  static constexpr int kFadeFrames = 2;       // frames a jump's cross-fade takes after its first
+
+  explicit FrameChooser(const NodeModel &node);  // requires node.frames.count > 0
+  // in: c (n_c). Returns the choice for this frame and moves on.
+  FrameChoice next(const VecF &c);
+  void reset();
+  double switch_cost() const { return switch_cost_; }
+
+private:
+  const NodeModel::Frames &f_;
+  int nc_;
+  std::vector<int> succ_;   // each frame's successor in the footage, or -1
+  double switch_cost_ = 0;
+  FrameChoice cur_;
+  int fade_ = 0;            // frames of the cross-fade still to come
+  bool started_ = false;
+};
+
+// in: node (with frames), choice. out: g, the node's texture in the frames'
+// own texture frame (3 * node.frames.frame.samples()), photometrically
+// normalised as pca_texture's is.
+void frames_texture(const NodeModel &node, const FrameChoice &choice, VecF &g);
 
 }  // namespace speechface

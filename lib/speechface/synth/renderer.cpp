@@ -11,13 +11,15 @@
 
 namespace speechface {
 
-Renderer::Renderer(const Model &m, const SynthOptions &opt, int w, int h, const std::vector<int> &root_local)
+Renderer::Renderer(const Model &m, const SynthOptions &opt, int w, int h, const std::vector<int> &root_local,
+                   const std::vector<char> &frames_on)
     : m_(m), feather_(opt.feather), intensity_match_(opt.intensity_match), mouth_node_(opt.mouth_node),
-      bgr_(opt.bgr) {
+      bgr_(opt.bgr), frames_on_(frames_on) {
   nodes_.resize(m.nodes.size());
   for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
-    nodes_[ni].g.resize(m.nodes[ni].texture.mean.size());
-    nodes_[ni].canvas.resize(m.nodes[ni].frame);
+    const TextureFrame &tf = frame_of(ni);
+    nodes_[ni].g.resize(3 * Eigen::Index(tf.samples()));
+    nodes_[ni].canvas.resize(tf);
     nodes_[ni].pts.resize(2 * m.nodes[ni].points.size());
   }
   // Intensity matching pairs: each child sample's position in the root's frame.
@@ -26,15 +28,16 @@ Renderer::Renderer(const Model &m, const SynthOptions &opt, int w, int h, const 
   for (size_t i = 0; i < root.frame.pixels.size(); ++i) root_at[size_t(root.frame.pixels[i])] = int(i);
   for (size_t ni = 1; ni < m.nodes.size(); ++ni) {
     const NodeModel &node = m.nodes[ni];
-    for (size_t j = 0; j < node.frame.pixels.size(); j += 3) {
-      const auto &t = node.frame.triangles[size_t(node.frame.pixel_tri[j])];
+    const TextureFrame &tf = frame_of(ni);
+    for (size_t j = 0; j < tf.pixels.size(); j += 3) {
+      const auto &t = tf.triangles[size_t(tf.pixel_tri[j])];
       float u = 0, v = 0;
       bool ok = true;
       for (int k = 0; k < 3; ++k) {
         const int rl = root_local[size_t(node.points[size_t(t[size_t(k)])])];
         if (rl < 0) { ok = false; break; }
-        u += node.frame.bary[3 * j + size_t(k)] * root.frame.vertices[2 * size_t(rl)];
-        v += node.frame.bary[3 * j + size_t(k)] * root.frame.vertices[2 * size_t(rl) + 1];
+        u += tf.bary[3 * j + size_t(k)] * root.frame.vertices[2 * size_t(rl)];
+        v += tf.bary[3 * j + size_t(k)] * root.frame.vertices[2 * size_t(rl) + 1];
       }
       if (!ok) continue;
       const int iu = int(std::lround(u)), iv = int(std::lround(v));
@@ -66,8 +69,9 @@ Renderer::Renderer(const Model &m, const SynthOptions &opt, int w, int h, const 
   plate_.assign(conv.data, conv.data + conv.total() * conv.elemSize());
 }
 
-void Renderer::draw(const std::vector<float> &img_shape, const std::vector<const VecF *> &c, const EyeAnimator &eyes,
-                    float blink, const ImageView &dst) {
+void Renderer::draw(const std::vector<float> &img_shape, const std::vector<const VecF *> &c,
+                    const std::vector<FrameChoice> &choice, const EyeAnimator &eyes, float blink,
+                    const ImageView &dst) {
   const Model &m = m_;
   ImageView out = dst;
   out.bgr = bgr_;
@@ -76,7 +80,8 @@ void Renderer::draw(const std::vector<float> &img_shape, const std::vector<const
   for (size_t ni = 0; ni < nodes; ++ni) {
     Node &st = nodes_[ni];
     const NodeModel &node = m.nodes[ni];
-    pca_texture(m.derived[ni], node.texture.mean, *c[ni], st.g);  // eq. (2)
+    if (frames_on_[ni]) frames_texture(node, choice[ni], st.g);      // texture=frames
+    else pca_texture(m.derived[ni], node.texture.mean, *c[ni], st.g);  // eq. (2)
     if (ni == 0) eyes.paint(node.texture.mean, st.g, blink);
     // Undo the photometric normalisation with the training's average statistics.
     float gain[3], offset[3];
@@ -114,12 +119,14 @@ void Renderer::draw(const std::vector<float> &img_shape, const std::vector<const
         root_var[k] = float(std::max(1e-8, sq[k] / cnt - (sm[k] / cnt) * (sm[k] / cnt)));
       }
     }
-    fill_canvas(node.frame, st.g.data(), gain, offset, st.canvas, ni == 0 || feather_);
+    const TextureFrame &tf = frame_of(ni);
+    fill_canvas(tf, st.g.data(), gain, offset, st.canvas, ni == 0 || feather_);
     for (size_t k = 0; k < node.points.size(); ++k) {
       st.pts[2 * k] = img_shape[2 * size_t(node.points[k])];
       st.pts[2 * k + 1] = img_shape[2 * size_t(node.points[k]) + 1];
     }
-    render_texture(node.frame, st.canvas, st.pts.data(), out);
+    // The speaker's frames are read with Catmull-Rom, to keep their detail.
+    render_texture(tf, st.canvas, st.pts.data(), out, 1.0f, bool(frames_on_[ni]));
   }
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "speechface/model/model.h"
+#include "speechface/synth/node_texture.h"
 
 namespace speechface {
 
@@ -20,7 +21,9 @@ class EyeAnimator;
 class Renderer {
 public:
   // w x h: the output size; the model must outlive the renderer.
-  Renderer(const Model &m, const SynthOptions &opt, int w, int h, const std::vector<int> &root_local);
+  // frames_on: per node, whether its texture comes from the speaker's frames.
+  Renderer(const Model &m, const SynthOptions &opt, int w, int h, const std::vector<int> &root_local,
+           const std::vector<char> &frames_on);
   // Model frame -> output: a uniform scale, then an offset (the frame centred).
   float scale() const { return scale_; }
   float offset_x() const { return ox_; }
@@ -29,10 +32,15 @@ public:
   // in: img_shape, the composite shape in output pixels (2N); c, each node's
   // appearance parameters; eyes and blink, for the root's texture over the
   // eyes. out: dst, which already holds the plate; nodes are drawn over it.
-  void draw(const std::vector<float> &img_shape, const std::vector<const VecF *> &c, const EyeAnimator &eyes,
-            float blink, const ImageView &dst);
+  // choice: per node, its frames (where frames_on).
+  void draw(const std::vector<float> &img_shape, const std::vector<const VecF *> &c,
+            const std::vector<FrameChoice> &choice, const EyeAnimator &eyes, float blink, const ImageView &dst);
 
 private:
+  // The texture frame node ni's texture is in: the frames' own under texture=frames.
+  const TextureFrame &frame_of(size_t ni) const {
+    return frames_on_[ni] ? m_.nodes[ni].frames.frame : m_.nodes[ni].frame;
+  }
   struct Node {
     VecF g;
     TextureCanvas canvas;
@@ -42,6 +50,7 @@ private:
   const Model &m_;
   bool feather_, intensity_match_, mouth_node_, bgr_;
   std::vector<Node> nodes_;
+  std::vector<char> frames_on_;
   std::vector<uint8_t> plate_;  // plate at output size and layout
   float scale_ = 1, ox_ = 0, oy_ = 0;
 };

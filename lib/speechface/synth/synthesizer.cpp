@@ -20,7 +20,8 @@ std::string SynthOptions::to_string() const {
     << " selection=" << selection_names().nick(int(selection)) << " soft_temperature=" << soft_temperature
     << " distance_weight=" << distance_weight
     << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
-    << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose << " eyes=" << speechface::to_string(eyes);
+    << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose << " texture=" << texture_names().nick(int(texture))
+    << " eyes=" << speechface::to_string(eyes);
   if (eyes == Eyes::Blink) o << " blink_seed=" << blink_seed;
   if (gate_db >= 0) o << " gate_db=" << gate_db;
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
@@ -92,14 +93,18 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     st.ring.assign(size_t(st.cap) * st.nc, 0.0f);
     st.ring_cluster.assign(size_t(st.cap), 0);
     node_c_.push_back(&st.c);
+    const bool frames = ni > 0 && opt_.texture == MouthTexture::Frames && node.frames.count > 0;
+    frames_on_.push_back(frames);
+    choosers_.push_back(frames ? std::make_unique<FrameChooser>(node) : nullptr);
   }
+  choice_.assign(m.nodes.size(), FrameChoice{});
   std::vector<int> root_local(size_t(sch.n_points), -1);
   for (size_t k = 0; k < m.nodes[0].points.size(); ++k) root_local[size_t(m.nodes[0].points[k])] = int(k);
   eyes_ = std::make_unique<EyeAnimator>(m, opt_, root_local, fps_n_, fps_d_);
-  renderer_ = std::make_unique<Renderer>(m, opt_, w_, h_, root_local);
+  renderer_ = std::make_unique<Renderer>(m, opt_, w_, h_, root_local, frames_on_);
   shape_.resize(size_t(2 * sch.n_points));
   img_shape_.resize(size_t(2 * sch.n_points));
-  size_t key = img_shape_.size() + 1;
+  size_t key = img_shape_.size() + 1 + 3 * nodes_.size();
   for (const NodeState &st : nodes_) key += size_t(st.nc);
   key_.assign(key, 0.0f);
   last_key_ = held_key_ = key_;
@@ -138,6 +143,8 @@ void Synthesizer::finish() {
 }
 
 const VecF &Synthesizer::appearance(size_t node) const { return nodes_.at(node).c; }
+
+const FrameChoice &Synthesizer::frame_choice(size_t node) const { return choice_.at(node); }
 
 void Synthesizer::pump() {
   for (;;) {
@@ -192,6 +199,7 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
     const NodeModel &node = m.nodes[ni];
     st.x = node.shape.mean;
     st.x.noalias() += m.derived[ni].Ax * st.c;  // eq. (1)
+    if (choosers_[ni]) choice_[ni] = choosers_[ni]->next(st.c);  // texture=frames
   }
   // Top-down: the root's shape, with each child's points substituted (section 5).
   const NodeModel &root = m.nodes[0];
@@ -264,7 +272,7 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
   last_valid_ = true;
   // Background plate, then the nodes over it.
   copy_rows(renderer_->plate().data(), row, dst.data, dst.stride, h_, row);
-  renderer_->draw(img_shape_, node_c_, *eyes_, blink_, dst);
+  renderer_->draw(img_shape_, node_c_, choice_, *eyes_, blink_, dst);
   if (hold) {
     copy_rows(dst.data, dst.stride, held_.data(), row, h_, row);
     held_key_ = last_key_;
@@ -278,6 +286,11 @@ void Synthesizer::render(const ImageView &dst, FrameInfo *info) {
 void Synthesizer::frame_key(float *k) const {
   k = std::copy(img_shape_.begin(), img_shape_.end(), k);
   for (const NodeState &st : nodes_) k = std::copy(st.c.data(), st.c.data() + st.nc, k);
+  for (const FrameChoice &ch : choice_) {  // texture=frames: which frames, and how far faded
+    *k++ = float(ch.from);
+    *k++ = float(ch.to);
+    *k++ = ch.alpha;
+  }
   *k = blink_;
 }
 
@@ -285,6 +298,8 @@ void Synthesizer::reset() {
   ff_->reset();
   sp_->reset();
   shaping_->reset();
+  for (auto &c : choosers_)
+    if (c) c->reset();
   estimated_ = rendered_ = 0;
   finished_ = false;
   held_valid_ = last_valid_ = false;

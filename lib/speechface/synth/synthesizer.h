@@ -26,6 +26,7 @@
 #include "speechface/model/speech.h"
 #include "speechface/synth/estimator.h"
 #include "speechface/synth/eyes.h"
+#include "speechface/synth/node_texture.h"
 #include "speechface/synth/renderer.h"
 #include "speechface/synth/shaping.h"
 
@@ -40,11 +41,15 @@ enum class Selection { Hard, Soft };            // nearest cluster (eq. 8) | ble
 // mean; Blink = Open plus natural blinks, seeded (docs/how-it-works.md).
 enum class Eyes { Speech, Open, Blink };
 const char *to_string(Eyes e);
+// A child node's (the mouth's) texture: Pca = the paper's eq. (2); Frames =
+// the speaker's own training frame nearest in appearance space, where the
+// model has them (footage models), else Pca (synth/node_texture.h).
+enum class MouthTexture { Pca, Frames };
 
 // The product's defaults, used by the tools and the elements alike; the
 // paper's settings are Mapping::Paper, Selection::Hard, feather = false,
-// rest_pose = false, energy_drive = 0, quiet_rest = 0, vad = 0, Eyes::Speech
-// (the tools' --paper).
+// rest_pose = false, energy_drive = 0, quiet_rest = 0, vad = 0, Eyes::Speech,
+// MouthTexture::Pca (the tools' --paper).
 struct SynthOptions {
   int smoothing = 0;              // local averaging window in frames (odd); 0 = the model's default; 1 = off
   Mapping mapping = Mapping::Conditional;
@@ -97,6 +102,7 @@ struct SynthOptions {
   // the dips between syllables, shorter than the hold, do not. 0 = off (the
   // paper); 0.25 chosen on the real-speech tuning part (docs/quality.md).
   double quiet_rest = 0.25;
+  MouthTexture texture = MouthTexture::Frames;
   Eyes eyes = Eyes::Blink;
   uint64_t blink_seed = 1;        // Eyes::Blink: the same seed gives the same blinks
   int width = 0, height = 0;      // output size; 0 = the model's frame size. Another aspect
@@ -160,6 +166,10 @@ public:
   // frame elsewhere (resync/compositor.h).
   const std::vector<float> &aligned_shape() const { return shape_; }
   const VecF &appearance(size_t node) const;
+  // Whether node's texture comes from the speaker's frames, and the frames
+  // chosen for the last frame shaped (meaningful only then).
+  bool uses_frames(size_t node) const { return node < frames_on_.size() && frames_on_[node]; }
+  const FrameChoice &frame_choice(size_t node) const;
 
   void reset();
 
@@ -185,6 +195,9 @@ private:
   std::unique_ptr<EyeAnimator> eyes_;
   std::unique_ptr<Renderer> renderer_;
   std::vector<const VecF *> node_c_;  // each node's smoothed c, for the renderer
+  std::vector<char> frames_on_;       // per node: texture=frames and the node has frames
+  std::vector<std::unique_ptr<FrameChooser>> choosers_;  // per node with frames, else null
+  std::vector<FrameChoice> choice_;   // per node: the last frame's
   std::vector<float> mfcc_, s_, a_;
   long estimated_ = 0;  // frames whose raw c is known
   long rendered_ = 0;

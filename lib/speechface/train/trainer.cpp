@@ -115,7 +115,18 @@ struct Work {
   bool streamed = false;
   std::vector<Pca> tex_fit;             // streamed: per node, the texture PCA
   std::vector<Eigen::MatrixXd> Bg;      // streamed: per node, texture parameters, one row per used frame
+  // TrainOptions::mouth_frames: the used frames kept (in order), and each
+  // used frame's place among them or -1.
+  std::vector<size_t> kept;
+  std::vector<int> kept_at;
 };
+
+// The kept frames' texture frame against the footage's own pixels. The round
+// trip into a shape-free texture and back out with Catmull-Rom reads kept
+// 0.72 of the footage's Laplacian variance at 1x (0.52 bilinear), 0.81 at
+// 1.08x and 0.88 at 1.32x; the re-synced mouth of the tuning part's
+// presenter-de kept 0.71 at 1.3x and 0.74 at 1.6x (docs/quality.md).
+constexpr double kFramesOversample = 1.6;
 
 // One node's appearance model, eqs. (1)-(3), as the cluster stage and the
 // report see it.
@@ -362,6 +373,15 @@ void texture_frames(Work &w) {
     node.px_per_unit = px / w.eye_units;
     const float feather = ni == 0 ? 2.0f : float(0.08 * px);
     node.frame = make_texture_frame(subset(w.gpa.mean, def.points), node.px_per_unit, 3, feather);
+    if (ni > 0 && !w.kept.empty()) {
+      // The kept frames' own texture frame: the footage's pixels per aligned
+      // unit (its mean pose's scale) times kFramesOversample, so that the
+      // footage's detail survives the two resamplings (in, and out again);
+      // never coarser than the PCA's.
+      const double fpx = std::max(node.px_per_unit, w.m.pose.scale() * kFramesOversample);
+      node.frames.frame = make_texture_frame(subset(w.gpa.mean, def.points), fpx, 3,
+                                             float(0.08 * fpx * w.eye_units));
+    }
   }
   double bytes = 0;
   for (const NodeModel &node : w.m.nodes) bytes += double(w.used.size()) * 3.0 * node.frame.samples() * sizeof(float);
@@ -424,6 +444,35 @@ void texture_pass(Work &w, Observer &obs) {
     sample_texture(node.frame, img, pts.data(), row.data());
     if (w.opt.photometric == Photometric::MeanVariance) normalise_texture(row.data(), node.frame.samples(), mu, sd);
   };
+  // A kept frame of a child node: its texture in the frames' own texture
+  // frame, read with Catmull-Rom (sharper than bilinear), and its statistics.
+  std::vector<float> sharp;
+  auto keep = [&](size_t j, size_t ni) {
+    NodeModel::Frames &f = w.m.nodes[ni].frames;
+    const ConstImageView img{frame->data(), W, H, size_t(W) * 3, 3};
+    sharp.resize(size_t(3) * size_t(f.frame.samples()));
+    sample_texture(f.frame, img, pts.data(), sharp.data(), true);
+    uint8_t *dst = &f.tex[size_t(w.kept_at[j]) * sharp.size()];
+    for (size_t k = 0; k < sharp.size(); ++k) dst[k] = uint8_t(std::lround(std::clamp(sharp[k], 0.0f, 255.0f)));
+    float mu[3], sd[3];
+    normalise_texture(sharp.data(), f.frame.samples(), mu, sd);
+    for (int k = 0; k < 3; ++k) {
+      f.stats[6 * size_t(w.kept_at[j]) + size_t(k)] = mu[k];
+      f.stats[6 * size_t(w.kept_at[j]) + 3 + size_t(k)] = sd[k];
+    }
+  };
+  for (size_t ni = 1; ni < nn; ++ni) {
+    NodeModel::Frames &f = w.m.nodes[ni].frames;
+    f.count = int(w.kept.size());
+    f.tex.assign(w.kept.size() * 3 * size_t(f.frame.samples()), 0);
+    f.stats.assign(w.kept.size() * 6, 0.0f);
+    f.seq.clear();
+    f.index.clear();
+    for (size_t j : w.kept) {
+      f.seq.push_back(w.used[j].seq);
+      f.index.push_back(w.used[j].frame);
+    }
+  }
   std::vector<Eigen::RowVectorXf> mean_f(nn);
   std::vector<Eigen::MatrixXf> P_f(nn);
   if (w.streamed) {
@@ -461,6 +510,7 @@ void texture_pass(Work &w, Observer &obs) {
         texture(j, ni, mu, sd);
         if (w.opt.photometric == Photometric::MeanVariance)
           for (int k = 0; k < 3; ++k) { w.photo[ni][size_t(k)] += mu[k]; w.photo[ni][size_t(3 + k)] += sd[k]; }
+        if (ni > 0 && w.kept_at[j] >= 0) keep(j, ni);  // pts: this node's points in frame j
         const Eigen::Map<Eigen::RowVectorXf> g(row.data(), Eigen::Index(row.size()));
         if (w.streamed)
           w.Bg[ni].row(Eigen::Index(j)) = ((g - mean_f[ni]) * P_f[ni]).cast<double>();
@@ -561,6 +611,12 @@ NodeFit appearance_model(Work &w, size_t ni, NodeSummary &ns) {
   f.app.mean.setZero();  // b has zero mean by construction; eq. (3) is c = Q^T b
   f.C = B * f.app.P;     // eq. (3), one row per frame
   rest_pose(w, ni, f);
+  if (ni > 0 && !w.kept.empty()) {  // the kept frames' place in appearance space
+    node.frames.c.resize(w.kept.size() * size_t(f.C.cols()));
+    for (size_t q = 0; q < w.kept.size(); ++q)
+      for (Eigen::Index k = 0; k < f.C.cols(); ++k)
+        node.frames.c[q * size_t(f.C.cols()) + size_t(k)] = float(f.C(Eigen::Index(w.kept[q]), k));
+  }
   node.shape = to_float(f.shape);
   node.texture = to_float(f.tex);
   node.ws = f.ws;
@@ -670,6 +726,16 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
   progress("speech", 1.0);
   shapes_and_plate(w);
   progress("shapes", 1.0);
+  // The frames kept for texture=frames: all, or evenly spaced.
+  w.kept_at.assign(w.used.size(), -1);
+  if (opt.mouth_frames > 0 && sch.nodes.size() > 1) {
+    const size_t keep = std::min(w.used.size(), size_t(opt.mouth_frames));
+    for (size_t q = 0; q < keep; ++q) {
+      const size_t j = size_t(double(q) * double(w.used.size()) / double(keep));
+      w.kept_at[j] = int(w.kept.size());
+      w.kept.push_back(j);
+    }
+  }
   texture_frames(w);
   Observer none;
   std::unique_ptr<ReportObserver> rep;

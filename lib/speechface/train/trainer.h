@@ -55,6 +55,11 @@ struct TrainOptions {
   // then stays bounded whatever the footage's length.
   double keep_textures_mb = 1024;
   int max_speech_modes = 24;
+  // Keep up to this many of the footage's frames of each child node (the
+  // mouth), as sampled, for texture=frames (synth/node_texture.h): evenly
+  // spaced when there are more. 0 = none: the paper's PCA texture only. The
+  // model grows by 3 bytes a texture sample a frame.
+  int mouth_frames = 0;
   Photometric photometric = Photometric::MeanVariance;
   int smoothing = 3;                 // default synthesis window stored in the model
   uint64_t seed = 1;
