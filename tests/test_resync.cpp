@@ -73,8 +73,8 @@ struct Out {
 
 // Re-syncs `video` to `audio` frame by frame, the speech pushed in `chunk`s.
 Out resync(const std::vector<std::vector<uint8_t>> &video, int w, int h, const std::vector<float> &audio, int rate,
-           size_t chunk = 700) {
-  Resyncer rs(model(), product(), TrackerOptions{}, rate, 25, 1);
+           size_t chunk = 700, const SynthOptions &so = product()) {
+  Resyncer rs(model(), so, TrackerOptions{}, rate, 25, 1);
   Out o;
   size_t pushed = 0;
   const std::vector<float> quiet(chunk, 0.0f);
@@ -219,6 +219,28 @@ TEST(a_gap_in_the_speech_closes_the_mouth) {
   std::printf("    %d of %d frames in the gap closed (widest %.3f)\n", closed, frames, worst);
   CHECK(frames >= 20);
   CHECK(closed == frames);
+}
+
+// feather=false (the paper's direct substitution) reaches the re-sync: the
+// compositor drew the feathered seam whatever the option said.
+TEST(feather_off_pastes_the_mouth_with_a_hard_edge) {
+  const Footage &f = own();
+  std::vector<std::vector<uint8_t>> video(f.frames.begin(), f.frames.begin() + 25);
+  SynthOptions hard = product();
+  hard.feather = false;
+  const Out soft = resync(video, f.c.options.width, f.c.options.height, f.c.audio, f.c.sample_rate);
+  const Out edge = resync(video, f.c.options.width, f.c.options.height, f.c.audio, f.c.sample_rate, 700, hard);
+  // Pixels the seam changes: in soft only part of the way, in edge wholly.
+  long differ = 0, partial = 0;
+  for (size_t n = 0; n < video.size(); ++n)
+    for (size_t i = 0; i < video[n].size(); ++i) {
+      const int in = video[n][i], s = soft.frames[n][i], e = edge.frames[n][i];
+      if (s != e) ++differ;
+      if (s != in && e != in && std::abs(s - in) < std::abs(e - in)) ++partial;
+    }
+  std::printf("    feather on against off: %ld values differ, %ld moved less of the way with the feather\n", differ, partial);
+  CHECK(differ > 1000);
+  CHECK(partial > differ / 4);
 }
 
 TEST_MAIN

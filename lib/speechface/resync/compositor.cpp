@@ -20,7 +20,7 @@ constexpr double kGainLo = 0.5, kGainHi = 2.0;
 }  // namespace
 
 MouthCompositor::MouthCompositor(const Model &m, const SynthOptions &opt)
-    : m_(m), intensity_match_(opt.intensity_match), mouth_node_(opt.mouth_node),
+    : m_(m), feather_(opt.feather), intensity_match_(opt.intensity_match), mouth_node_(opt.mouth_node),
       frames_(m.nodes.size() > 1 && opt.texture == MouthTexture::Frames && m.nodes[1].frames.count > 0) {
   const LandmarkScheme &sch = m.scheme();
   const NodeModel &root = m.nodes[0];
@@ -123,7 +123,7 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
         offset[k] = float(gk * (offset[k] - smu) + fmu);
       }
   }
-  fill_canvas(tf, g_.data(), gain, offset, canvas_, true);
+  fill_canvas(tf, g_.data(), gain, offset, canvas_, feather_);
   // The speaker's frames are read with Catmull-Rom, to keep their detail.
   render_texture(tf, canvas_, pts_.data(), frame, 1.0f, frames_);
   if (info) {

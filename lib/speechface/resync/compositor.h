@@ -7,8 +7,8 @@
 //   the mouth follows the head, not the model's mean pose;
 // - intensity matching: the patch matched in mean and variance to the frame's
 //   own skin under its feathered border;
-// - the feathered seam; pixels outside the patch
-//   are not touched.
+// - the feathered seam (or, feather = false, the paper's hard edge); pixels
+//   outside the patch are not touched.
 #pragma once
 
 #include <vector>
@@ -35,7 +35,7 @@ public:
 
 private:
   const Model &m_;
-  bool intensity_match_, mouth_node_;
+  bool feather_, intensity_match_, mouth_node_;
   bool frames_;              // texture=frames, and the model has the mouth's frames
   const TextureFrame &tex_frame() const { return frames_ ? m_.nodes[1].frames.frame : m_.nodes[1].frame; }
   std::vector<int> rigid_;   // points the pose is fitted on
