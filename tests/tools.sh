@@ -28,14 +28,22 @@ expect "render with an unknown option" 2 "unknown argument '--bogus'" -- $R --bo
 expect "render with a bad --drive-low-hz" 2 "--drive-low-hz must be a number in \\[50, 2999\\], got '3000'" -- $R --drive-low-hz 3000 --audio x.wav -o x.mp4
 expect "render with a bad --distance-weight" 2 "--distance-weight must be a number in \\[0, 1\\], got '2'" -- $R --distance-weight 2 --audio x.wav -o x.mp4
 expect "render with a bad --quiet-rest" 2 "--quiet-rest must be a number in \\[0, 1\\], got '2'" -- $R --quiet-rest 2 --audio x.wav -o x.mp4
-expect "train without -o shows usage" 2 "usage: speechface-train" -- $TR --video x.avi
+expect "train without -o says so" 2 "error: missing -o" -- $TR --video x.avi
+# A bad argument gives its error and where the options are, not 40 lines of
+# usage that scroll it away (issue 29).
+out=$($R --bogus --audio x.wav -o x.mp4 2>&1)
+[ "$(wc -l <<<"$out")" -le 2 ] && grep -q "see 'speechface-render --help' for the options" <<<"$out" \
+  && ok "a bad argument's error stays in view ($(wc -l <<<"$out") lines)" || bad "a bad argument's error: $out"
 expect "train from a missing video" 1 "x.avi: cannot open video" -- $TR --video x.avi -o m.sfm
 expect "landmarks both given and saved" 2 "--save-landmarks writes" -- $TR --video x.avi --landmarks l.csv --save-landmarks s.csv -o m.sfm
-expect "corpus without -o shows usage" 2 "missing -o" -- $C
+expect "corpus without arguments shows usage" 2 "usage: speechface-corpus" -- $C
+expect "corpus without -o says so" 2 "error: missing -o" -- $C --voice en-us
 expect "missing audio file" 1 "no such file" -- $R --model $M --audio "$T/none.wav" -o "$T/x.mp4"
 expect "missing model file" 1 "cannot open model file" -- $R --model "$T/none.sfm" --audio "$T/none.wav" -o "$T/x.mp4"
 head -c 100000 $M > "$T/cut.sfm"
 timeout 120 $C -o "$T/short" --sentences <(echo "Glue the sheet to the dark blue background.") >/dev/null 2>&1 || bad "corpus for the smoke tests"
+expect "render of a file without audio: advice that fits render" 1 "no audio track found (--audio must be a file with speech in it)" \
+  -- $R --audio "$T/short/video.avi" -o "$T/noaudio.mp4"
 # A flite voice: real recorded speakers, with flite's CMU phones renamed to
 # espeak-ng's (the visemes' names), the lips closing on each b.
 # bobby_ok DIR: the corpus in DIR says "Bobby bought a big blue balloon." in
@@ -66,7 +74,7 @@ expect "corpus with a festival voice name that is not a name" 1 "festival: unkno
 expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/short/audio.wav" -o "$T/x.mp4"
 printf 'garbage' > "$T/garbage.wav"
 expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"
-expect "video without an audio track" 1 "no audio track" -- $TR --video "$T/short/video.avi" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
+expect "video without an audio track" 1 "no audio track found (give the speech with --audio FILE)" -- $TR --video "$T/short/video.avi" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
 # Footage in an MPEG program stream (.mpg: camcorders, the GRID corpus), its
 # speech an MP2 track of its own; without the stream's demuxer (its rank set to
 # none, as when its plugin package is not installed) the error names it.
@@ -272,6 +280,8 @@ PY
   # voice the default model never heard, muxed with their audio as a user's
   # clips would be. The true mouth is the tracker's reading of the real frames.
   E=$B/tools/speechface-eval
+  expect "eval of a clip without audio: advice that fits eval" 1 \
+    "no audio track found (a clip must carry its speaker's own speech)" -- $E --clip "$T/short/video.avi" --no-pixels
   expect "eval without clips" 2 "no clips" -- $E --model $M
   expect "eval of a missing clip" 1 "none.mp4: no such file" -- $E --model $M --clip "$T/none.mp4"
   printf '# clips\n%s  spk-a\n%s spk-b extra\n' "$T/a.mkv" "$T/b.mkv" > "$T/bad.list"
@@ -383,6 +393,12 @@ PY
   expect "resync of a missing video" 1 "none.mp4: cannot open video" -- $RS --video "$T/none.mp4" --audio "$T/short/audio.wav" \
     --model $M -o "$T/x.mp4"
   expect "resync of undecodable speech" 1 "garbage.wav" -- $RS --video "$T/ev1.mkv" --audio "$T/garbage.wav" --model $M -o "$T/x.mp4"
+  expect "resync refuses --eyes: the eyes are the footage's" 2 "--eyes is not for a re-sync" -- $RS --video "$T/ev1.mkv" \
+    --audio "$T/ev2/audio.wav" --model $M -o "$T/x.mp4" --eyes open
+  expect "resync refuses --blink-seed" 2 "--blink-seed is not for a re-sync" -- $RS --video "$T/ev1.mkv" \
+    --audio "$T/ev2/audio.wav" --model $M -o "$T/x.mp4" --blink-seed 3
+  $RS --help | grep -q -- "--eyes\|--blink-seed\|eyes driven" && bad "resync's help offers the eyes" \
+    || ok "resync's help offers no eye options"
   expect "resync with no fits" 2 "--fits must be an integer in \\[1, 5\\], got '0'" -- $RS --video "$T/ev1.mkv" \
     --audio "$T/ev2/audio.wav" --model $M -o "$T/x.mp4" --fits 0
   expect "resync with the default model" 0 "the mouth re-synced in" -- $RS --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" \

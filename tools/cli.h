@@ -19,6 +19,10 @@ public:
   Args(int argc, char **argv, const std::set<std::string> &options, const std::set<std::string> &flags,
        const char *usage)
       : usage_(usage) {
+    if (argc <= 1) {  // nothing asked: what the program takes
+      std::fputs(usage, stderr);
+      std::exit(2);
+    }
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       if (a == "-h" || a == "--help") { std::fputs(usage, stdout); std::exit(0); }
@@ -32,9 +36,18 @@ public:
       fail("unknown argument '" + a + "'");
     }
   }
+  // The one-line error and where the options are; the usage itself would
+  // scroll the error away.
   [[noreturn]] void fail(const std::string &msg) const {
-    std::fprintf(stderr, "error: %s\n\n%s", msg.c_str(), usage_);
+    std::fprintf(stderr, "error: %s\nsee '%s --help' for the options\n", msg.c_str(), program().c_str());
     std::exit(2);
+  }
+  // The program's name: the word after "usage: " in its usage text.
+  std::string program() const {
+    const std::string u = usage_;
+    const size_t a = u.rfind("usage: ", 0) == 0 ? 7 : std::string::npos;
+    if (a == std::string::npos) return "this program";
+    return u.substr(a, u.find_first_of(" \n", a) - a);
   }
   bool has(const std::string &k) const { return values_.count(k) > 0; }
   bool flag(const std::string &k) const { return flags_.count(k) > 0; }

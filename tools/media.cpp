@@ -196,7 +196,7 @@ VideoScan scan_video(const std::string &path, bool whole) {
 }
 }  // namespace
 
-std::vector<float> decode_audio(const std::string &path, int rate, AudioTiming *timing) {
+std::vector<float> decode_audio(const std::string &path, int rate, AudioTiming *timing, const std::string &advice) {
   init();
   if (!g_file_test(path.c_str(), G_FILE_TEST_IS_REGULAR)) throw Error(path + ": no such file");
   GError *err = nullptr;
@@ -288,7 +288,7 @@ std::vector<float> decode_audio(const std::string &path, int rate, AudioTiming *
     if (!error.empty() && error.find("not-linked") == std::string::npos &&
         error.find("Internal data stream error") == std::string::npos)
       throw Error(path + ": cannot decode audio: " + error);
-    throw Error(path + ": no audio track found (give the speech with --audio FILE)");
+    throw Error(path + ": no audio track found" + (advice.empty() ? std::string() : " (" + advice + ")"));
   }
   if (!at_eos && !error.empty()) throw Error(path + ": audio decoding failed: " + error);
   // Sample 0 at the first frame's time, when there is a picture.
@@ -374,11 +374,11 @@ std::vector<std::string> audio_timing_notes(const AudioTiming &t) {
   return notes;
 }
 
-speechface::FootageOptions footage_options(bool quiet) {
+speechface::FootageOptions footage_options(bool quiet, const std::string &no_audio_advice) {
   speechface::FootageOptions fo;
-  fo.decode_audio = [quiet](const std::string &path, int rate) {
+  fo.decode_audio = [quiet, no_audio_advice](const std::string &path, int rate) {
     AudioTiming timing;
-    std::vector<float> a = decode_audio(path, rate, &timing);
+    std::vector<float> a = decode_audio(path, rate, &timing, no_audio_advice);
     if (!quiet)
       for (const std::string &note : audio_timing_notes(timing)) std::printf("%s: %s\n", path.c_str(), note.c_str());
     return a;

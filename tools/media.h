@@ -48,7 +48,10 @@ constexpr double kAudioGapS = 0.02;
 // that jump would put the speech that much late. Such a jump, one in a file
 // without a picture, and audio whose timestamps run backwards are played in
 // order, the samples concatenated. *timing (if given) says what was done.
-std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate, AudioTiming *timing = nullptr);
+// advice: what to do when the file has no audio track, for the tool at hand
+// ("give the speech with --audio FILE"); empty = none.
+std::vector<float> decode_audio(const std::string &path, int rate = kAnalysisRate, AudioTiming *timing = nullptr,
+                                const std::string &advice = "");
 
 // What decode_audio did that a user should know, one line each: where the
 // speech starts against the picture (when not within half a millisecond of
@@ -58,7 +61,8 @@ std::vector<std::string> audio_timing_notes(const AudioTiming &timing);
 // Footage options for the tools: GStreamer decodes the speech at
 // kAnalysisRate; what was found goes to stdout and a progress bar to stderr,
 // unless quiet.
-speechface::FootageOptions footage_options(bool quiet);
+// no_audio_advice: decode_audio's advice for footage without speech.
+speechface::FootageOptions footage_options(bool quiet, const std::string &no_audio_advice = "");
 // The mouth frames a model trained on footage keeps (TrainOptions::mouth_frames).
 inline constexpr int kFootageMouthFrames = 3000;
 

@@ -196,8 +196,10 @@ static ClipResult evaluate(const Clip &clip, const std::shared_ptr<const Model> 
   ClipResult r;
   r.clip = clip;
   Series &s = r.s;
+  // The speech first: a clip without it fails before its mouth is tracked.
+  const std::vector<float> audio =
+      media::decode_audio(clip.path, media::kAnalysisRate, &r.timing, "a clip must carry its speaker's own speech");
   s.truth = true_mouth(clip.path, cache, to, &s.fps, bar);
-  const std::vector<float> audio = media::decode_audio(clip.path, media::kAnalysisRate, &r.timing);
   // The clip's frame grid: 25, 30, or a rational NTSC rate.
   int fps_n = int(std::lround(s.fps)), fps_d = 1;
   if (std::abs(s.fps - fps_n) > 0.01) { fps_n = int(std::lround(s.fps * 1001)); fps_d = 1001; }

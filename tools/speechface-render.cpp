@@ -48,7 +48,8 @@ int main(int argc, char **argv) {
     const std::string model_path = args.get("--model", default_model_path());
     auto model = load_model(model_path);
     media::AudioTiming timing;
-    const std::vector<float> audio = media::decode_audio(audio_path, media::kAnalysisRate, &timing);
+    const std::vector<float> audio =
+        media::decode_audio(audio_path, media::kAnalysisRate, &timing, "--audio must be a file with speech in it");
     if (!args.flag("--quiet"))
       for (const std::string &note : media::audio_timing_notes(timing)) std::printf("%s: %s\n", audio_path.c_str(), note.c_str());
     Synthesizer syn(model, so, media::kAnalysisRate, fps, fps > 0 ? 1 : 0);

@@ -22,6 +22,24 @@
 #include "speechface/video/open.h"
 #include "synth_args.h"
 
+// The synthesis options' usage without --eyes and --blink-seed (with their
+// continuation lines), which a re-sync refuses, and with --paper's eyes left out.
+static std::string without_eye_options(const std::string &u) {
+  std::string out, line;
+  bool skip = false;
+  for (size_t i = 0; i < u.size(); i = u.find('\n', i) + 1) {
+    line = u.substr(i, u.find('\n', i) - i + 1);
+    const bool option = line.rfind("  --", 0) == 0;
+    if (option) skip = line.rfind("  --eyes ", 0) == 0 || line.rfind("  --blink-seed ", 0) == 0;
+    if (!skip) out += line;
+    if (u.find('\n', i) == std::string::npos) break;
+  }
+  const std::string eyes = ", eyes driven by speech";
+  const size_t at = out.find(eyes);
+  if (at != std::string::npos) out.erase(at, eyes.size());
+  return out;
+}
+
 static std::string usage() {
   return std::string(
              "usage: speechface-resync --video IN --audio NEW [--model M.sfm] -o OUT.mp4 [options]\n"
@@ -49,7 +67,7 @@ static std::string usage() {
              "                     (the video NEW was taken from)\n"
              "  --fits N           shape fits a frame the face tracker averages to place the mouth (1-5,\n"
              "                     default 1); --stats reads the output and --truth with 5, as speechface-eval\n") +
-         kSynthUsage + "  --quiet            no progress bar\n";
+         without_eye_options(kSynthUsage) + "  --quiet            no progress bar\n";
 }
 
 namespace {
@@ -161,6 +179,9 @@ int main(int argc, char **argv) {
     args.fail("nothing to write: give -o OUT.mp4, --landmarks OUT.csv or --stats");
   if (args.has("--save-model") && args.has("--model")) args.fail("--save-model keeps a model trained on IN; --model gives one");
   if (args.has("--truth") && !args.flag("--stats")) args.fail("--truth is for --stats");
+  // The eyes and their blinks are the footage's own: only the mouth is drawn.
+  for (const char *eyes : {"--eyes", "--blink-seed"})
+    if (args.has(eyes)) args.fail(std::string(eyes) + " is not for a re-sync: the eyes are the footage's own");
   const SynthOptions so = synth_options(args);
   const bool quiet = args.flag("--quiet"), stats = args.flag("--stats");
   TrackerOptions place;  // the tracker that places the mouth
@@ -187,7 +208,10 @@ int main(int argc, char **argv) {
       model = load_model(args.get("--model"));
     } else {
       if (!quiet) std::printf("no --model: training one on %s first\n", video.c_str());
-      FootageOptions fo = media::footage_options(quiet);
+      // No hint of --landmarks: here it names the output's landmark file.
+      FootageOptions fo = media::footage_options(
+          quiet, "it has no speech to train on: train a model with speechface-train --video IN --audio SPEECH, "
+                 "then give it with --model");
       fo.videos = {video};
       Footage footage(fo);
       TrainOptions to;

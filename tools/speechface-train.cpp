@@ -97,7 +97,10 @@ int main(int argc, char **argv) {
     opt.features.norm = cli::named(args, "--norm", feature_norm_names(), FeatureNorm::None);
     opt.photometric = cli::named(args, "--photometric", photometric_names(), opt.photometric);
 
-    FootageOptions fo = media::footage_options(quiet);
+    FootageOptions fo = media::footage_options(quiet, "give the speech with --audio FILE");
+#ifdef SPEECHFACE_HAVE_LANDMARKS
+    fo.landmarks_hint = "Or give the landmarks with --landmarks.";
+#endif
     fo.videos = videos;
     fo.audios = audios;
     fo.landmarks = marks;

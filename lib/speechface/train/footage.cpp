@@ -206,7 +206,7 @@ Footage::Footage(const FootageOptions &o) {
         else
           why += "Too few frames have a usable face: the speaker should face the camera, well lit, "
                  "the whole face in view and not covered.";
-        if (st.frames >= kMinTrainingFrames) why += " (Or give the landmarks with --landmarks.)";
+        if (st.frames >= kMinTrainingFrames && !o.landmarks_hint.empty()) why += " (" + o.landmarks_hint + ")";
         throw Error(videos[i] + ": " + why);
       }
 #endif

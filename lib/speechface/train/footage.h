@@ -31,6 +31,10 @@ struct FootageOptions {
   int audio_rate = 16000;
   std::function<void(const std::string &stage, double fraction)> progress;  // optional
   std::function<void(const std::string &line)> say;  // what was found, a line at a time; optional
+  // Added to the error when too few frames have a usable face: how the tool
+  // at hand takes landmarks found elsewhere ("Or give the landmarks with
+  // --landmarks."); empty = nothing (a tool that takes none).
+  std::string landmarks_hint;
 };
 
 // A frame rate as a fraction: integers, NTSC's x/1001, else millihertz.
