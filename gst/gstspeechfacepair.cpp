@@ -513,7 +513,7 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
                           "Path of the speaker model (*.sfm); unset = $SPEECHFACE_MODEL or the installed default model",
                           nullptr, rw));
   // The synthesis properties of speechface, all of them.
-  install_synth_props(gc, {SYNTH_PROP_TEXTURE, SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_TEMPERATURE, SYNTH_PROP_DISTANCE_WEIGHT, SYNTH_PROP_CLAMP_SD,
+  install_synth_props(gc, {SYNTH_PROP_TEXTURE, SYNTH_PROP_SHARED_MOTION, SYNTH_PROP_MOTION_RANGE, SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_TEMPERATURE, SYNTH_PROP_DISTANCE_WEIGHT, SYNTH_PROP_CLAMP_SD,
                            SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_EYES, SYNTH_PROP_BLINK_SEED,
                            SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB, SYNTH_PROP_NOISE_MARGIN_DB,
                            SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_VAD, SYNTH_PROP_ENERGY_DRIVE, SYNTH_PROP_DRIVE_LOW_HZ, SYNTH_PROP_QUIET_REST});

@@ -28,6 +28,11 @@ GType texture_get_type() {
   return option_enum_type("GstSpeechfaceTexture", texture_names(), &t);
 }
 
+GType motion_range_get_type() {
+  static GType t = 0;
+  return option_enum_type("GstSpeechfaceMotionRange", motion_range_names(), &t);
+}
+
 GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
   const SynthOptions d;  // the defaults are the library's
   const GParamFlags rw = GParamFlags(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY);
@@ -78,6 +83,18 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                "Where the mouth's texture comes from: the speaker's own frames (models trained on "
                                "footage keep them) or the paper's texture PCA",
                                texture_get_type(), int(d.texture), rw);
+    case SYNTH_PROP_SHARED_MOTION:
+      return g_param_spec_double("shared-motion", "Shared motion",
+                                 "Models trained on footage with the shared stage: the share of the mouth's opening "
+                                 "and width taken from the speaker-independent stage (learnt from many voices) "
+                                 "against the model's own mapping; 0 = the speaker's own only (the paper), 1 = the "
+                                 "stage's, -1 = by whose voice it is: the speaker's own voice keeps the own mapping, "
+                                 "another's takes the stage's",
+                                 -1.0, 1.0, d.shared_motion, rw);
+    case SYNTH_PROP_MOTION_RANGE:
+      return g_param_spec_enum("motion-range", "Shared motion's range",
+                               "How far the shared stage's mouth moves on this face", motion_range_get_type(),
+                               int(d.motion_range), rw);
     case SYNTH_PROP_BLINK_SEED:
       return g_param_spec_uint64("blink-seed", "Blink seed",
                                  "Seed of the blink timing (eyes=blink): the same seed, the same blinks", 0,
@@ -145,6 +162,13 @@ bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
     case SYNTH_PROP_REST_POSE: o.rest_pose = g_value_get_boolean(v); return true;
     case SYNTH_PROP_EYES: o.eyes = Eyes(g_value_get_enum(v)); return true;
     case SYNTH_PROP_TEXTURE: o.texture = MouthTexture(g_value_get_enum(v)); return true;
+    case SYNTH_PROP_SHARED_MOTION: {
+      // -1 is the automatic setting; values between -1 and 0 mean nothing and become it.
+      const double w = g_value_get_double(v);
+      o.shared_motion = w < 0 ? -1.0 : w;
+      return true;
+    }
+    case SYNTH_PROP_MOTION_RANGE: o.motion_range = MotionRange(g_value_get_enum(v)); return true;
     case SYNTH_PROP_BLINK_SEED: o.blink_seed = g_value_get_uint64(v); return true;
     case SYNTH_PROP_INTENSITY_MATCH: o.intensity_match = g_value_get_boolean(v); return true;
     case SYNTH_PROP_GATE_DB: o.gate_db = g_value_get_double(v); return true;
@@ -170,6 +194,8 @@ bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
     case SYNTH_PROP_REST_POSE: g_value_set_boolean(v, o.rest_pose); return true;
     case SYNTH_PROP_EYES: g_value_set_enum(v, int(o.eyes)); return true;
     case SYNTH_PROP_TEXTURE: g_value_set_enum(v, int(o.texture)); return true;
+    case SYNTH_PROP_SHARED_MOTION: g_value_set_double(v, o.shared_motion); return true;
+    case SYNTH_PROP_MOTION_RANGE: g_value_set_enum(v, int(o.motion_range)); return true;
     case SYNTH_PROP_BLINK_SEED: g_value_set_uint64(v, o.blink_seed); return true;
     case SYNTH_PROP_INTENSITY_MATCH: g_value_set_boolean(v, o.intensity_match); return true;
     case SYNTH_PROP_GATE_DB: g_value_set_double(v, o.gate_db); return true;
@@ -190,4 +216,5 @@ void mark_synth_prop_types() {
   gst_type_mark_as_plugin_api(selection_get_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(eyes_get_type(), GstPluginAPIFlags(0));
   gst_type_mark_as_plugin_api(texture_get_type(), GstPluginAPIFlags(0));
+  gst_type_mark_as_plugin_api(motion_range_get_type(), GstPluginAPIFlags(0));
 }

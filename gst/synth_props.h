@@ -33,6 +33,8 @@ enum SynthProp : guint {
   SYNTH_PROP_TEMPERATURE,
   SYNTH_PROP_DISTANCE_WEIGHT,
   SYNTH_PROP_TEXTURE,
+  SYNTH_PROP_SHARED_MOTION,
+  SYNTH_PROP_MOTION_RANGE,
 };
 
 // Installs `which`. All are mutable in READY; smoothing also while playing

@@ -17,6 +17,7 @@ speechface_sources = files(
   'speechface/synth/renderer.cpp',
   'speechface/synth/shaping.cpp',
   'speechface/synth/synthesizer.cpp',
+  'speechface/synth/motion.cpp',
   'speechface/resync/compositor.cpp',
   'speechface/train/trainer.cpp',
   'speechface/eval/lipsync.cpp',

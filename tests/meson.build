@@ -16,7 +16,7 @@ if sanitize
 endif
 
 if espeak_dep.found()
-  foreach name : ['model_io', 'synth', 'synth_parts']
+  foreach name : ['model_io', 'synth', 'synth_parts', 'motion']
     test(name, executable('test-' + name, 'test_' + name + '.cpp', dependencies : [corpus_dep]),
       suite : 'unit', timeout : 120)
   endforeach
@@ -63,7 +63,7 @@ if espeak_dep.found() and gst_dep.found()
   endif
   test('tools', find_program('bash'), args : [files('tools.sh'), meson.project_build_root()],
     depends : tool_targets,
-    suite : 'tools', timeout : 300)
+    suite : 'tools', timeout : 600)
   test('quality', speechface_quality, args : ['--model', default_model.full_path(), '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
   test('deterministic-model', find_program('bash'),

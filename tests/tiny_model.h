@@ -6,9 +6,11 @@
 
 #include "speechface/corpus/corpus.h"
 #include "speechface/corpus/recipe.h"
+#include "speechface/synth/motion.h"
 
 inline speechface::Model make_tiny_model(const std::string &voice = "en-us", double texture_scale = 1.0,
-                                         int mouth_frames = 0) {
+                                         int mouth_frames = 0,
+                                         std::shared_ptr<const speechface::Model> motion_stage = nullptr) {
   using namespace speechface;
   corpus::CorpusOptions o;
   o.voice = voice;
@@ -22,6 +24,7 @@ inline speechface::Model make_tiny_model(const std::string &voice = "en-us", dou
   t.max_texture_modes = 30;
   t.texture_scale = texture_scale;
   t.mouth_frames = mouth_frames;
+  t.motion_stage = std::move(motion_stage);
   return train_model(corpus::training_sequences({keep.back()}), t, nullptr);
 }
 
@@ -32,7 +35,19 @@ inline std::shared_ptr<const speechface::Model> tiny_model_with_frames() {
   return m;
 }
 
+// The same with a shared motion stage (synth/motion.h) made from the same
+// face trained on another voice (en+f2): on that voice the stage's mapping
+// is the better one.
+inline std::shared_ptr<const speechface::Model> tiny_model_with_stage();
+
 inline std::shared_ptr<const speechface::Model> tiny_model() {
   static std::shared_ptr<const speechface::Model> m = std::make_shared<speechface::Model>(make_tiny_model());
+  return m;
+}
+
+inline std::shared_ptr<const speechface::Model> tiny_model_with_stage() {
+  static std::shared_ptr<const speechface::Model> m = std::make_shared<speechface::Model>(make_tiny_model(
+      "en-us", 1.0, 0,
+      std::make_shared<const speechface::Model>(speechface::motion_stage(make_tiny_model("en+f2")))));
   return m;
 }

@@ -176,6 +176,19 @@ done
 # Training from a video file plus a WAV, then rendering with the new model.
 expect "train from video" 0 "wrote" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
   --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm" --clusters 8
+# Motion from any voice: the trainer keeps the default model's stage where
+# the footage has speech enough to know the speaker's voice by (unit test
+# motion); this 4 s clip has not, and the trainer says so.
+expect "short footage keeps no shared motion and says why" 0 "no shared motion: [0-9]* frames of voice" -- \
+  $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
+  -o "$T/m-sm.sfm" --clusters 8
+out=$($TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
+  -o "$T/m-nosm.sfm" --clusters 8 --no-shared-motion 2>&1)
+if echo "$out" | grep -q "shared motion"; then bad "--no-shared-motion does not try"; else ok "--no-shared-motion does not try"; fi
+expect "render with a bad --shared-motion" 2 "--shared-motion must be a number in \\[0, 1\\], got '2'" -- $R --shared-motion 2 --audio x.wav -o x.mp4
+expect "render with --shared-motion auto" 0 "frames" -- $R --model "$T/m-sm.sfm" --audio "$T/short/audio.wav" \
+  --shared-motion auto -o "$T/sm-auto.mp4"
+expect "render with a bad --motion-range" 2 "motion-range" -- $R --motion-range far --audio x.wav -o x.mp4
 expect "short footage is flagged" 0 "unstable below about 400 frames" -- $TR --video "$T/short/video.avi" \
   --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/m2.sfm" --clusters 8
 expect "training report and plain-words verdict" 0 "Verdict: the footage is not good enough" -- $TR --video "$T/short/video.avi" \

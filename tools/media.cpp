@@ -12,6 +12,7 @@
 #include <gst/pbutils/pbutils.h>
 
 #include "speechface/error.h"
+#include "speechface/synth/motion.h"
 
 using speechface::Error;
 
@@ -372,6 +373,17 @@ std::vector<std::string> audio_timing_notes(const AudioTiming &t) {
     notes.push_back(b);
   }
   return notes;
+}
+
+std::shared_ptr<const speechface::Model> motion_stage(bool quiet) {
+  const std::string path = speechface::default_model_path();
+  try {
+    return std::make_shared<const speechface::Model>(speechface::motion_stage(*speechface::load_model(path)));
+  } catch (const std::exception &e) {
+    if (!quiet)
+      std::printf("note: no shared motion (%s): the model will follow only its own speaker's voice\n", e.what());
+    return nullptr;
+  }
 }
 
 speechface::FootageOptions footage_options(bool quiet, const std::string &no_audio_advice) {

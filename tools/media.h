@@ -65,6 +65,11 @@ std::vector<std::string> audio_timing_notes(const AudioTiming &timing);
 speechface::FootageOptions footage_options(bool quiet, const std::string &no_audio_advice = "");
 // The mouth frames a model trained on footage keeps (TrainOptions::mouth_frames).
 inline constexpr int kFootageMouthFrames = 3000;
+// The shared motion stage for training on footage (TrainOptions::motion_stage):
+// the default model's (speechface::default_model_path()) speech -> shape
+// stage. When it cannot be loaded, says so (unless quiet) and gives null: the
+// model then follows only its own speaker's voice.
+std::shared_ptr<const speechface::Model> motion_stage(bool quiet);
 
 // Writes an MP4 (H.264 video, AAC audio) from RGB frames pushed one by one.
 class Mp4Writer {

@@ -216,6 +216,7 @@ int main(int argc, char **argv) {
       Footage footage(fo);
       TrainOptions to;
       to.mouth_frames = media::kFootageMouthFrames;
+      to.motion_stage = media::motion_stage(quiet);
       to.fps_n = footage.fps_n;
       to.fps_d = footage.fps_d;
       Progress tbar(quiet);

@@ -58,6 +58,10 @@ static const char *kUsage =
     "                     synthesis can take the mouth's texture from the speaker's own frames\n"
     "                     (texture=frames; default 3000, about 2 minutes at 25 fps; 0 = none, the\n"
     "                     paper's texture PCA only). Each frame adds 3 bytes a mouth texture sample\n"
+    "  --no-shared-motion train without the shared motion stage: the model then follows only this\n"
+    "                     speaker's own voice (the paper). With it (the default) the model also\n"
+    "                     carries the default model's mapping from any voice to the mouth's\n"
+    "                     shape, mapped onto this speaker's range (docs/training.md)\n"
     "  --seed N           k-means seed (default 1)\n"
     "  --quiet            no progress bar or summary\n";
 
@@ -66,7 +70,7 @@ int main(int argc, char **argv) {
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
                   "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--vad", "--save-landmarks", "--report",
                   "--landmark-smoothing", "--landmark-fits", "--texture-scale", "--mouth-frames"},
-                 {"--quiet", "--no-level-norm"}, kUsage);
+                 {"--quiet", "--no-level-norm", "--no-shared-motion"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
   const std::vector<std::string> audios = args.get_all("--audio");
@@ -111,6 +115,7 @@ int main(int argc, char **argv) {
          fo.mouth_window < 1 || fo.rigid_window < 1 || fo.mouth_window > 99 || fo.rigid_window > 99 ||
          fo.mouth_window % 2 == 0 || fo.rigid_window % 2 == 0))
       args.fail("--landmark-smoothing must be two odd window lengths, e.g. 5,9");
+    if (!args.flag("--no-shared-motion")) opt.motion_stage = media::motion_stage(quiet);
     Footage footage(fo);
     opt.fps_n = footage.fps_n;
     opt.fps_d = footage.fps_d;

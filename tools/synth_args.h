@@ -24,6 +24,12 @@ inline const char *kSynthUsage =
     "  --root-only        synthesise the root node only (no mouth node)\n"
     "  --texture T        the mouth's texture: frames (default: the speaker's own nearest training frame,\n"
     "                     where the model keeps them, as speechface-train does) or pca (the paper, eq. 2)\n"
+    "  --shared-motion W  where the model has the shared motion stage (footage models, speechface-train):\n"
+    "                     the share of the mouth's opening and width taken from the speaker-independent\n"
+    "                     stage against the model's own mapping: 0 = the speaker's own only (the paper),\n"
+    "                     1 = the stage's (another voice: dubbing), auto (default) = by whose voice it is\n"
+    "  --motion-range R   voice (default: the stage's mouth moves as far as the voice makes it) or\n"
+    "                     speaker (mapped onto the speaker's own range in training)\n"
     "  --no-rest          silent frames go through the clusters (the paper) instead of the rest pose\n"
     "  --gate-db DB       silence gate below the speech peak (default: the model's; 0 = off)\n"
     "  --noise-margin-db DB  frames this close to the noise floor are silence (default: the model's)\n"
@@ -42,11 +48,12 @@ inline const char *kSynthUsage =
     "                     running peak in the last 0.12 s (default 0.25; 0 = off, the paper)\n"
     "  --paper            all of the paper's settings: paper mapping, hard selection, no feather, no rest\n"
     "                     pose, no energy drive, no quiet rest, no voice activity gate, eyes driven by speech,\n"
-    "                     the texture PCA\n";
+    "                     the texture PCA, the speaker's own motion only\n";
 
 inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--texture", "--clamp", "--temperature", "--distance-weight",
                                                      "--gate-db", "--noise-margin-db", "--speech-hold-s", "--vad", "--eyes",
-                                                     "--blink-seed", "--energy-drive", "--drive-low-hz", "--quiet-rest"};
+                                                     "--blink-seed", "--energy-drive", "--drive-low-hz", "--quiet-rest",
+                                                     "--shared-motion", "--motion-range"};
 inline const std::set<std::string> kSynthFlags = {"--no-feather", "--no-match", "--root-only", "--paper", "--no-rest"};
 
 inline speechface::SynthOptions synth_options(const cli::Args &a) {
@@ -61,6 +68,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.vad = 0;
     o.eyes = speechface::Eyes::Speech;
     o.texture = speechface::MouthTexture::Pca;
+    o.shared_motion = 0;
   }
   o.smoothing = a.get_int("--smoothing", 0, 0, 25);
   o.mapping = cli::named(a, "--mapping", speechface::mapping_names(), o.mapping);
@@ -82,6 +90,9 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   o.energy_drive = a.get_double("--energy-drive", o.energy_drive, 0.0, 1.0);
   o.drive_low_hz = a.get_double("--drive-low-hz", o.drive_low_hz, 50.0, 2999.0);
   o.quiet_rest = a.get_double("--quiet-rest", o.quiet_rest, 0.0, 1.0);
+  if (a.has("--shared-motion") && a.get("--shared-motion") == "auto") o.shared_motion = -1;
+  else o.shared_motion = a.get_double("--shared-motion", o.shared_motion, 0.0, 1.0);
+  o.motion_range = cli::named(a, "--motion-range", speechface::motion_range_names(), o.motion_range);
   return o;
 }
 

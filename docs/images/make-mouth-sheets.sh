@@ -1,8 +1,10 @@
 #!/bin/bash
 # Contact sheets of a lip re-sync on a real person's footage: the real mouth
-# (top row) above the re-synced one with the paper's texture PCA (middle) and
-# with the mouth's texture from the person's own frames (bottom), at eight
-# frames of the held-out part.
+# (top row) above the re-synced one with the paper's texture PCA and the
+# speaker's own motion (second), with the mouth's texture from the person's
+# own frames and the speaker's own motion (third), and with today's defaults:
+# the frames, and the shared stage's motion for a voice not the speaker's
+# (bottom), at eight frames of the held-out part.
 #
 # It trains a model on the first two thirds of FOOTAGE (speechface-train's
 # defaults), then re-syncs the last third twice: with its own held-out speech
@@ -34,9 +36,11 @@ speech=("$T/test.mp4")
 names=(own)
 if [ -n "$FOREIGN" ]; then speech+=("$FOREIGN"); names+=(foreign); fi
 for i in "${!speech[@]}"; do
-  for tex in pca frames; do
+  variants=("--texture pca --shared-motion 0" "--texture frames --shared-motion 0" "")
+  for k in 0 1 2; do
+    # shellcheck disable=SC2086  # the variants are lists of options
     "$B/tools/speechface-resync" --video "$T/test.mp4" --audio "${speech[$i]}" --model "$T/model.sfm" \
-      --texture $tex -o "$T/${names[$i]}-$tex.mp4" --landmarks "$T/lm.csv" --quiet
+      ${variants[$k]} -o "$T/${names[$i]}-$k.mp4" --landmarks "$T/lm.csv" --quiet
   done
   # The mouth's box (points 48-67) in the first frame, grown by half its width.
   crop=$(awk -F, 'NR == 2 { x0 = 1e9; y0 = 1e9; x1 = -1e9; y1 = -1e9;
@@ -48,12 +52,12 @@ for i in "${!speech[@]}"; do
   sel=""
   for k in 1 2 3 4 5 6 7 8; do sel="$sel+eq(n\\,$((n * k / 9)))"; done
   rows=()
-  for v in "$T/test.mp4" "$T/${names[$i]}-pca.mp4" "$T/${names[$i]}-frames.mp4"; do
+  for v in "$T/test.mp4" "$T/${names[$i]}-0.mp4" "$T/${names[$i]}-1.mp4" "$T/${names[$i]}-2.mp4"; do
     r=$T/row${#rows[@]}.png
     ffmpeg -v error -y -i "$v" -vf "select='${sel#+}',crop=$crop,scale=iw*2:ih*2:flags=neighbor,tile=8x1" \
       -frames:v 1 -vsync 0 "$r"
     rows+=(-i "$r")
   done
-  ffmpeg -v error -y "${rows[@]}" -filter_complex "vstack=inputs=3" "$OUT/${names[$i]}.png"
+  ffmpeg -v error -y "${rows[@]}" -filter_complex "vstack=inputs=4" "$OUT/${names[$i]}.png"
   echo "wrote $OUT/${names[$i]}.png"
 done

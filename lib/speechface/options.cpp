@@ -63,6 +63,17 @@ const OptionTable &texture_names() {
   return t;
 }
 
+const OptionTable &motion_range_names() {
+  static const OptionTable t{
+      "motion range",
+      {{int(MotionRange::Speaker), "speaker",
+        "The shared stage's mouth mapped through its quantiles onto the speaker's own range in training"},
+       {int(MotionRange::Voice), "voice",
+        "The shared stage's departures from its closed and median mouth, in eye-corner distances, added to "
+        "the speaker's: the voice's own range"}}};
+  return t;
+}
+
 const OptionTable &feature_norm_names() {
   static const OptionTable t{
       "feature normalisation",

@@ -31,6 +31,7 @@ const OptionTable &mapping_names();
 const OptionTable &selection_names();
 const OptionTable &eyes_names();
 const OptionTable &texture_names();
+const OptionTable &motion_range_names();
 const OptionTable &feature_norm_names();
 const OptionTable &photometric_names();
 

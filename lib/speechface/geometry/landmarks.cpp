@@ -58,6 +58,8 @@ const LandmarkScheme &ibug68() {
     k.eye_outer_right = 45;
     k.inner_lip_pairs = {{61, 67}, {62, 66}, {63, 65}};
     k.mouth_points = range(48, 67);
+    k.mouth_left = 48;
+    k.mouth_right = 54;
     k.left_eye = range(36, 41);
     k.right_eye = range(42, 47);
     k.validate();

@@ -27,6 +27,7 @@ struct LandmarkScheme {
   int eye_outer_left = -1, eye_outer_right = -1;   // eye-corner distance
   std::vector<std::pair<int, int>> inner_lip_pairs; // (upper, lower) inner-lip pairs: mouth openness
   std::vector<int> mouth_points;                    // mouth landmarks, for landmark error
+  int mouth_left = -1, mouth_right = -1;            // outer mouth corners: the mouth's width (synth/motion.h)
   std::vector<int> left_eye, right_eye;             // eye outlines, for blink handling in renders
 
   // Throws Error when indices are out of range or the hierarchy is malformed.

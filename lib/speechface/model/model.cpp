@@ -78,6 +78,49 @@ VecF opening_direction(const NodeModel &node, const MatF &Ax, const NodeModel &r
   return (lg / den).cast<float>();
 }
 
+// f = f0 + G c for the mouth's openness and width (Model::Derived), with the
+// most probable c change per unit of each: Dm = Λ Gᵀ (G Λ Gᵀ)⁻¹.
+void motion_directions(const NodeModel &node, const MatF &Ax, const NodeModel &root, const LandmarkScheme &sch,
+                       Model::Derived &d) {
+  auto at = [](const std::vector<int> &pts, int p) {
+    const auto it = std::find(pts.begin(), pts.end(), p);
+    return it == pts.end() ? -1 : int(it - pts.begin());
+  };
+  const int el = at(root.points, sch.eye_outer_left), er = at(root.points, sch.eye_outer_right);
+  const int ml = at(node.points, sch.mouth_left), mr = at(node.points, sch.mouth_right);
+  const std::vector<std::pair<int, int>> lips = inner_lip_rows(node.points, sch);
+  if (el < 0 || er < 0 || ml < 0 || mr < 0 || lips.empty() || lips.size() != sch.inner_lip_pairs.size()) return;
+  const double eye = std::hypot(double(root.shape.mean(2 * el)) - root.shape.mean(2 * er),
+                                double(root.shape.mean(2 * el + 1)) - root.shape.mean(2 * er + 1));
+  if (!(eye > 0)) return;
+  const Eigen::Index nc = Ax.cols();
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(SharedMotion::kFeatures, nc);
+  Eigen::VectorXd f0 = Eigen::VectorXd::Zero(SharedMotion::kFeatures);
+  const VecF &x = node.shape.mean;
+  for (const auto &[up, lo] : lips) {  // openness: the mean inner-lip gap
+    const double sign = x(lo) >= x(up) ? 1.0 : -1.0;
+    G.row(0) += sign * (Ax.row(lo) - Ax.row(up)).cast<double>();
+    f0(0) += sign * (double(x(lo)) - x(up));
+  }
+  G.row(0) /= double(lips.size()) * eye;
+  f0(0) /= double(lips.size()) * eye;
+  // width: the corners' distance, linearised about the mean shape
+  const double dx = double(x(2 * ml)) - x(2 * mr), dy = double(x(2 * ml + 1)) - x(2 * mr + 1);
+  const double w0 = std::hypot(dx, dy);
+  if (!(w0 > 0)) return;
+  G.row(1) = ((dx / w0) * (Ax.row(2 * ml) - Ax.row(2 * mr)).cast<double>() +
+              (dy / w0) * (Ax.row(2 * ml + 1) - Ax.row(2 * mr + 1)).cast<double>()) / eye;
+  f0(1) = w0 / eye;
+  const Eigen::VectorXd lam = node.combined.lambda.cast<double>().cwiseMax(0.0);
+  const Eigen::MatrixXd LGt = lam.asDiagonal() * G.transpose();
+  const Eigen::MatrixXd GLGt = G * LGt;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(GLGt);
+  if (ldlt.info() != Eigen::Success || !(GLGt.determinant() > 1e-24 * GLGt.trace() * GLGt.trace())) return;
+  d.motion_f0 = f0.cast<float>();
+  d.motion_G = G.cast<float>();
+  d.motion_D = (LGt * ldlt.solve(Eigen::MatrixXd::Identity(SharedMotion::kFeatures, SharedMotion::kFeatures))).cast<float>();
+}
+
 }  // namespace
 
 const char *to_string(FeatureNorm n) { return feature_norm_names().nick(int(n)); }
@@ -182,6 +225,27 @@ void Model::prepare() {
     if (simd::detected() == simd::Level::Avx2) d.Ag16 = simd::pack_f16(d.Ag.data(), int(d.Ag.rows()), int(d.Ag.cols()));
     d.maps = cluster_maps(n, speech);
     d.open_dir = opening_direction(n, d.Ax, nodes[0], sch);
+    motion_directions(n, d.Ax, nodes[0], sch, d);
+  }
+  if (!shared.empty()) {
+    const size_t q = size_t(SharedMotion::kFeatures) * SharedMotion::kQuantiles;
+    if (shared.q_stage.size() != q || shared.q_own.size() != q)
+      bad("shared motion has " + std::to_string(shared.q_stage.size()) + " and " + std::to_string(shared.q_own.size()) +
+          " quantiles, not " + std::to_string(q));
+    for (int k = 0; k < SharedMotion::kFeatures; ++k)
+      for (int i = 0; i < SharedMotion::kQuantiles; ++i) {
+        const size_t at = size_t(k) * SharedMotion::kQuantiles + size_t(i);
+        for (const std::vector<float> *v : {&shared.q_stage, &shared.q_own})
+          if (!std::isfinite((*v)[at]) || (i > 0 && (*v)[at] < (*v)[at - 1]))
+            bad("shared motion's quantiles must be finite and ascending");
+      }
+    const int nf = speech.frame_dim();
+    if (shared.voice_mean.size() != nf || shared.voice_sd.size() != nf || !shared.voice_mean.allFinite() ||
+        !(shared.voice_sd.array() > 0).all() || shared.voice_ref.size() != SharedMotion::kVoiceWindow ||
+        !(shared.voice_ref.array() > 0).all() || !shared.voice_ref.allFinite())
+      bad("shared motion's voice statistics");
+    if (shared.stage->scheme_name != scheme_name) bad("shared motion's stage has another landmark scheme");
+    if (!shared.stage->shared.empty()) bad("shared motion's stage has a stage of its own");
   }
 }
 

@@ -161,6 +161,30 @@ struct Plate {
   std::vector<uint8_t> rgb;  // width * height * 3
 };
 
+struct Model;
+
+// Motion from any voice (synth/motion.h): a speaker-independent stage, the
+// default model's speech -> mouth-shape mapping learned from many voices
+// (without its textures), and how its mouth's features map onto this
+// speaker's: per feature (openness, width), kQuantiles quantiles of the
+// stage's output over this speaker's training speech and of the speaker's own
+// tracked mouth over the same frames. Empty (no stage): the paper's coupling
+// of one voice with one face only (models from before it; virtual-speaker models).
+struct SharedMotion {
+  static constexpr int kFeatures = 2;    // openness, width (over the eye-corner distance)
+  static constexpr int kQuantiles = 65;  // 0, 1/64, ..., 1
+  static constexpr int kVoiceWindow = 75;  // frames of voice VoiceMatch averages: 3 s at 25 fps
+  std::shared_ptr<const Model> stage;
+  std::vector<float> q_stage, q_own;     // kFeatures x kQuantiles each, ascending per feature
+  // Whose voice it is (VoiceMatch): the speaker's voiced MFCC frames' mean and
+  // s.d. per coefficient, and the 95th percentile of VoiceMatch's distance
+  // over the training speech itself after n = 1 .. VoiceMatch::kWindow frames
+  // of voice (the last: n >= kWindow).
+  VecF voice_mean, voice_sd;
+  VecF voice_ref;
+  bool empty() const { return !stage; }
+};
+
 struct Model {
   uint32_t format_version = 1;
   std::map<std::string, std::string> meta;  // scheme, fps, summary, ...
@@ -171,6 +195,7 @@ struct Model {
   std::vector<NodeModel> nodes;            // nodes[0] = root
   Similarity pose;                         // root aligned coordinates -> training image pixels
   Plate plate;
+  SharedMotion shared;                     // motion from any voice; empty: none
   // Synthesis defaults recorded at training (the synthesiser may override).
   int smoothing = 3;                       // local averaging window, frames (section 4.5)
 
@@ -197,6 +222,13 @@ struct Model {
     // c's variances (Λ g / gᵀΛg, g = d openness / d c). Empty for a node
     // without the inner lips. Used by SynthOptions::energy_drive.
     VecF open_dir;
+    // The mouth's features f = (openness, width) of the node's shape as
+    // linear functions of c, f = f0 + G c (eq. (1); gaps over the root's mean
+    // eye-corner distance), and the most probable change in c that moves them
+    // by Δf: c += Dm Δf, Dm = Λ Gᵀ (G Λ Gᵀ)⁻¹ (synth/motion.h). Empty for a
+    // node without the inner lips and mouth corners.
+    VecF motion_f0;
+    MatF motion_G, motion_D;
   };
   std::vector<Derived> derived;
   // Throws Error naming the first inconsistency (dimension mismatch, bad

@@ -307,6 +307,18 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     }
     secs.emplace_back("FRMS", std::move(w));
   }
+  // Motion from any voice: the feature and quantile counts, the stage's and
+  // the speaker's quantiles, then the stage, a model file of its own.
+  if (!m.shared.empty()) {
+    Writer w;
+    w.u32(uint32_t(SharedMotion::kFeatures)); w.u32(uint32_t(SharedMotion::kQuantiles));
+    w.fvec(m.shared.q_stage); w.fvec(m.shared.q_own);
+    w.vec(m.shared.voice_mean); w.vec(m.shared.voice_sd); w.vec(m.shared.voice_ref);
+    const std::vector<uint8_t> stage = serialize_model(*m.shared.stage);
+    w.u64(stage.size());
+    w.raw(stage.data(), stage.size());
+    secs.emplace_back("MOTN", std::move(w));
+  }
   Writer out;
   out.raw(kMagic, 8);
   out.u32(kVersion);
@@ -354,7 +366,14 @@ void save_model(const Model &m, const std::string &path) {
   if (std::rename(tmp.c_str(), path.c_str()) != 0) { std::remove(tmp.c_str()); throw Error(path + ": cannot rename into place"); }
 }
 
+static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes, const std::string &name, bool nested);
+
 std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &bytes, const std::string &name) {
+  return load_bytes(bytes, name, false);
+}
+
+// nested: the stage inside a model's MOTN section, which may not hold one itself.
+static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes, const std::string &name, bool nested) {
   const size_t n = bytes.size();
   if (n < 28) throw Error(name + ": " + std::to_string(n) + " bytes is too short to be a speechface model");
   if (std::memcmp(bytes.data(), kMagic, 8) != 0) throw Error(name + ": not a speechface model (bad magic)");
@@ -479,6 +498,23 @@ std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &
           s.fail("frame " + std::to_string(q) + "'s texture is not a JPEG of " + std::to_string(f.frame.width) + "x" +
                  std::to_string(f.frame.height) + " pixels");
       }
+    } else if (t == "MOTN") {
+      if (nested) s.fail("the shared motion's stage holds a stage of its own");
+      if (!m->shared.empty()) s.fail("a second shared motion");
+      const uint32_t nf = s.u32("feature count"), nq = s.u32("quantile count");
+      if (nf != uint32_t(SharedMotion::kFeatures) || nq != uint32_t(SharedMotion::kQuantiles))
+        s.fail(std::to_string(nf) + " features of " + std::to_string(nq) + " quantiles; this build reads " +
+               std::to_string(SharedMotion::kFeatures) + " of " + std::to_string(SharedMotion::kQuantiles));
+      m->shared.q_stage = s.fvec("stage quantiles");
+      m->shared.q_own = s.fvec("own quantiles");
+      m->shared.voice_mean = s.vec("voice mean");
+      m->shared.voice_sd = s.vec("voice s.d.");
+      m->shared.voice_ref = s.vec("voice distances");
+      const uint64_t len = s.u64("stage size");
+      s.need(len, "stage");
+      std::vector<uint8_t> stage(len);
+      s.raw(stage.data(), len, "stage");
+      m->shared.stage = load_bytes(stage, name + ": shared motion's stage", true);
     }  // unknown sections are skipped (forward compatible within a version)
     else {
       s.skip(s.left());

@@ -29,6 +29,7 @@ std::string SynthOptions::to_string() const {
   if (vad >= 0) o << " vad=" << vad;
   if (energy_drive > 0) o << " energy_drive=" << energy_drive << " drive_low_hz=" << drive_low_hz;
   if (quiet_rest > 0) o << " quiet_rest=" << quiet_rest;
+  o << " shared_motion=" << shared_motion;
   return o.str();
 }
 
@@ -38,6 +39,7 @@ struct Synthesizer::NodeState {
   // Ring of raw (unsmoothed) estimates by frame index.
   std::vector<float> ring;
   std::vector<int> ring_cluster;
+  std::vector<float> ring_own;  // the motion's own share (1 - shared_motion's w) by frame, shared_motion = -1
   long cap = 0;
   VecF c, x;  // the frame's smoothed c and its shape x (eq. 1)
 };
@@ -78,6 +80,10 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   ff_->set_drive_low_hz(opt_.drive_low_hz);
   if (!(opt_.quiet_rest >= 0 && opt_.quiet_rest <= 1)) throw Error("quiet_rest must be in [0, 1]");
   shaping_ = std::make_unique<Shaping>(m, opt_, fps);
+  if (!((opt_.shared_motion >= 0 && opt_.shared_motion <= 1) || opt_.shared_motion == -1))
+    throw Error("shared_motion must be in [0, 1], or -1 (by whose voice it is)");
+  if (opt_.shared_motion != 0 && !m.shared.empty())
+    stage_ = std::make_unique<MotionStage>(m, opt_, rate_, fps_n_, fps_d_);
   a_.resize(size_t(m.speech.input_dim()));
   s_.resize(size_t(m.speech.n_s()));
   const LandmarkScheme &sch = m.scheme();
@@ -92,6 +98,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     st.cap = 64;
     st.ring.assign(size_t(st.cap) * st.nc, 0.0f);
     st.ring_cluster.assign(size_t(st.cap), 0);
+    st.ring_own.assign(size_t(st.cap), 1.0f);
     node_c_.push_back(&st.c);
     const bool frames = ni > 0 && opt_.texture == MouthTexture::Frames && node.frames.count > 0;
     frames_on_.push_back(frames);
@@ -123,18 +130,21 @@ void Synthesizer::set_smoothing(int frames) {
 long long Synthesizer::latency_samples() const {
   // MFCC half window + feature context + smoothing half-window, in samples.
   const double frame = double(rate_) * fps_d_ / fps_n_;
-  return ff_->lookahead_samples() + (long long)std::ceil((model_->speech.features.context + half_) * frame);
+  const long long own = ff_->lookahead_samples() + (long long)std::ceil((model_->speech.features.context + half_) * frame);
+  return stage_ ? std::max(own, stage_->latency_samples()) : own;
 }
 
 double Synthesizer::latency_seconds() const { return double(latency_samples()) / rate_; }
 
 size_t Synthesizer::push(const float *samples, size_t n) {
   const size_t fixed = ff_->push(samples, n);
+  if (stage_) stage_->push(samples, n);
   pump();
   return fixed;
 }
 
 void Synthesizer::finish() {
+  if (stage_) stage_->finish();
   ff_->finish();
   pump();
   sp_->finish();
@@ -158,17 +168,22 @@ void Synthesizer::pump() {
           const long ncap = st.cap * 2;
           std::vector<float> nr(static_cast<size_t>(ncap) * st.nc);
           std::vector<int> ncl(static_cast<size_t>(ncap));
+          std::vector<float> nown(static_cast<size_t>(ncap), 1.0f);
           for (long f = std::max(0L, rendered_ - half_ - 1); f < estimated_; ++f) {
             std::copy_n(&st.ring[size_t(f % st.cap) * st.nc], st.nc, &nr[size_t(f % ncap) * st.nc]);
             ncl[size_t(f % ncap)] = st.ring_cluster[size_t(f % st.cap)];
+            nown[size_t(f % ncap)] = st.ring_own[size_t(f % st.cap)];
           }
           st.ring.swap(nr);
           st.ring_cluster.swap(ncl);
+          st.ring_own.swap(nown);
           st.cap = ncap;
         }
         const size_t slot = size_t(estimated_ % st.cap);
         float *c = &st.ring[slot * st.nc];
         st.ring_cluster[slot] = st.est->estimate(s_.data(), c);
+        // Whose voice, as heard up to this frame (not the whole stream's, when it all came at once).
+        if (stage_) st.ring_own[slot] = float(stage_->own_share());
         shaping_->apply(ni, c);  // rest pose, energy drive, quiet rest
       }
       shaping_->end();
@@ -176,13 +191,15 @@ void Synthesizer::pump() {
     }
     if (ff_->frames_ready() <= 0) break;
     ff_->pull(mfcc_.data());
+    if (stage_) stage_->hear(mfcc_.data(), ff_->voiced());  // whose voice (VoiceMatch)
     shaping_->record(ff_->band_rms(), ff_->drive_rms());
     sp_->push(mfcc_.data(), ff_->voiced());
   }
 }
 
 int Synthesizer::frames_ready() {
-  const long avail = finished_ ? estimated_ : estimated_ - half_;
+  long avail = finished_ ? estimated_ : estimated_ - half_;
+  if (stage_) avail = std::min(avail, stage_->frames_available());
   return int(std::max(0L, avail - rendered_));
 }
 
@@ -196,6 +213,24 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
     st.c.setZero();
     for (long f = lo; f <= hi; ++f) st.c += Eigen::Map<const VecF>(&st.ring[size_t(f % st.cap) * st.nc], st.nc);
     st.c /= float(hi - lo + 1);
+  }
+  // Motion from any voice (synth/motion.h): c += w Dm (f* - f(c)), f(c) = f0 + G c.
+  if (stage_) {
+    stage_->next(target_);
+    const float w = opt_.shared_motion >= 0 ? float(opt_.shared_motion)
+                                            : 1.0f - nodes_[0].ring_own[size_t(n % nodes_[0].cap)];
+    shared_w_ = w;
+    for (size_t ni = 0; ni < nodes_.size(); ++ni) {
+      const Model::Derived &d = m.derived[ni];
+      if (d.motion_D.size() == 0) continue;
+      Eigen::Matrix<float, SharedMotion::kFeatures, 1> df;
+      df.noalias() = d.motion_G * nodes_[ni].c;
+      for (int k = 0; k < SharedMotion::kFeatures; ++k) df(k) = w * (target_[k] - d.motion_f0(k) - df(k));
+      nodes_[ni].c.noalias() += d.motion_D * df;
+    }
+  }
+  for (size_t ni = 0; ni < nodes_.size(); ++ni) {
+    NodeState &st = nodes_[ni];
     const NodeModel &node = m.nodes[ni];
     st.x = node.shape.mean;
     st.x.noalias() += m.derived[ni].Ax * st.c;  // eq. (1)
@@ -235,6 +270,7 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
   const float ey = img_shape_[2 * sch.eye_outer_left + 1] - img_shape_[2 * sch.eye_outer_right + 1];
   info->eye_openness = EyeAnimator::openness(sch, info->landmarks.data(), std::sqrt(ex * ex + ey * ey));
   info->blink = blink_;
+  info->shared = stage_ ? shared_w_ : 0.0f;
 }
 
 void Synthesizer::skip(FrameInfo *info) {
@@ -295,6 +331,7 @@ void Synthesizer::frame_key(float *k) const {
 }
 
 void Synthesizer::reset() {
+  if (stage_) stage_->reset();
   ff_->reset();
   sp_->reset();
   shaping_->reset();

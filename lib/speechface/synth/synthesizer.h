@@ -25,6 +25,7 @@
 #include "speechface/model/model.h"
 #include "speechface/model/speech.h"
 #include "speechface/synth/estimator.h"
+#include "speechface/synth/motion.h"
 #include "speechface/synth/eyes.h"
 #include "speechface/synth/node_texture.h"
 #include "speechface/synth/renderer.h"
@@ -45,6 +46,11 @@ const char *to_string(Eyes e);
 // the speaker's own training frame nearest in appearance space, where the
 // model has them (footage models), else Pca (synth/node_texture.h).
 enum class MouthTexture { Pca, Frames };
+// Shared motion's range (synth/motion.h): Speaker = the stage's mouth mapped
+// through the quantiles onto the speaker's own range in training; Voice = the
+// stage's departures from its closed (openness) and median (width) mouth,
+// in eye-corner distances, added to the speaker's: the voice's own range.
+enum class MotionRange { Speaker, Voice };
 
 // The product's defaults, used by the tools and the elements alike; the
 // paper's settings are Mapping::Paper, Selection::Hard, feather = false,
@@ -103,6 +109,14 @@ struct SynthOptions {
   // paper); 0.25 chosen on the real-speech tuning part (docs/quality.md).
   double quiet_rest = 0.25;
   MouthTexture texture = MouthTexture::Frames;
+  // Motion from any voice (synth/motion.h), where the model has a shared
+  // stage: the share w of the mouth's openness and width taken from the
+  // speaker-independent stage, against the speaker's own mapping (1 - w).
+  // 0 = the speaker's own only (the paper); -1 = by whose voice it is
+  // (VoiceMatch): the speaker's own voice keeps the own mapping, another's
+  // takes the stage's.
+  double shared_motion = -1.0;
+  MotionRange motion_range = MotionRange::Voice;
   Eyes eyes = Eyes::Blink;
   uint64_t blink_seed = 1;        // Eyes::Blink: the same seed gives the same blinks
   int width = 0, height = 0;      // output size; 0 = the model's frame size. Another aspect
@@ -124,6 +138,8 @@ struct FrameInfo {
   float openness = 0.0f;          // mean inner-lip gap / eye-corner distance
   float eye_openness = 0.0f;      // mean lid gap (37-41, 38-40, 43-47, 44-46) / eye-corner distance
   float blink = 0.0f;             // Eyes::Blink: how far the lids are closed, 0 open .. 1 shut
+  float shared = 0.0f;            // the share of the mouth's motion from the shared stage (shared_motion's w;
+                                  // by whose voice it is when that is -1); 0 without a stage
   float fit_error = 0.0f;         // re-sync (MouthCompositor): RMS distance of the tracked rigid points from the
                                   // model's after the fit, over the eye-corner distance
 };
@@ -199,6 +215,9 @@ private:
   std::vector<std::unique_ptr<FrameChooser>> choosers_;  // per node with frames, else null
   std::vector<FrameChoice> choice_;   // per node: the last frame's
   std::vector<float> mfcc_, s_, a_;
+  std::unique_ptr<MotionStage> stage_;  // shared_motion > 0 and the model has a stage, else null
+  float target_[SharedMotion::kFeatures] = {};
+  float shared_w_ = 0;  // the last frame's share of the stage
   long estimated_ = 0;  // frames whose raw c is known
   long rendered_ = 0;
   bool finished_ = false;

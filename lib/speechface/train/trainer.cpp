@@ -10,7 +10,9 @@
 #include <thread>
 
 #include "speechface/alongside.h"
+#include "speechface/audio/mfcc.h"
 #include "speechface/error.h"
+#include "speechface/synth/motion.h"
 #include "speechface/eval/lipsync.h"
 #include "speechface/model/speech.h"
 #include "speechface/stats/cluster.h"
@@ -82,6 +84,7 @@ std::string TrainSummary::to_string() const {
     o.precision(1);
   }
   if (!rest_pose.empty()) o << "rest pose: " << rest_pose << "\n";
+  if (!shared_motion.empty()) o << "shared motion: " << shared_motion << "\n";
   for (const std::string &w : warnings) o << "warning: " << w << "\n";
   o << "training took " << seconds << " s\n";
   return o.str();
@@ -705,6 +708,132 @@ void describe(Work &w) {
   m.meta["summary"] = o.str();
 }
 
+// Motion from any voice (synth/motion.h): the stage's mouth features over
+// each sequence's speech and the speaker's own over the same used frames,
+// as quantiles.
+void shared_motion(Work &w) {
+  const std::shared_ptr<const Model> &stage = w.opt.motion_stage;
+  if (stage->scheme_name != w.sch.name)
+    throw Error("the shared motion stage uses landmark scheme '" + stage->scheme_name + "', the footage '" + w.sch.name + "'");
+  constexpr int F = SharedMotion::kFeatures;
+  std::vector<std::vector<float>> per_seq(w.seqs.size());
+  std::vector<float> st[F], own[F];
+  for (size_t j = 0; j < w.used.size(); ++j) {
+    const Ref &r = w.used[j];
+    const TrainingSequence &seq = w.seqs[size_t(r.seq)];
+    std::vector<float> &sf = per_seq[size_t(r.seq)];
+    if (sf.empty())
+      sf = stage_features(stage, seq.audio, seq.sample_rate, w.opt.fps_n, w.opt.fps_d, long(seq.shapes.size()));
+    float f[F];
+    motion_features(w.shapes[j].data(), w.sch, f);
+    bool ok = true;
+    for (int k = 0; k < F; ++k) ok = ok && std::isfinite(f[k]) && std::isfinite(sf[size_t(r.frame) * F + size_t(k)]);
+    if (!ok) continue;
+    for (int k = 0; k < F; ++k) {
+      st[k].push_back(sf[size_t(r.frame) * F + size_t(k)]);
+      own[k].push_back(f[k]);
+    }
+  }
+  SharedMotion &sm = w.m.shared;
+  sm.stage = stage;
+  sm.q_stage.clear();
+  sm.q_own.clear();
+  for (int k = 0; k < F; ++k) {
+    const std::vector<float> qs = quantiles(st[k]), qo = quantiles(own[k]);
+    sm.q_stage.insert(sm.q_stage.end(), qs.begin(), qs.end());
+    sm.q_own.insert(sm.q_own.end(), qo.begin(), qo.end());
+  }
+  // Whose voice (VoiceMatch): the voiced frames' statistics, then the
+  // distance's 95th percentile over the training speech once a window is full.
+  const FeatureOptions &fo = w.m.speech.features;
+  const double fps = double(w.opt.fps_n) / w.opt.fps_d;
+  const int nf = fo.mfcc.n_ceps;
+  std::vector<std::vector<float>> mf(w.seqs.size());
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(nf), sq = Eigen::VectorXd::Zero(nf);
+  long count = 0;
+  for (size_t si = 0; si < w.seqs.size(); ++si) {
+    const TrainingSequence &seq = w.seqs[si];
+    FrameFeatures ff(fo.mfcc, seq.sample_rate, w.opt.fps_n, w.opt.fps_d);
+    ff.set_voice_activity(fo.gating_vad());
+    ff.push(seq.audio.data(), seq.audio.size());
+    ff.finish();
+    VoiceMatch gate(nf, fps);
+    std::vector<float> f(static_cast<size_t>(nf), 0.0f);
+    while (ff.frames_ready() > 0) {
+      ff.pull(f.data());
+      if (!gate.add(f.data(), ff.voiced())) continue;
+      mf[si].insert(mf[si].end(), f.begin(), f.end());
+      for (int i = 0; i < nf; ++i) { sum(i) += f[size_t(i)]; sq(i) += double(f[size_t(i)]) * f[size_t(i)]; }
+      ++count;
+    }
+  }
+  if (count < 2 * VoiceMatch::kWindow) {  // two halves of a window each: too little to know the voice by
+    sm = SharedMotion{};
+    w.summary.warnings.push_back("no shared motion: " + std::to_string(count) + " frames of voice in the training speech, " +
+                                 std::to_string(2 * VoiceMatch::kWindow) +
+                                 " needed to know the speaker's voice by; the model follows its own speaker only");
+    return;
+  }
+  const Eigen::VectorXd vm = sum / double(count);
+  const Eigen::VectorXd vsd = (sq / double(count) - vm.cwiseProduct(vm)).cwiseMax(1e-8).cwiseSqrt();
+  sm.voice_mean = vm.cast<float>();
+  sm.voice_sd = vsd.cast<float>();
+  // After n frames of voice, n = 1 .. kWindow: trajectories starting every
+  // second of voice, and from kWindow on each run as a whole. Held out: each
+  // half of the training voice against the other half's statistics, which
+  // is what new speech of the same voice meets (in-sample distances are
+  // too small, the more so the shorter the footage).
+  constexpr int W = VoiceMatch::kWindow;
+  std::vector<float> all;
+  for (const std::vector<float> &frames : mf) all.insert(all.end(), frames.begin(), frames.end());
+  const size_t total = all.size() / size_t(nf), half = total / 2;
+  auto stats = [&](size_t from, size_t to, VecF &mean, VecF &sd) {
+    Eigen::VectorXd s1 = Eigen::VectorXd::Zero(nf), s2 = Eigen::VectorXd::Zero(nf);
+    for (size_t k = from; k < to; ++k)
+      for (int i = 0; i < nf; ++i) {
+        const double v = all[k * size_t(nf) + size_t(i)];
+        s1(i) += v;
+        s2(i) += v * v;
+      }
+    const double n = double(std::max<size_t>(to - from, 1));
+    mean = (s1 / n).cast<float>();
+    sd = (s2 / n - (s1 / n).cwiseProduct(s1 / n)).cwiseMax(1e-8).cwiseSqrt().cast<float>();
+  };
+  VecF mean_a, sd_a, mean_b, sd_b;
+  stats(0, half, mean_a, sd_a);
+  stats(half, total, mean_b, sd_b);
+  std::vector<std::vector<double>> dist(W);
+  auto trajectories = [&](size_t from, size_t to, const VecF &mean, const VecF &sd) {
+    for (size_t start = from; start + W <= to || start == from; start += 25) {
+      VoiceMatch vmatch(nf, fps);
+      for (size_t k = start; k < to && (k < start + W || start == from); ++k) {
+        vmatch.add(&all[k * size_t(nf)], true);
+        dist[size_t(std::min<long>(vmatch.frames(), W) - 1)].push_back(vmatch.distance(mean, sd));
+      }
+    }
+  };
+  trajectories(0, half, mean_b, sd_b);
+  trajectories(half, total, mean_a, sd_a);
+  sm.voice_ref.resize(W);
+  for (int k = 0; k < W; ++k) {
+    std::vector<double> &d = dist[size_t(k)];
+    if (d.empty()) d = dist[size_t(k - 1)];  // cannot be empty at 0: count >= W
+    std::sort(d.begin(), d.end());
+    sm.voice_ref(k) = float(std::max(1e-3, d[size_t(0.95 * double(d.size() - 1))]));
+  }
+  auto span = [](const std::vector<float> &q, int k) {
+    const float *p = &q[size_t(k) * SharedMotion::kQuantiles];
+    char b[64];
+    std::snprintf(b, sizeof b, "%.3f-%.3f-%.3f", p[3], p[SharedMotion::kQuantiles / 2], p[SharedMotion::kQuantiles - 4]);
+    return std::string(b);
+  };
+  w.summary.shared_motion = "openness (5th-50th-95th percentile) stage " + span(sm.q_stage, 0) + " -> speaker " +
+                            span(sm.q_own, 0) + ", width " + span(sm.q_stage, 1) + " -> " + span(sm.q_own, 1) +
+                            ", over " + std::to_string(st[0].size()) + " frames; the voice's own distance " +
+                            std::to_string(sm.voice_ref(W - 1)).substr(0, 5) + " (95th percentile; " +
+                            std::to_string(sm.voice_ref(24)).substr(0, 5) + " after 1 s)";
+}
+
 }  // namespace
 
 Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *out_summary,
@@ -765,6 +894,7 @@ Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions 
     w.summary.nodes.push_back(ns[ni]);
     progress("clusters", double(ni + 1) / nn);
   }
+  if (opt.motion_stage) shared_motion(w);
   describe(w);
   m.prepare();
   w.summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

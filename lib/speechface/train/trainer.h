@@ -60,6 +60,11 @@ struct TrainOptions {
   // spaced when there are more. 0 = none: the paper's PCA texture only. The
   // model grows by 3 bytes a texture sample a frame.
   int mouth_frames = 0;
+ // Motion from any voice (synth/motion.h): the speaker-independent stage
+  // (motion_stage() of the default model) whose output over the training
+  // speech is mapped onto this speaker's tracked mouth. Null: none (the
+  // paper's coupling of one voice with one face only).
+  std::shared_ptr<const Model> motion_stage;
   Photometric photometric = Photometric::MeanVariance;
   int smoothing = 3;                 // default synthesis window stored in the model
   uint64_t seed = 1;
@@ -84,6 +89,7 @@ struct TrainSummary {
   std::vector<NodeSummary> nodes;
   std::vector<std::string> warnings;
   std::string rest_pose;  // how the rest pose (lips together) was found
+  std::string shared_motion;  // how the shared stage's mouth maps onto this speaker's; empty: none
   double seconds = 0;
   std::string to_string() const;
 };
