@@ -167,6 +167,21 @@ static gboolean gst_speechface_resync_start(GstAggregator *agg) {
   gchar *path = g_strdup(self->model);
   self->resynced = self->passed = 0;
   GST_OBJECT_UNLOCK(self);
+  const char *env = g_getenv("SPEECHFACE_MODEL");
+  if ((!path || !*path) && env && *env) {  // a model named in the environment is the user's choice too
+    g_free(path);
+    path = g_strdup(env);
+  }
+  if (!path || !*path) {
+    // The default model is the virtual speaker: its mouth on a real person's
+    // face is a cartoon pasted in. A re-sync needs a model of this person.
+    g_free(path);
+    GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS,
+                      ("speechfaceresync needs a model of the person in the video: set model=M.sfm."),
+                      ("train one on their footage with speechface-train --video FOOTAGE -o M.sfm, or let "
+                       "speechface-resync train one; the default model is the virtual speaker, not this person"));
+    return FALSE;
+  }
   self->loaded = load_model_or_post_error(GST_ELEMENT(self), path);
   g_free(path);
   if (!self->loaded) return FALSE;
@@ -509,8 +524,9 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
   g_object_class_install_property(
       gobject_class, PROP_MODEL,
       g_param_spec_string("model", "Model",
-                          "Path of the speaker's model (*.sfm), trained on this person's footage (speechface-train); "
-                          "unset = $SPEECHFACE_MODEL or the installed default model",
+                          "Path of the speaker's model (*.sfm), trained on this person's footage (speechface-train). "
+                          "Required (unset: $SPEECHFACE_MODEL, else an error): the default model is the virtual "
+                          "speaker, whose mouth does not belong on a real face",
                           nullptr, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   // The synthesis properties of speechface, but the eyes: they are the footage's.
   install_synth_props(gobject_class,

@@ -249,6 +249,19 @@ TEST(a_bad_model_posts_an_error_naming_the_file) {
   CHECK(e.find("/nonexistent/m.sfm") != std::string::npos);
 }
 
+// The default model is the virtual speaker: a re-sync without a model of the
+// person is refused, not drawn with a cartoon mouth.
+TEST(a_resync_without_a_model_is_refused_with_advice) {
+  const std::string keep = g_getenv("SPEECHFACE_MODEL") ? g_getenv("SPEECHFACE_MODEL") : "";
+  unsetenv("SPEECHFACE_MODEL");
+  const std::string e = error_of(
+      "videotestsrc num-buffers=3 ! video/x-raw,format=RGB,width=64,height=64 ! speechfaceresync name=r "
+      "! fakesink audiotestsrc num-buffers=3 ! audio/x-raw,format=F32LE,channels=1 ! r.audio");
+  if (!keep.empty()) setenv("SPEECHFACE_MODEL", keep.c_str(), 1);
+  std::printf("    %s\n", e.c_str());
+  CHECK(e.find("needs a model of the person in the video") != std::string::npos);
+}
+
 TEST(a_missing_landmark_model_posts_an_error_naming_it) {
   setenv("SPEECHFACE_SHAPE_PREDICTOR", "/nonexistent/predictor.dat", 1);
   const std::string e = error_of(

@@ -185,6 +185,23 @@ expect "short footage keeps no shared motion and says why" 0 "no shared motion: 
 out=$($TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
   -o "$T/m-nosm.sfm" --clusters 8 --no-shared-motion 2>&1)
 if echo "$out" | grep -q "shared motion"; then bad "--no-shared-motion does not try"; else ok "--no-shared-motion does not try"; fi
+# Outputs: checked before the work, written under a temporary name, moved
+# into place when all are done; a killed render leaves nothing under the name.
+expect "render into a missing folder says so" 1 "nofolder/l.csv: no such folder" -- $R --model $M \
+  --audio "$T/short/audio.wav" -o "$T/ok.mp4" --landmarks "$T/nofolder/l.csv"
+[ -e "$T/ok.mp4" ] && bad "... and leaves no video" || ok "... and leaves no video"
+mkdir -p "$T/adir.mp4"
+expect "render onto a folder says so" 1 "adir.mp4: is a folder" -- $R --model $M --audio "$T/short/audio.wav" -o "$T/adir.mp4"
+python3 - "$T/long.wav" <<'PY'
+import math, struct, sys, wave
+w = wave.open(sys.argv[1], "wb"); w.setnchannels(1); w.setsampwidth(2); w.setframerate(16000)
+w.writeframes(b"".join(struct.pack("<h", int(8000 * math.sin(i * 0.05) * (1 + math.sin(i * 0.0004)) / 2)) for i in range(16000 * 120)))
+PY
+$R --model $M --audio "$T/long.wav" -o "$T/killed.mp4" --quiet & rpid=$!
+sleep 3; kill -INT $rpid; wait $rpid; rc=$?
+left=$(ls -A "$T" | grep -c "killed.mp4")
+[ "$rc" != 0 ] && [ "$left" = 0 ] && ok "a render killed by SIGINT leaves no file (exit $rc)" \
+  || bad "a render killed by SIGINT leaves no file (exit $rc, $left left: $(ls -A "$T" | grep killed))"
 expect "render with a bad --shared-motion" 2 "--shared-motion must be a number in \\[0, 1\\], got '2'" -- $R --shared-motion 2 --audio x.wav -o x.mp4
 expect "render with --shared-motion auto" 0 "frames" -- $R --model "$T/m-sm.sfm" --audio "$T/short/audio.wav" \
   --shared-motion auto -o "$T/sm-auto.mp4"
@@ -430,8 +447,13 @@ PY
   [ "$fin" = "$fout" ] && awk -v g="$gap" 'BEGIN { exit !(g > 0.06) }' \
     && ok "variable frame rate: $fout of $fin frames, their own times kept (largest gap $gap s)" \
     || bad "variable frame rate: $fout of $fin frames, largest gap $gap s"
-  expect "resync of faceless footage passes it through" 0 "re-synced in 0, 40 without a face passed through" -- $RS \
+  expect "resync of faceless footage fails and says nothing was re-synced" 1 \
+    "no face in any of its 40 frames: nothing was re-synced" -- $RS \
     --video "$T/noface.avi" --audio "$T/short/audio.wav" --model $M -o "$T/rs3.mp4"
+  [ -e "$T/rs3.mp4" ] && bad "a faceless re-sync leaves no output" || ok "a faceless re-sync leaves no output"
+  expect "resync checks --save-model's folder before training" 1 "nofolder/m.sfm: no such folder" -- $RS \
+    --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" -o "$T/rs4.mp4" --save-model "$T/nofolder/m.sfm"
+  [ -e "$T/rs4.mp4" ] && bad "... and writes no video" || ok "... and writes no video"
 fi
 expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
   --landmarks "$T/garbage.wav" -o "$T/m3.sfm"

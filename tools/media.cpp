@@ -2,9 +2,14 @@
 #include "progress.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <gst/app/gstappsink.h>
 #include <gst/app/gstappsrc.h>
@@ -373,6 +378,82 @@ std::vector<std::string> audio_timing_notes(const AudioTiming &t) {
     notes.push_back(b);
   }
   return notes;
+}
+
+namespace {
+// The temporaries of live Outputs, for the signal handler (fixed storage:
+// only async-signal-safe calls there).
+constexpr int kOutputs = 8;
+char g_tmp[kOutputs][4096];
+volatile sig_atomic_t g_used[kOutputs];
+
+void remove_temporaries(int sig) {
+  for (int i = 0; i < kOutputs; ++i)
+    if (g_used[i]) ::unlink(g_tmp[i]);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+std::string folder_of(const std::string &path) {
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+}  // namespace
+
+void check_writable(const std::string &path) {
+  using speechface::Error;
+  if (path.empty()) throw Error("an output's name is empty");
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode)) throw Error(path + ": is a folder, not a file to write");
+    if (!S_ISREG(st.st_mode)) {  // a device or a FIFO
+      if (::access(path.c_str(), W_OK) != 0) throw Error(path + ": cannot write (" + std::strerror(errno) + ")");
+      return;
+    }
+  }
+  const std::string dir = folder_of(path);
+  if (::stat(dir.c_str(), &st) != 0) throw Error(path + ": no such folder " + dir);
+  if (!S_ISDIR(st.st_mode)) throw Error(path + ": " + dir + " is not a folder");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw Error(path + ": cannot write in " + dir + " (" + std::strerror(errno) + ")");
+}
+
+Output::Output(const std::string &path) : path_(path) {
+  check_writable(path);
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) return;  // a device or FIFO: as it is
+  const size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
+  const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+  tmp_ = dir + "." + base + ".partial-" + std::to_string(::getpid());
+  if (tmp_.size() >= sizeof g_tmp[0]) throw speechface::Error(path + ": the name is too long");
+  static bool handlers = [] {
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, remove_temporaries);
+    return true;
+  }();
+  (void)handlers;
+  for (int i = 0; i < kOutputs; ++i)
+    if (!g_used[i]) {
+      std::strcpy(g_tmp[i], tmp_.c_str());
+      g_used[i] = 1;
+      slot_ = i;
+      break;
+    }
+}
+
+Output::~Output() {
+  if (tmp_.empty()) return;
+  ::unlink(tmp_.c_str());
+  if (slot_ >= 0) g_used[slot_] = 0;
+}
+
+void Output::commit() {
+  if (tmp_.empty()) return;
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0)
+    throw speechface::Error(path_ + ": cannot move the finished file into place (" + std::strerror(errno) + ")");
+  if (slot_ >= 0) g_used[slot_] = 0;
+  tmp_.clear();
 }
 
 std::shared_ptr<const speechface::Model> motion_stage(bool quiet) {

@@ -71,6 +71,30 @@ inline constexpr int kFootageMouthFrames = 3000;
 // model then follows only its own speaker's voice.
 std::shared_ptr<const speechface::Model> motion_stage(bool quiet);
 
+// An output file written under a temporary name beside it (".NAME.partial-PID")
+// and renamed into place by commit(), so that a run that fails, or is killed
+// (SIGINT, SIGTERM, SIGHUP: the temporary is removed), leaves nothing under
+// the final name. The constructor checks, before any work, that the path can
+// be written: its folder exists and is writable, and it is not a folder. A
+// device or FIFO (/dev/null) is written as it is.
+class Output {
+public:
+  explicit Output(const std::string &path);  // throws Error saying why it cannot be written
+  ~Output();                                 // removes the temporary unless committed
+  Output(const Output &) = delete;
+  Output &operator=(const Output &) = delete;
+  const std::string &path() const { return path_; }
+  const std::string &write_to() const { return tmp_.empty() ? path_ : tmp_; }
+  void commit();                             // renames into place; throws Error on failure
+
+private:
+  std::string path_, tmp_;
+  int slot_ = -1;
+};
+// Throws Error saying why `path` cannot be written (no such folder, a folder,
+// permission denied); for outputs written by the library itself (models).
+void check_writable(const std::string &path);
+
 // Writes an MP4 (H.264 video, AAC audio) from RGB frames pushed one by one.
 class Mp4Writer {
 public:

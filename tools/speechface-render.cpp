@@ -45,6 +45,11 @@ int main(int argc, char **argv) {
   size_option(args, so, 16, 8192);
   const int fps = args.get_int("--fps", 0, 1, 120);
   try {
+    // Every output checked before any work; each written under a temporary
+    // name and moved into place only when all of them are done.
+    std::unique_ptr<media::Output> out_mp4, out_csv;
+    if (args.has("-o")) out_mp4 = std::make_unique<media::Output>(args.get("-o"));
+    if (args.has("--landmarks")) out_csv = std::make_unique<media::Output>(args.get("--landmarks"));
     const std::string model_path = args.get("--model", default_model_path());
     auto model = load_model(model_path);
     media::AudioTiming timing;
@@ -55,7 +60,9 @@ int main(int argc, char **argv) {
     Synthesizer syn(model, so, media::kAnalysisRate, fps, fps > 0 ? 1 : 0);
     const int W = syn.width(), H = syn.height();
     std::unique_ptr<media::Mp4Writer> mp4;
-    if (args.has("-o")) mp4 = std::make_unique<media::Mp4Writer>(args.get("-o"), W, H, syn.fps_n(), syn.fps_d(), audio, media::kAnalysisRate);
+    if (out_mp4)
+      mp4 = std::make_unique<media::Mp4Writer>(out_mp4->write_to(), W, H, syn.fps_n(), syn.fps_d(), audio,
+                                               media::kAnalysisRate);
     const std::string frames = args.get("--frames");
     if (!frames.empty()) {
       ::mkdir(frames.c_str(), 0755);
@@ -95,7 +102,9 @@ int main(int argc, char **argv) {
     drain();
     bar("rendering", 1.0);
     if (mp4) mp4->finish();
-    if (args.has("--landmarks")) write_landmarks_csv(args.get("--landmarks"), track);
+    if (out_csv) write_landmarks_csv(out_csv->write_to(), track);
+    if (out_mp4) out_mp4->commit();
+    if (out_csv) out_csv->commit();
     if (!args.flag("--quiet"))
       std::printf("%zu frames (%.2f s at %d/%d fps, %dx%d) from %s\n", track.shapes.size(),
                   double(audio.size()) / media::kAnalysisRate, syn.fps_n(), syn.fps_d(), W, H, model_path.c_str());

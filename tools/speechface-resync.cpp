@@ -189,6 +189,13 @@ int main(int argc, char **argv) {
   TrackerOptions measure;  // --stats' readings, as speechface-eval's
   measure.fits = kSteadyFits;
   try {
+    // Every output checked before any work (training can take a minute);
+    // each written under a temporary name and moved into place only when all
+    // of them are done.
+    std::unique_ptr<media::Output> out_mp4, out_csv;
+    if (args.has("-o")) out_mp4 = std::make_unique<media::Output>(args.get("-o"));
+    if (args.has("--landmarks")) out_csv = std::make_unique<media::Output>(args.get("--landmarks"));
+    if (args.has("--save-model")) media::check_writable(args.get("--save-model"));
     cv::VideoCapture cap;
     if (!open_video(cap, video)) throw Error(video + ": cannot open video");
     const int W = int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), H = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
@@ -252,7 +259,7 @@ int main(int argc, char **argv) {
     const double samples_per_frame = double(kRate) * fps_d / fps_n;
     if (frames > 0) mux.resize(size_t(std::lround(frames * samples_per_frame)), 0.0f);
     std::unique_ptr<media::Mp4Writer> mp4;
-    if (args.has("-o")) mp4 = std::make_unique<media::Mp4Writer>(args.get("-o"), W, H, fps_n, fps_d, mux, kRate);
+    if (out_mp4) mp4 = std::make_unique<media::Mp4Writer>(out_mp4->write_to(), W, H, fps_n, fps_d, mux, kRate);
     LandmarkTrack track;
     track.n_points = 68;
     Progress bar(quiet);
@@ -380,8 +387,16 @@ int main(int argc, char **argv) {
       // it. Rare; say so rather than hide it.
       if (!quiet) std::printf("note: %s has %ld frames, its header said %ld\n", video.c_str(), n, frames);
     }
+    if (faces == 0)
+      throw Error(video + ": no face in any of its " + std::to_string(n) +
+                  " frames: nothing was re-synced, and nothing was written");
     if (mp4) mp4->finish();
-    if (args.has("--landmarks")) write_landmarks_csv(args.get("--landmarks"), track);
+    if (out_csv) write_landmarks_csv(out_csv->write_to(), track);
+    if (out_mp4) out_mp4->commit();
+    if (out_csv) out_csv->commit();
+    if (faces < n)
+      std::fprintf(stderr, "warning: %ld of the %ld frames had no face the tracker could find: they are the footage's "
+                           "own, not re-synced\n", n - faces, n);
     if (!quiet) {
       std::printf("%ld frames (%dx%d, %d/%d fps): the mouth re-synced in %ld, %ld without a face passed through\n", n,
                   W, H, fps_n, fps_d, faces, n - faces);
