@@ -183,7 +183,7 @@ if gst_dep.found()
     readme_env.set('LD_PRELOAD', san_preload)
   endif
   test('readme-pipelines', find_program('bash'),
-    args : [files('readme_pipelines.sh'), files('../README.md'), default_model.full_path()],
+    args : [files('readme_pipelines.sh'), files('../README.md'), default_model.full_path(), meson.project_build_root()],
     env : readme_env, depends : [gstspeechface, gstspeechfaceresync, default_model], suite : 'element', timeout : 300,
     is_parallel : false)
 endif

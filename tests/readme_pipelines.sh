@@ -5,10 +5,17 @@
 # the speaker: the offline pipeline's output, the default model's face),
 # new-speech.wav (another reading) and speaker.sfm (the default model). The live pipeline runs for 4 s once PLAYING and is stopped with
 # Ctrl-C (SIGINT, -e turns it into EOS); with no display, autovideosink becomes fakesink.
-# Usage: readme_pipelines.sh README.md MODEL
+# They run as the README tells a user to: in the shell that
+# `meson devenv -C build -w "$PWD"` opens in the folder with the files (its
+# environment, from `meson devenv --dump`, and nothing else: no plugin path of
+# the test's own).
+# Usage: readme_pipelines.sh README.md MODEL BUILD_DIR
 set -euo pipefail
-readme=$(realpath "$1"); model=$(realpath "$2")
+readme=$(realpath "$1"); model=$(realpath "$2"); build=$(realpath "$3")
+grep -q 'meson devenv -C build -w "$PWD"' "$readme" || { echo "FAIL: the README no longer says meson devenv -C build -w \"\$PWD\""; exit 1; }
 dir=$(mktemp -d); trap 'rm -rf "$dir"' EXIT; cd "$dir"
+unset GST_PLUGIN_PATH SPEECHFACE_MODEL LD_LIBRARY_PATH  # the plugin finds its tree's default model
+set +u; eval "$(meson devenv -C "$build" -w "$dir" --dump)"; set -u
 cp /usr/share/pocketsphinx/test/data/librivox/sense_and_sensibility_01_austen_64kb-0880.wav speech.wav
 cp /usr/share/pocketsphinx/test/data/librivox/sense_and_sensibility_01_austen_64kb-0920.wav new-speech.wav
 cp "$model" speaker.sfm
