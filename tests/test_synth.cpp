@@ -160,6 +160,44 @@ TEST(silence_gives_a_closed_mouth) {
   CHECK(closed_frames(r) == 50);
 }
 
+// A speaker whose inner lips never touch in the footage (here the lower
+// inner lip moved 4 px down in every frame, a tenth of the eye distance)
+// still closes the mouth in silence with the rest pose, made from the shape
+// model; without it (the paper), silence goes through the clusters, which
+// never saw a closed mouth.
+TEST(the_rest_pose_closes_a_mouth_that_never_closed_in_training) {
+  corpus::CorpusOptions o;
+  o.sentences.assign(corpus::training_sentences().begin(), corpus::training_sentences().begin() + 4);
+  o.width = o.height = 160;
+  o.eye_px = 44;
+  const std::vector<corpus::Corpus> corpora{corpus::make_corpus(o)};  // the frame readers read it
+  std::vector<TrainingSequence> seqs = corpus::training_sequences(corpora);
+  double least = 1e9;
+  for (TrainingSequence &q : seqs)
+    for (Eigen::VectorXd &shape : q.shapes) {
+      if (shape.size() != 136) continue;
+      for (int p : {65, 66, 67}) shape(2 * p + 1) += 4.0;
+      least = std::min(least, lipsync::openness(shape.data()));
+    }
+  TrainOptions t;
+  t.clusters = 12;
+  t.max_texture_modes = 30;
+  TrainSummary summary;
+  const auto m = std::make_shared<const Model>(train_model(seqs, t, &summary));
+  std::printf("    least open training frame %.3f; rest pose: %s\n", least, summary.rest_pose.c_str());
+  CHECK(least > 0.05);
+  CHECK(summary.rest_pose.find("shape model") != std::string::npos);
+  SynthOptions rest, paper;
+  paper.rest_pose = false;
+  Synthesizer a(m, rest, 48000), b(m, paper, 48000);
+  const Run with = run(a, std::vector<float>(48000 * 2, 0.0f), 4800, false);
+  const Run without = run(b, std::vector<float>(48000 * 2, 0.0f), 4800, false);
+  std::printf("    2 s of silence: closed in %d of %zu frames with the rest pose, %d without\n", closed_frames(with),
+              with.landmarks.size(), closed_frames(without));
+  CHECK(closed_frames(with) == int(with.landmarks.size()));
+  CHECK(closed_frames(without) == 0);
+}
+
 TEST(the_silence_gate_can_be_overridden) {
   // Steady noise at -30 dBFS: the model's gate (noise floor test) keeps the
   // mouth closed; with the gate off (gate_db = 0, the paper) the noise drives it.
@@ -310,6 +348,50 @@ TEST(held_frames_are_the_frames_drawn) {
     a.reset();
     b.reset();
   }
+}
+
+// The held-frame key covers every parameter, not only the shape: a model
+// whose shapes never move (every node's shape modes zeroed) changes only its
+// texture with the speech, so a key compared over the shape alone (or any
+// part of it) would copy a held frame over frames that differ.
+TEST(a_frame_whose_shape_stands_still_is_drawn_anew_when_its_texture_moves) {
+  auto frozen = std::make_shared<Model>(*tiny_model());
+  for (NodeModel &n : frozen->nodes) n.shape.P.setZero();
+  frozen->prepare();
+  const std::shared_ptr<const Model> m = frozen;
+  const auto &c = speech();
+  SynthOptions drawn;
+  drawn.reuse_frames = false;
+  drawn.width = drawn.height = 96;
+  SynthOptions reused = drawn;
+  reused.reuse_frames = true;
+  Synthesizer a(m, reused, c.sample_rate), b(m, drawn, c.sample_rate);
+  a.push(c.audio.data(), c.audio.size());
+  b.push(c.audio.data(), c.audio.size());
+  a.finish();
+  b.finish();
+  std::vector<uint8_t> ia(size_t(96) * 96 * 3), ib(ia.size()), last;
+  ImageView va{ia.data(), 96, 96, 96 * 3, 3, false}, vb{ib.data(), 96, 96, 96 * 3, 3, false};
+  FrameInfo fa, fb;
+  long frames = 0, same = 0, moved = 0, shape_still = 0;
+  std::vector<float> first_shape;
+  while (a.frames_ready() > 0 && b.frames_ready() > 0) {
+    a.render(va, &fa);
+    b.render(vb, &fb);
+    if (first_shape.empty()) first_shape = fa.landmarks;
+    same += ia == ib;
+    moved += !last.empty() && ib != last;
+    // The lids are placed at the mean aperture; blinks move them: count the frames with the face's shape unchanged.
+    shape_still += fa.blink == 0.0f && fa.landmarks == first_shape;
+    last = ib;
+    ++frames;
+  }
+  std::printf("    %ld frames, %ld with the first frame's shape, %ld unlike the one before; %ld identical to the "
+              "drawn ones, %ld copied\n", frames, shape_still, moved, same, a.repeated_frames());
+  CHECK(frames > 100);
+  CHECK(shape_still > frames / 2);
+  CHECK(moved > frames / 2);
+  CHECK(same == frames);
 }
 
 TEST(no_heap_allocation_per_frame) {
