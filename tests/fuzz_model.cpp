@@ -15,6 +15,7 @@
 //  - with clang's libFuzzer (-DSPEECHFACE_LIBFUZZER, -fsanitize=fuzzer,
 //    address,undefined; docs/reliability.md), where the same mutator is
 //    LLVMFuzzerCustomMutator.
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -29,21 +30,9 @@
 
 namespace {
 
-uint32_t crc32(const uint8_t *d, size_t n) {
-  static uint32_t table[256];
-  static bool init = false;
-  if (!init) {
-    for (uint32_t i = 0; i < 256; ++i) {
-      uint32_t c = i;
-      for (int k = 0; k < 8; ++k) c = c & 1 ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-      table[i] = c;
-    }
-    init = true;
-  }
-  uint32_t c = 0xFFFFFFFFu;
-  for (size_t i = 0; i < n; ++i) c = table[(c ^ d[i]) & 0xFF] ^ (c >> 8);
-  return ~c;
-}
+// The library's own checksum (model_io.cpp), so that the mutations reach the
+// parsers for as long as the loader and the fuzzer agree on it.
+uint32_t crc32(const uint8_t *d, size_t n) { return speechface::crc32(d, n); }
 
 void put_le(std::vector<uint8_t> &b, size_t at, uint64_t v, int bytes) {
   for (int i = 0; i < bytes && at + size_t(i) < b.size(); ++i) b[at + size_t(i)] = uint8_t(v >> (8 * i));
@@ -141,12 +130,19 @@ void mutate(std::vector<uint8_t> &b, std::mt19937_64 &rng) {
 }
 
 // One input: true when it loaded, false when rejected with Error. Anything
-// else propagates.
-bool load_one(const std::vector<uint8_t> &b) {
+// else propagates. *at_checksum: the rejection came before the parsers
+// (the header's magic, version or length, or the CRC).
+bool load_one(const std::vector<uint8_t> &b, bool *at_checksum = nullptr) {
+  if (at_checksum) *at_checksum = false;
   try {
     auto m = speechface::load_model_from_memory(b, "fuzz.sfm");
     return m != nullptr;
-  } catch (const speechface::Error &) {
+  } catch (const speechface::Error &e) {
+    const std::string w = e.what();
+    if (at_checksum)
+      *at_checksum = w.find("checksum mismatch") != std::string::npos || w.find("its header says") != std::string::npos ||
+                     w.find("too short to be") != std::string::npos || w.find("bad magic") != std::string::npos ||
+                     w.find("format version") != std::string::npos;
     return false;
   }
 }
@@ -177,6 +173,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
 }
 #else
 // usage: fuzz-model SEED.sfm N
+// The smoke run's seed and count are fixed, so its figures are exact on any
+// machine that builds the same seed model: 0.945 reached the parsers, 0.795
+// were refused by them, 0.150 loaded (4000 mutations: 0.951, 0.779, 0.172;
+// 2026-12-21). The bounds leave room for seed models of other layouts (a new
+// section moves every figure by a few points), not for a mutator that stops
+// early: with a checksum that differs from the loader's, 0 reached them.
+constexpr double kMinReach = 0.9, kMinParserRejects = 0.5, kMinLoaded = 0.05;
 int main(int argc, char **argv) {
   if (argc != 3) { std::fprintf(stderr, "usage: fuzz-model SEED.sfm N\n"); return 2; }
   std::ifstream f(argv[1], std::ios::binary);
@@ -185,20 +188,35 @@ int main(int argc, char **argv) {
   int fail = 0;
   if (!load_one(seed)) { std::printf("the seed model does not load\n"); ++fail; }
   std::mt19937_64 rng(20261215);
-  long loaded = 0, rejected = 0;
+  long loaded = 0, rejected = 0, at_checksum = 0;
   std::vector<uint8_t> b;
   for (long i = 0; i < n; ++i) {
     if (i % 4 == 0) b = seed;  // chains of up to four mutations
     mutate(b, rng);
     try {
-      (load_one(b) ? loaded : rejected)++;
+      bool early = false;
+      (load_one(b, &early) ? loaded : rejected)++;
+      at_checksum += early;
     } catch (const std::exception &e) {
       std::printf("mutation %ld: not a speechface::Error: %s\n", i, e.what());
       ++fail;
       b = seed;
     }
   }
-  std::printf("%ld mutated models: %ld rejected with an error, %ld loaded\n", n, rejected, loaded);
+  const long parsed_rejected = rejected - at_checksum;
+  std::printf("%ld mutated models: %ld rejected with an error (%ld before the parsers: header or checksum; %ld by "
+              "them), %ld loaded\n", n, rejected, at_checksum, parsed_rejected, loaded);
+  // What the mutator reaches. It leaves the checksum wrong in 1 of 20
+  // mutations on purpose, and a chain of four mutations carries it on; the
+  // rest must reach the parsers, and they must both refuse and accept
+  // some. A fuzzer whose mutations stop at the checksum tests nothing.
+  const double reach = double(n - at_checksum) / double(std::max(n, 1L));
+  if (reach < kMinReach) { std::printf("only %.3f of the mutations reached the parsers (at least %.2f)\n", reach, kMinReach); ++fail; }
+  if (parsed_rejected < long(kMinParserRejects * double(n))) {
+    std::printf("the parsers refused only %ld (at least %.0f)\n", parsed_rejected, kMinParserRejects * double(n));
+    ++fail;
+  }
+  if (loaded < long(kMinLoaded * double(n))) { std::printf("only %ld loaded (at least %.0f)\n", loaded, kMinLoaded * double(n)); ++fail; }
   std::printf("%d passed, %d failed\n", fail ? 0 : 1, fail);
   return fail ? 1 : 0;
 }
