@@ -114,6 +114,7 @@ TEST(own_speech_the_mouth_follows_speech_and_head_and_nothing_else_changes) {
   std::vector<double> centre;
   double head_range = 0, cx0 = 1e9, cx1 = -1e9;
   long outside = 0;
+  double worst_out = 1e9;
   for (size_t n = 0; n < o.r.size(); ++n) {
     const Eigen::VectorXd &t = f.c.shapes[n];
     cx0 = std::min(cx0, t(60));  // the nose tip (30) moves with the head
@@ -129,10 +130,13 @@ TEST(own_speech_the_mouth_follows_speech_and_head_and_nothing_else_changes) {
       tx += t(2 * p); ty += t(2 * p + 1);
     }
     centre.push_back(std::hypot(sx - tx, sy - ty) / 20 / eye_distance(t));
-    // Only the mouth: every changed pixel lies within the drawn mouth patch.
+    // Only the mouth: every changed pixel's centre lies within the drawn mouth
+    // patch, the mesh of the mouth node's points as drawn (their convex hull),
+    // to a hundredth of a pixel (the landmarks' float rounding; 0.002 px
+    // measured), not the hull plus 2 px it was before.
     const std::vector<int> &mp = model()->nodes[1].points;
-    std::vector<cv::Point> pts, hull;
-    for (int p : mp) pts.emplace_back(int(std::lround(o.lm[n][2 * size_t(p)])), int(std::lround(o.lm[n][2 * size_t(p) + 1])));
+    std::vector<cv::Point2f> pts, hull;
+    for (int p : mp) pts.emplace_back(o.lm[n][2 * size_t(p)], o.lm[n][2 * size_t(p) + 1]);
     cv::convexHull(pts, hull);
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
@@ -140,7 +144,9 @@ TEST(own_speech_the_mouth_follows_speech_and_head_and_nothing_else_changes) {
         if (f.frames[n][i] == o.frames[n][i] && f.frames[n][i + 1] == o.frames[n][i + 1] &&
             f.frames[n][i + 2] == o.frames[n][i + 2])
           continue;
-        if (cv::pointPolygonTest(hull, cv::Point2f(float(x), float(y)), true) < -2.0) ++outside;
+        const double d = cv::pointPolygonTest(hull, cv::Point2f(float(x), float(y)), true);
+        worst_out = std::min(worst_out, d);
+        if (d < -0.01) ++outside;
       }
   }
   head_range = (cx1 - cx0) / eye_distance(f.c.shapes[0]);
@@ -157,6 +163,7 @@ TEST(own_speech_the_mouth_follows_speech_and_head_and_nothing_else_changes) {
   CHECK(head_range > 0.25);        // the head really moved ...
   CHECK(med_centre < 0.03);        // ... and the mouth went with it (the 3 %)
   CHECK(p95_centre < 0.06);
+  std::printf("    the changed pixel furthest outside the drawn patch: %.3f px\n", -worst_out);
   CHECK(outside == 0);
   // (The fit error is printed, not checked: the default model learned the
   // virtual face from its exact landmarks, and dlib reads that face's eyes and
