@@ -125,6 +125,118 @@ TEST(frames_come_at_the_frame_rate_with_exact_timestamps) {
   gst_object_unref(p);
 }
 
+// The pair against the element: the same 16 kHz speech through
+// speechfacesink/speechfacesrc on a test clock (each 10 ms of audio arriving
+// 120 ms before the frame that needs it) and through speechface gives the
+// same frames: the same timestamps, and the same mouth, frame for frame (the
+// meta's openness). At 25 fps, where a frame is 40 ms exactly, and at
+// 30000/1001, where frame times are rounded and rounding errors could add up.
+struct Series {
+  std::vector<GstClockTime> pts;
+  std::vector<float> open;
+};
+
+static Series through_element(const std::vector<float> &a, int fps_n, int fps_d) {
+  // A pipeline, not a harness: a harness's caps set after it starts make the
+  // element renegotiate and start its timeline anew where the audio so far ends.
+  const std::string rate = std::to_string(fps_n) + "/" + std::to_string(fps_d);
+  GstElement *pipe = launch("appsrc name=in format=time caps=" + std::string(kAudioCaps) + " ! speechface model=" + g_model +
+                            " ! video/x-raw,format=RGB,width=32,height=32,framerate=" + rate +
+                            " ! appsink name=out sync=false max-buffers=0");
+  Series s;
+  if (!pipe) return s;
+  GstElement *src = gst_bin_get_by_name(GST_BIN(pipe), "in"), *sink = gst_bin_get_by_name(GST_BIN(pipe), "out");
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  for (size_t i = 0; i < a.size(); i += 160) {
+    const size_t n = std::min<size_t>(160, a.size() - i);
+    GstBuffer *b = gst_buffer_new_allocate(nullptr, n * sizeof(float), nullptr);
+    gst_buffer_fill(b, 0, a.data() + i, n * sizeof(float));
+    GST_BUFFER_PTS(b) = gst_util_uint64_scale(i, GST_SECOND, 16000);
+    GST_BUFFER_DURATION(b) = gst_util_uint64_scale(i + n, GST_SECOND, 16000) - GST_BUFFER_PTS(b);
+    if (gst_app_src_push_buffer(GST_APP_SRC(src), b) != GST_FLOW_OK) break;
+  }
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  while (GstSample *smp = gst_app_sink_try_pull_sample(GST_APP_SINK(sink), 20 * GST_SECOND)) {
+    GstBuffer *b = gst_sample_get_buffer(smp);
+    s.pts.push_back(GST_BUFFER_PTS(b));
+    const GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+    s.open.push_back(m ? m->openness : -1.0f);
+    gst_sample_unref(smp);
+  }
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(src);
+  gst_object_unref(sink);
+  gst_object_unref(pipe);
+  return s;
+}
+
+static Series through_pair(const std::vector<float> &a, int fps_n, int fps_d, long frames, const std::string &channel) {
+  GstHarness *hs = gst_harness_new_parse(("speechfacesink sync=false channel=" + channel).c_str());
+  gst_harness_set_src_caps_str(hs, kAudioCaps);
+  GstHarness *hv = gst_harness_new_parse(("speechfacesrc channel=" + channel + " model=" + g_model).c_str());
+  gst_harness_use_testclock(hv);
+  gst_harness_set_sink_caps_str(hv, ("video/x-raw,format=RGB,width=32,height=32,framerate=" + std::to_string(fps_n) +
+                                     "/" + std::to_string(fps_d)).c_str());
+  gst_harness_play(hv);
+  Series s;
+  size_t pushed = 0;
+  for (long n = 0; n < frames; ++n) {
+    // The audio up to 120 ms past this frame's time, in 10 ms buffers.
+    const GstClockTime until = gst_util_uint64_scale(GstClockTime(n), GST_SECOND * fps_d, GstClockTime(fps_n)) + 120 * GST_MSECOND;
+    while (pushed < a.size() && gst_util_uint64_scale(pushed, GST_SECOND, 16000) < until) {
+      const size_t k = std::min<size_t>(160, a.size() - pushed);
+      GstBuffer *b = gst_buffer_new_allocate(nullptr, k * sizeof(float), nullptr);
+      gst_buffer_fill(b, 0, a.data() + pushed, k * sizeof(float));
+      GST_BUFFER_PTS(b) = gst_util_uint64_scale(pushed, GST_SECOND, 16000);
+      GST_BUFFER_DURATION(b) = gst_util_uint64_scale(pushed + k, GST_SECOND, 16000) - GST_BUFFER_PTS(b);
+      if (gst_harness_push(hs, b) != GST_FLOW_OK) break;
+      pushed += k;
+    }
+    if (!gst_harness_crank_single_clock_wait(hv)) break;
+    GstBuffer *b = gst_harness_pull(hv);
+    if (!b) break;
+    s.pts.push_back(GST_BUFFER_PTS(b));
+    const GstSpeechfaceMeta *m = gst_buffer_get_speechface_meta(b);
+    s.open.push_back(m ? m->openness : -1.0f);
+    gst_buffer_unref(b);
+  }
+  gst_harness_teardown(hv);
+  gst_harness_teardown(hs);
+  return s;
+}
+
+TEST(the_pair_gives_the_elements_frames) {
+  const std::vector<float> &a = speech16k();
+  for (const auto &[fn, fd] : {std::pair<int, int>{25, 1}, std::pair<int, int>{30000, 1001}}) {
+    const Series e = through_element(a, fn, fd);
+    // The last frames wait for speech that never comes in the pair (the
+    // channel has no end of stream): compare up to 0.2 s before the speech ends.
+    const long n = long(e.pts.size()) - long(std::ceil(0.2 * fn / fd));
+    const Series p = through_pair(a, fn, fd, n, "same" + std::to_string(fn));
+    long times = 0, mouths = 0, open = 0;
+    double worst = 0;
+    for (long k = 0; k < n && k < long(p.pts.size()); ++k) {
+      times += p.pts[size_t(k)] == e.pts[size_t(k)] &&
+               e.pts[size_t(k)] == gst_util_uint64_scale(GstClockTime(k), GST_SECOND * fd, GstClockTime(fn));
+      const double d = std::abs(double(p.open[size_t(k)]) - e.open[size_t(k)]);
+      worst = std::max(worst, d);
+      mouths += d < 1e-6;
+      open += e.open[size_t(k)] > 0.03f;
+    }
+    if (std::getenv("PAIR_SAME_TRACE"))
+      for (long k = 0; k < n && k < long(p.pts.size()); ++k)
+        std::printf("%ld e %llu %.4f p %llu %.4f\n", k, (unsigned long long)e.pts[size_t(k)], e.open[size_t(k)],
+                    (unsigned long long)p.pts[size_t(k)], p.open[size_t(k)]);
+    std::printf("    %d/%d fps: %ld frames compared (%zu from the pair); timestamps the same and exact in %ld; "
+                "the same mouth in %ld (worst difference %.5f); %ld open\n",
+                fn, fd, n, p.pts.size(), times, mouths, worst, open);
+    CHECK(long(p.pts.size()) == n);
+    CHECK(times == n);
+    CHECK(mouths == n);
+    CHECK(open > n / 4);  // the speech really moved the mouth
+  }
+}
+
 TEST(speech_that_stops_leaves_the_video_running_with_the_mouth_closed) {
   // Two pipelines, as in a broadcast chain: the speech into the channel for
   // 2.5 s, then nothing; the face for 6 s.
