@@ -29,6 +29,11 @@ expect "render with a bad --drive-low-hz" 2 "--drive-low-hz must be a number in 
 expect "render with a bad --distance-weight" 2 "--distance-weight must be a number in \\[0, 1\\], got '2'" -- $R --distance-weight 2 --audio x.wav -o x.mp4
 expect "render with a bad --quiet-rest" 2 "--quiet-rest must be a number in \\[0, 1\\], got '2'" -- $R --quiet-rest 2 --audio x.wav -o x.mp4
 expect "train without -o says so" 2 "error: missing -o" -- $TR --video x.avi
+expect "render refuses an even --smoothing" 2 "--smoothing must be odd .*got 4" -- $R --smoothing 4 --audio x.wav -o x.mp4
+expect "train refuses an even --smoothing" 2 "--smoothing must be odd .*got 2" -- $TR --smoothing 2 --video x.avi -o m.sfm
+for tool in speechface-render speechface-train speechface-corpus; do
+  expect "$tool --version" 0 "^$tool (speechface) [0-9]" -- $B/tools/$tool --version
+done
 # A bad argument gives its error and where the options are, not 40 lines of
 # usage that scroll it away (issue 29).
 out=$($R --bogus --audio x.wav -o x.mp4 2>&1)

@@ -26,6 +26,7 @@ public:
     for (int i = 1; i < argc; ++i) {
       const std::string a = argv[i];
       if (a == "-h" || a == "--help") { std::fputs(usage, stdout); std::exit(0); }
+      if (a == "--version") { std::printf("%s (speechface) %s\n", program().c_str(), SPEECHFACE_VERSION); std::exit(0); }
       if (flags.count(a)) { flags_.insert(a); continue; }
       if (options.count(a)) {
         if (i + 1 >= argc) fail("option " + a + " needs a value");

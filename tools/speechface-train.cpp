@@ -44,7 +44,7 @@ static const char *kUsage =
     "  --norm N           speech feature normalisation: none (default, the paper), cmvn, or speech-cmvn\n"
     "                     (running statistics updated on speech frames only)\n"
     "  --context K        MFCC frames stacked each side (default 0, the paper)\n"
-    "  --smoothing N      default synthesis smoothing window in frames (default 3)\n"
+    "  --smoothing N      default synthesis smoothing window in frames, odd (default 3)\n"
     "  --gate-db D        frames more than D dB below the running speech peak count as silence (default 35; 0 = off)\n"
     "  --speech-hold-s S  over a noise floor, frames under 15 dB above it that come S seconds after the\n"
     "                     last louder one count as silence (default 0 = off; docs/quality.md)\n"
@@ -88,6 +88,8 @@ int main(int argc, char **argv) {
   TrainOptions opt;
   opt.clusters = args.get_int("--clusters", 60, 1, 1000);
   opt.smoothing = args.get_int("--smoothing", 3, 1, 25);
+  if (opt.smoothing % 2 == 0)
+    args.fail("--smoothing must be odd (a window centred on the frame); got " + std::to_string(opt.smoothing));
   opt.seed = uint64_t(args.get_int("--seed", 1, 0, 1 << 30));
   opt.features.context = args.get_int("--context", 0, 0, 10);
   opt.features.gate_db = args.get_double("--gate-db", 35.0, 0.0, 120.0);

@@ -11,7 +11,7 @@
 #include "speechface/synth/synthesizer.h"
 
 inline const char *kSynthUsage =
-    "  --smoothing N      local averaging window in frames (default: the model's)\n"
+    "  --smoothing N      local averaging window in frames, odd (default: the model's)\n"
     "  --mapping M        paper (d = R_s^T (s - s_i), eq. 11) or conditional (default)\n"
     "  --selection S      hard (nearest cluster, eq. 8) or soft (posterior blend, default)\n"
     "  --temperature T    soft selection: weights exp(l / T) of each cluster's log weight l; below 1\n"
@@ -71,6 +71,9 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
     o.shared_motion = 0;
   }
   o.smoothing = a.get_int("--smoothing", 0, 0, 25);
+  if (o.smoothing % 2 == 0 && o.smoothing != 0)  // a centred window: the synthesiser would take the next odd one
+    a.fail("--smoothing must be odd (a window centred on the frame), or 0 for the model's; got " +
+           std::to_string(o.smoothing));
   o.mapping = cli::named(a, "--mapping", speechface::mapping_names(), o.mapping);
   o.selection = cli::named(a, "--selection", speechface::selection_names(), o.selection);
   o.clamp_sd = a.get_double("--clamp", 3.0, 0.0, 100.0);
