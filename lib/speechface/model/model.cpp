@@ -54,15 +54,23 @@ std::vector<Model::Derived::ClusterMap> cluster_maps(const NodeModel &node, cons
 }
 // d openness / d c from eq. (1), x = x̄ + A_x c: each inner-lip gap is linear
 // in c; the eye-corner distance is the root's mean shape's.
+// Where landmark p is among a node's points, or -1.
+int point_at(const std::vector<int> &pts, int p) {
+  const auto it = std::find(pts.begin(), pts.end(), p);
+  return it == pts.end() ? -1 : int(it - pts.begin());
+}
+
+// The eye-corner distance of the root's mean shape (0 when the root lacks the corners).
+double mean_eye_distance(const NodeModel &root, const LandmarkScheme &sch) {
+  const int el = point_at(root.points, sch.eye_outer_left), er = point_at(root.points, sch.eye_outer_right);
+  if (el < 0 || er < 0) return 0.0;
+  return std::hypot(double(root.shape.mean(2 * el)) - root.shape.mean(2 * er),
+                    double(root.shape.mean(2 * el + 1)) - root.shape.mean(2 * er + 1));
+}
+
 VecF opening_direction(const NodeModel &node, const MatF &Ax, const NodeModel &root, const LandmarkScheme &sch) {
-  auto at = [](const std::vector<int> &pts, int p) {
-    const auto it = std::find(pts.begin(), pts.end(), p);
-    return it == pts.end() ? -1 : int(it - pts.begin());
-  };
-  const int el = at(root.points, sch.eye_outer_left), er = at(root.points, sch.eye_outer_right);
-  if (el < 0 || er < 0 || sch.inner_lip_pairs.empty()) return {};
-  const double eye = std::hypot(double(root.shape.mean(2 * el)) - root.shape.mean(2 * er),
-                                double(root.shape.mean(2 * el + 1)) - root.shape.mean(2 * er + 1));
+  if (sch.inner_lip_pairs.empty()) return {};
+  const double eye = mean_eye_distance(root, sch);
   if (!(eye > 0)) return {};
   const std::vector<std::pair<int, int>> lips = inner_lip_rows(node.points, sch);
   if (lips.size() != sch.inner_lip_pairs.size()) return {};
@@ -82,16 +90,10 @@ VecF opening_direction(const NodeModel &node, const MatF &Ax, const NodeModel &r
 // most probable c change per unit of each: Dm = Λ Gᵀ (G Λ Gᵀ)⁻¹.
 void motion_directions(const NodeModel &node, const MatF &Ax, const NodeModel &root, const LandmarkScheme &sch,
                        Model::Derived &d) {
-  auto at = [](const std::vector<int> &pts, int p) {
-    const auto it = std::find(pts.begin(), pts.end(), p);
-    return it == pts.end() ? -1 : int(it - pts.begin());
-  };
-  const int el = at(root.points, sch.eye_outer_left), er = at(root.points, sch.eye_outer_right);
-  const int ml = at(node.points, sch.mouth_left), mr = at(node.points, sch.mouth_right);
+  const int ml = point_at(node.points, sch.mouth_left), mr = point_at(node.points, sch.mouth_right);
   const std::vector<std::pair<int, int>> lips = inner_lip_rows(node.points, sch);
-  if (el < 0 || er < 0 || ml < 0 || mr < 0 || lips.empty() || lips.size() != sch.inner_lip_pairs.size()) return;
-  const double eye = std::hypot(double(root.shape.mean(2 * el)) - root.shape.mean(2 * er),
-                                double(root.shape.mean(2 * el + 1)) - root.shape.mean(2 * er + 1));
+  if (ml < 0 || mr < 0 || lips.empty() || lips.size() != sch.inner_lip_pairs.size()) return;
+  const double eye = mean_eye_distance(root, sch);
   if (!(eye > 0)) return;
   const Eigen::Index nc = Ax.cols();
   Eigen::MatrixXd G = Eigen::MatrixXd::Zero(SharedMotion::kFeatures, nc);

@@ -748,11 +748,8 @@ void shared_motion(Work &w) {
   const FeatureOptions &fo = w.m.speech.features;
   const double fps = double(w.opt.fps_n) / w.opt.fps_d;
   const int nf = fo.mfcc.n_ceps;
-  std::vector<std::vector<float>> mf(w.seqs.size());
-  Eigen::VectorXd sum = Eigen::VectorXd::Zero(nf), sq = Eigen::VectorXd::Zero(nf);
-  long count = 0;
-  for (size_t si = 0; si < w.seqs.size(); ++si) {
-    const TrainingSequence &seq = w.seqs[si];
+  std::vector<float> all;  // every voiced frame's MFCCs, in order, nf a frame
+  for (const TrainingSequence &seq : w.seqs) {
     FrameFeatures ff(fo.mfcc, seq.sample_rate, w.opt.fps_n, w.opt.fps_d);
     ff.set_voice_activity(fo.gating_vad());
     ff.push(seq.audio.data(), seq.audio.size());
@@ -761,32 +758,17 @@ void shared_motion(Work &w) {
     std::vector<float> f(static_cast<size_t>(nf), 0.0f);
     while (ff.frames_ready() > 0) {
       ff.pull(f.data());
-      if (!gate.add(f.data(), ff.voiced())) continue;
-      mf[si].insert(mf[si].end(), f.begin(), f.end());
-      for (int i = 0; i < nf; ++i) { sum(i) += f[size_t(i)]; sq(i) += double(f[size_t(i)]) * f[size_t(i)]; }
-      ++count;
+      if (gate.add(f.data(), ff.voiced())) all.insert(all.end(), f.begin(), f.end());
     }
   }
-  if (count < 2 * VoiceMatch::kWindow) {  // two halves of a window each: too little to know the voice by
+  const size_t total = all.size() / size_t(nf), half = total / 2;
+  if (total < size_t(2 * VoiceMatch::kWindow)) {  // two halves of a window each: too little to know the voice by
     sm = SharedMotion{};
-    w.summary.warnings.push_back("no shared motion: " + std::to_string(count) + " frames of voice in the training speech, " +
+    w.summary.warnings.push_back("no shared motion: " + std::to_string(total) + " frames of voice in the training speech, " +
                                  std::to_string(2 * VoiceMatch::kWindow) +
                                  " needed to know the speaker's voice by; the model follows its own speaker only");
     return;
   }
-  const Eigen::VectorXd vm = sum / double(count);
-  const Eigen::VectorXd vsd = (sq / double(count) - vm.cwiseProduct(vm)).cwiseMax(1e-8).cwiseSqrt();
-  sm.voice_mean = vm.cast<float>();
-  sm.voice_sd = vsd.cast<float>();
-  // After n frames of voice, n = 1 .. kWindow: trajectories starting every
-  // second of voice, and from kWindow on each run as a whole. Held out: each
-  // half of the training voice against the other half's statistics, which
-  // is what new speech of the same voice meets (in-sample distances are
-  // too small, the more so the shorter the footage).
-  constexpr int W = VoiceMatch::kWindow;
-  std::vector<float> all;
-  for (const std::vector<float> &frames : mf) all.insert(all.end(), frames.begin(), frames.end());
-  const size_t total = all.size() / size_t(nf), half = total / 2;
   auto stats = [&](size_t from, size_t to, VecF &mean, VecF &sd) {
     Eigen::VectorXd s1 = Eigen::VectorXd::Zero(nf), s2 = Eigen::VectorXd::Zero(nf);
     for (size_t k = from; k < to; ++k)
@@ -799,6 +781,13 @@ void shared_motion(Work &w) {
     mean = (s1 / n).cast<float>();
     sd = (s2 / n - (s1 / n).cwiseProduct(s1 / n)).cwiseMax(1e-8).cwiseSqrt().cast<float>();
   };
+  stats(0, total, sm.voice_mean, sm.voice_sd);
+  // After n frames of voice, n = 1 .. kWindow: trajectories starting every
+  // second of voice, and from kWindow on each run as a whole. Held out: each
+  // half of the training voice against the other half's statistics, which
+  // is what new speech of the same voice meets (in-sample distances are
+  // too small, the more so the shorter the footage).
+  constexpr int W = VoiceMatch::kWindow;
   VecF mean_a, sd_a, mean_b, sd_b;
   stats(0, half, mean_a, sd_a);
   stats(half, total, mean_b, sd_b);
