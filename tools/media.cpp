@@ -7,6 +7,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -401,6 +402,14 @@ std::string folder_of(const std::string &path) {
 }
 }  // namespace
 
+std::string partial_infix() {
+  char host[256] = {};
+  if (::gethostname(host, sizeof host - 1) != 0 || !host[0]) std::strcpy(host, "localhost");
+  for (char *c = host; *c; ++c)
+    if (*c == '/' || *c == '.') *c = '_';  // a name in the folder; "." would look like a suffix
+  return std::string(".partial-") + host + "-";
+}
+
 void check_writable(const std::string &path) {
   using speechface::Error;
   if (path.empty()) throw Error("an output's name is empty");
@@ -426,7 +435,7 @@ Output::Output(const std::string &path) : path_(path) {
   const size_t slash = path.find_last_of('/');
   const std::string dir = slash == std::string::npos ? "" : path.substr(0, slash + 1);
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  tmp_ = dir + "." + base + ".partial-" + std::to_string(::getpid());
+  tmp_ = dir + "." + base + partial_infix() + std::to_string(::getpid());
   if (tmp_.size() >= sizeof g_tmp[0]) throw speechface::Error(path + ": the name is too long");
   static bool handlers = [] {
     for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, remove_temporaries);
@@ -504,7 +513,7 @@ Mp4Writer::Mp4Writer(const std::string &path, int width, int height, int fps_n, 
                   "-good and gstreamer1.0-libav)");
   const std::string desc =
       "appsrc name=v format=time block=true max-bytes=4000000 ! videoconvert ! video/x-raw,format=I420 ! "
-      "x264enc speed-preset=faster bitrate=2000 key-int-max=50 ! video/x-h264,profile=high ! mp4mux name=mux ! "
+      "x264enc speed-preset=faster bitrate=2000 key-int-max=50 threads=1 ! video/x-h264,profile=high ! mp4mux name=mux ! "
       "filesink name=out "
       "appsrc name=a format=time ! audioconvert ! audioresample ! avenc_aac bitrate=128000 ! mux.";
   GError *err = nullptr;
@@ -576,6 +585,44 @@ void Mp4Writer::finish() {
   const std::string e = bus_error(m.pipe, GST_CLOCK_TIME_NONE, &eos);
   gst_element_set_state(m.pipe, GST_STATE_NULL);
   if (!eos) throw Error(m.path + ": writing failed: " + (e.empty() ? "no end of stream" : e));
+  clear_mp4_times(m.path);
+}
+
+void clear_mp4_times(const std::string &path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return;  // /dev/null, a FIFO: nothing to mend
+  std::FILE *f = std::fopen(path.c_str(), "r+b");
+  if (!f) throw Error(path + ": cannot reopen the finished file (" + std::strerror(errno) + ")");
+  const uint64_t file_size = uint64_t(st.st_size);
+  auto be = [](const uint8_t *p, int n) { uint64_t v = 0; for (int i = 0; i < n; ++i) v = v << 8 | p[i]; return v; };
+  // Walks the boxes in [begin, end), descending into the containers that hold
+  // the three time-stamped boxes (ISO/IEC 14496-12: moov > mvhd, moov > trak >
+  // tkhd, moov > trak > mdia > mdhd).
+  std::function<void(uint64_t, uint64_t)> walk = [&](uint64_t at, uint64_t end) {
+    uint8_t h[16];
+    while (at + 8 <= end) {
+      if (std::fseek(f, long(at), SEEK_SET) != 0 || std::fread(h, 1, 16, f) < 8) return;
+      uint64_t size = be(h, 4), header = 8;
+      if (size == 1) { size = be(h + 8, 8); header = 16; }
+      if (size == 0) size = end - at;
+      if (size < header || at + size > end) return;  // not a box: leave the rest as it is
+      const std::string type(reinterpret_cast<const char *>(h + 4), 4);
+      if (type == "moov" || type == "trak" || type == "mdia") walk(at + header, at + size);
+      if ((type == "mvhd" || type == "tkhd" || type == "mdhd") && size >= header + 4 + 16) {
+        uint8_t version = 0;
+        std::fseek(f, long(at + header), SEEK_SET);
+        if (std::fread(&version, 1, 1, f) != 1) return;
+        const uint8_t zeros[16] = {};
+        std::fseek(f, long(at + header + 4), SEEK_SET);  // after version and flags: creation, modification
+        if (std::fwrite(zeros, 1, version == 1 ? 16 : 8, f) != (version == 1 ? 16u : 8u)) return;
+      }
+      at += size;
+    }
+  };
+  walk(0, file_size);
+  const bool ok = std::fflush(f) == 0;
+  std::fclose(f);
+  if (!ok) throw Error(path + ": cannot write the finished file");
 }
 
 }  // namespace media

@@ -71,7 +71,8 @@ inline constexpr int kFootageMouthFrames = 3000;
 // model then follows only its own speaker's voice.
 std::shared_ptr<const speechface::Model> motion_stage(bool quiet);
 
-// An output file written under a temporary name beside it (".NAME.partial-PID")
+// An output file written under a temporary name beside it
+// (".NAME" + partial_infix() + "PID", the host and the process that writes it)
 // and renamed into place by commit(), so that a run that fails, or is killed
 // (SIGINT, SIGTERM, SIGHUP: the temporary is removed), leaves nothing under
 // the final name. The constructor checks, before any work, that the path can
@@ -91,11 +92,21 @@ private:
   std::string path_, tmp_;
   int slot_ = -1;
 };
+// ".partial-HOST-": what a temporary's name holds between the final name
+// and the writer's process id, HOST being this machine's name (dots and
+// slashes as "_"), so that a batch on a shared folder can tell its own
+// host's dead writers' leftovers from another machine's live ones.
+std::string partial_infix();
 // Throws Error saying why `path` cannot be written (no such folder, a folder,
 // permission denied); for outputs written by the library itself (models).
 void check_writable(const std::string &path);
 
 // Writes an MP4 (H.264 video, AAC audio) from RGB frames pushed one by one.
+// The same frames and audio give the same bytes, on any machine and at any
+// time: the encoder runs on one thread (x264's frame threads change its
+// output from run to run here), and finish() clears the muxer's wall-clock
+// creation and modification times (clear_mp4_times), so that a batch can
+// check its outputs by checksum.
 class Mp4Writer {
 public:
   Mp4Writer(const std::string &path, int width, int height, int fps_n, int fps_d, const std::vector<float> &audio,
@@ -109,6 +120,11 @@ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// Sets the creation and modification times of an MP4's movie, track and
+// media headers (mvhd, tkhd, mdhd) to 0, "not set", in place. A file that is
+// not a regular file is left alone; boxes it cannot parse end the walk.
+void clear_mp4_times(const std::string &path);
 
 void init();  // gst_init once
 
