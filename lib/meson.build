@@ -1,5 +1,6 @@
 speechface_sources = files(
   'speechface/audio/mfcc.cpp',
+  'speechface/numerics.cpp',
   'speechface/audio/resampler.cpp',
   'speechface/audio/vad.cpp',
   'speechface/geometry/landmarks.cpp',

@@ -7,8 +7,10 @@
 #include "speechface/corpus/corpus.h"
 #include "speechface/corpus/recipe.h"
 #include "speechface/error.h"
+#include "speechface/numerics.h"
 
 int main(int argc, char **argv) {
+  speechface::portable_numerics();  // the same model bytes on every machine
   if (argc != 4 || std::strcmp(argv[2], "-o") != 0) {
     std::fprintf(stderr, "usage: make-model RECIPE -o OUT.sfm\n");
     return 2;

@@ -66,8 +66,13 @@ if espeak_dep.found() and gst_dep.found()
     suite : 'tools', timeout : 600)
   test('quality', speechface_quality, args : ['--model', default_model.full_path(), '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
+  # The default model again, under what differs between machines: OpenCV's
+  # dispatched SIMD variants all off, the generic drawing kernels, one CPU
+  # (and with it other thread splits). It must be the build's, byte for byte
+  # (speechface/numerics.h; issue 29 item 10).
   test('deterministic-model', find_program('bash'),
-    args : ['-c', '"$1" "$2" -o "$3" >/dev/null && cmp "$3" "$4" && echo "1 passed, 0 failed"; r=$?; rm -f "$3"; exit $r',
+    args : ['-c', 'OPENCV_CPU_DISABLE=AVX512_SKX,AVX512_COMMON,AVX512_ICL,AVX512_CLX,AVX512_CNL,AVX2,FMA3,AVX,F16C,SSE4_2,SSE4_1,POPCNT,SSSE3 ' +
+            'SPEECHFACE_SIMD=generic taskset -c 0 "$1" "$2" -o "$3" >/dev/null && cmp "$3" "$4" && echo "1 passed, 0 failed"; r=$?; rm -f "$3"; exit $r',
             'sh', make_model.full_path(), files('../models/default.recipe'),
             meson.current_build_dir() / 'default-again.sfm', default_model.full_path()],
     depends : [make_model, default_model], suite : 'quality', timeout : 300)

@@ -9,6 +9,7 @@
 #include "cli.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/error.h"
+#include "speechface/numerics.h"
 
 static const char *kUsage =
     "usage: speechface-corpus -o DIR [--voice V] [--set train|heldout] [--sentences FILE]\n"
@@ -31,6 +32,7 @@ static const char *kUsage =
     "  --list-voices     print the built-in voices and exit\n";
 
 int main(int argc, char **argv) {
+  speechface::portable_numerics();  // the same model bytes on every machine
   cli::Args args(argc, argv, {"-o", "--voice", "--set", "--sentences", "--size", "--fps", "--seed"},
                  {"--png-frames", "--list-voices"}, kUsage);
   using namespace speechface;

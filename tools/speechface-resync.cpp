@@ -21,6 +21,7 @@
 #include "speechface/video/frozen.h"
 #include "speechface/video/open.h"
 #include "synth_args.h"
+#include "speechface/numerics.h"
 
 // The synthesis options' usage without --eyes and --blink-seed (with their
 // continuation lines), which a re-sync refuses, and with --paper's eyes left out.
@@ -214,6 +215,7 @@ int main(int argc, char **argv) {
     if (args.has("--model")) {
       model = load_model(args.get("--model"));
     } else {
+      speechface::portable_numerics();  // the same model from the same footage on every machine
       if (!quiet) std::printf("no --model: training one on %s first\n", video.c_str());
       // No hint of --landmarks: here it names the output's landmark file.
       FootageOptions fo = media::footage_options(

@@ -20,6 +20,7 @@
 #include "speechface/train/trainer.h"
 #ifdef SPEECHFACE_HAVE_LANDMARKS
 #include "speechface/detect/face_tracker.h"
+#include "speechface/numerics.h"
 #endif
 
 static const char *kUsage =
@@ -66,6 +67,7 @@ static const char *kUsage =
     "  --quiet            no progress bar or summary\n";
 
 int main(int argc, char **argv) {
+  speechface::portable_numerics();  // the same model bytes on every machine
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
                   "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--vad", "--save-landmarks", "--report",

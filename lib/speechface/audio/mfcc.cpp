@@ -103,7 +103,13 @@ Mfcc::Mfcc(const MfccOptions &opt, int sample_rate) : opt_(opt), rate_(sample_ra
     std::lock_guard<std::mutex> lock(fftw_planner_mutex());
     m.in = fftwf_alloc_real(nfft_);
     m.out = fftwf_alloc_complex(nfft_ / 2 + 1);
-    m.plan = fftwf_plan_dft_r2c_1d(nfft_, m.in, m.out, FFTW_ESTIMATE);
+    // No SIMD codelets. The planner picks SSE, AVX or AVX-512 ones by the CPU,
+    // and by the buffers' alignment, and each rounds differently: on an
+    // AVX-512 machine the same samples gave MFCCs that differed in the last
+    // bits from frame to frame (test_synth_parts' held sound drew a frame
+    // unlike the one before), and models differed between machines. A
+    // 512-point transform a frame costs microseconds either way.
+    m.plan = fftwf_plan_dft_r2c_1d(nfft_, m.in, m.out, FFTW_ESTIMATE | FFTW_NO_SIMD);
   }
   if (!m.in || !m.out || !m.plan) throw Error("FFTW could not plan a " + std::to_string(nfft_) + "-point FFT");
   m.hamming.resize(win_len_);
