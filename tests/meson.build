@@ -64,6 +64,16 @@ if espeak_dep.found() and gst_dep.found()
   test('tools', find_program('bash'), args : [files('tools.sh'), meson.project_build_root()],
     depends : tool_targets,
     suite : 'tools', timeout : 600)
+  # speechface-batch on this machine and on a one-node Slurm cluster the
+  # test starts and stops itself (tests/slurm_cluster.sh).
+  batch_targets = [speechface_batch, speechface_render, speechface_corpus, default_model]
+  if dlib_dep.found()
+    batch_targets += [speechface_resync]
+  endif
+  test('batch', find_program('bash'), args : [files('batch.sh'), meson.project_build_root()],
+    depends : batch_targets, suite : 'tools', timeout : 900)
+  benchmark('batch', find_program('bash'), args : [files('bench_batch.sh'), meson.project_build_root()],
+    depends : batch_targets, timeout : 1200)
   test('quality', speechface_quality, args : ['--model', default_model.full_path(), '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
   # The default model again, under what differs between machines: OpenCV's

@@ -16,10 +16,12 @@ namespace cli {
 class Args {
 public:
   // flags: options without a value; options: with a value.
+  // bare_ok: the program runs with no arguments at all (a subcommand whose
+  // operand came before them); otherwise no arguments print the usage.
   Args(int argc, char **argv, const std::set<std::string> &options, const std::set<std::string> &flags,
-       const char *usage)
+       const char *usage, bool bare_ok = false)
       : usage_(usage) {
-    if (argc <= 1) {  // nothing asked: what the program takes
+    if (argc <= 1 && !bare_ok) {  // nothing asked: what the program takes
       std::fputs(usage, stderr);
       std::exit(2);
     }

@@ -3,6 +3,11 @@ tools_dep = declare_dependency(link_with : tools_common, dependencies : [speechf
 train_deps = [tools_dep, footage_dep]
 speechface_train = executable('speechface-train', 'speechface-train.cpp', 'report.cpp', dependencies : train_deps,
   install : true)
+# speechface-batch reads its manifests and writes its records with json-glib,
+# GLib's own JSON library (the manifest is JSON Lines).
+json_glib_dep = dependency('json-glib-1.0', version : '>= 1.6', required : get_option('tools'))
+speechface_batch = executable('speechface-batch', 'speechface-batch.cpp', 'batch.cpp',
+  dependencies : [tools_dep, json_glib_dep], install : true)
 speechface_render = executable('speechface-render', 'speechface-render.cpp', dependencies : [tools_dep], install : true)
 if espeak_dep.found()
   speechface_corpus = executable('speechface-corpus', 'speechface-corpus.cpp',
