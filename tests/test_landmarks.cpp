@@ -253,7 +253,7 @@ TEST(a_missing_model_file_is_a_clear_error) {
   TrackerOptions o;
   o.predictor = "/nonexistent/shape_predictor.dat";
   CHECK_THROWS_WITH(FaceTracker{o}, "/nonexistent/shape_predictor.dat");
-  CHECK_THROWS_WITH(landmark_video("/nonexistent.mp4"), "cannot open video");
+  CHECK_THROWS_WITH(landmark_video("/nonexistent.mp4"), "no such file");
 }
 
 TEST_MAIN

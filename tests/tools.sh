@@ -39,7 +39,8 @@ done
 out=$($R --bogus --audio x.wav -o x.mp4 2>&1)
 [ "$(wc -l <<<"$out")" -le 2 ] && grep -q "see 'speechface-render --help' for the options" <<<"$out" \
   && ok "a bad argument's error stays in view ($(wc -l <<<"$out") lines)" || bad "a bad argument's error: $out"
-expect "train from a missing video" 1 "x.avi: cannot open video" -- $TR --video x.avi -o m.sfm
+expect "train from a missing video: no such file, as the other tools say" 1 "x.avi: no such file" -- $TR --video x.avi -o m.sfm
+expect "train from a folder given as a video" 1 "is a folder, not a video" -- $TR --video "$T" -o m.sfm
 expect "landmarks both given and saved" 2 "--save-landmarks writes" -- $TR --video x.avi --landmarks l.csv --save-landmarks s.csv -o m.sfm
 expect "corpus without arguments shows usage" 2 "usage: speechface-corpus" -- $C
 expect "corpus without -o says so" 2 "error: missing -o" -- $C --voice en-us
@@ -412,6 +413,11 @@ PY
   expect "footage cut in half" 1 "half.mp4: cannot open video" -- $TR --video "$T/half.mp4" \
     --audio "$T/short/audio.wav" -o "$T/m10.sfm"
   expect "video with no face" 1 "No face was found" -- $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" -o "$T/m5.sfm"
+  # Two videos of different frame sizes: refused before the first is
+  # landmarked (its lack of a face would be found first otherwise).
+  expect "two videos of different sizes, refused before any landmarking" 1 \
+    "short/video.avi: its frames are .*noface.avi's 320x240: one model's footage must have one frame size" -- \
+    $TR --video "$T/noface.avi" --audio "$T/short/audio.wav" --video "$T/short/video.avi" --audio "$T/short/audio.wav" -o "$T/m9.sfm"
   # speechface-resync: the virtual speaker's footage (the default model's face)
   # re-synced to other speech, frame for frame; trained on the footage itself
   # when no model is given; faceless frames pass through.
@@ -425,7 +431,7 @@ PY
   expect "resync without arguments shows usage" 2 "usage: speechface-resync" -- $RS
   expect "resync with a model and --save-model" 2 "save-model keeps a model" -- $RS --video a --audio b --model $M \
     --save-model x.sfm -o x.mp4
-  expect "resync of a missing video" 1 "none.mp4: cannot open video" -- $RS --video "$T/none.mp4" --audio "$T/short/audio.wav" \
+  expect "resync of a missing video: no such file" 1 "none.mp4: no such file" -- $RS --video "$T/none.mp4" --audio "$T/short/audio.wav" \
     --model $M -o "$T/x.mp4"
   expect "resync of undecodable speech" 1 "garbage.wav" -- $RS --video "$T/ev1.mkv" --audio "$T/garbage.wav" --model $M -o "$T/x.mp4"
   expect "resync refuses --eyes: the eyes are the footage's" 2 "--eyes is not for a re-sync" -- $RS --video "$T/ev1.mkv" \

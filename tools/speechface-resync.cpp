@@ -198,7 +198,7 @@ int main(int argc, char **argv) {
     if (args.has("--landmarks")) out_csv = std::make_unique<media::Output>(args.get("--landmarks"));
     if (args.has("--save-model")) media::check_writable(args.get("--save-model"));
     cv::VideoCapture cap;
-    if (!open_video(cap, video)) throw Error(video + ": cannot open video");
+    if (!open_video(cap, video)) throw Error(cannot_open_video(video));
     const int W = int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), H = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
     const double fps = cap.get(cv::CAP_PROP_FPS);
     if (!(fps > 0 && fps < 1000)) throw Error(video + ": unknown frame rate");
@@ -253,7 +253,7 @@ int main(int argc, char **argv) {
       out_tracker = std::make_unique<FaceTracker>(measure);
       if (args.has("--truth")) {
         truth_cap = std::make_unique<cv::VideoCapture>();
-        if (!open_video(*truth_cap, args.get("--truth"))) throw Error(args.get("--truth") + ": cannot open video");
+        if (!open_video(*truth_cap, args.get("--truth"))) throw Error(cannot_open_video(args.get("--truth")));
         truth_tracker = std::make_unique<FaceTracker>(measure);
       }
     }

@@ -393,7 +393,7 @@ void track_span(const std::string &path, const TrackerOptions &opt, double fps, 
                 std::atomic<long> &done) {
   try {
     cv::VideoCapture cap;
-    if (!open_video(cap, path)) throw Error(path + ": cannot open video");
+    if (!open_video(cap, path)) throw Error(cannot_open_video(path));
     // Frame by frame to `first` (grab decodes but does not convert): exact
     // whatever the container, where seeking may land near the frame asked for.
     for (long i = 0; i + 1 < first; ++i)
@@ -425,7 +425,7 @@ void track_span(const std::string &path, const TrackerOptions &opt, double fps, 
 VideoLandmarks landmark_video(const std::string &path, const TrackerOptions &opt,
                               const std::function<void(double)> &progress) {
   cv::VideoCapture cap;
-  if (!open_video(cap, path)) throw Error(path + ": cannot open video");
+  if (!open_video(cap, path)) throw Error(cannot_open_video(path));
   VideoLandmarks v;
   v.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));
   v.height = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));

@@ -40,7 +40,7 @@ struct Timeline {
 
 Timeline make_timeline(const std::string &path, double container_fps) {
   cv::VideoCapture cap;
-  if (!speechface::open_video(cap, path)) throw speechface::Error(path + ": cannot open video");
+  if (!speechface::open_video(cap, path)) throw speechface::Error(speechface::cannot_open_video(path));
   std::vector<double> t;
   while (cap.grab()) t.push_back(cap.get(cv::CAP_PROP_POS_MSEC) / 1000.0);
   if (t.empty()) throw speechface::Error(path + ": the video has no frames");
@@ -122,12 +122,26 @@ Footage::Footage(const FootageOptions &o) {
   auto say = [&](const std::string &line) {
     if (o.say) o.say(line);
   };
+  // Every video opened and its frame size compared before any work: the
+  // trainer takes one size, and a second video that differs was found only
+  // after the first had been landmarked, minutes later (issue 29 item 6).
+  int w0 = 0, h0 = 0;
+  for (size_t i = 0; i < videos.size() && videos.size() > 1; ++i) {
+    cv::VideoCapture cap;
+    if (!open_video(cap, videos[i])) throw Error(cannot_open_video(videos[i]));
+    const int w = int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), h = int(cap.get(cv::CAP_PROP_FRAME_HEIGHT));
+    if (i == 0) { w0 = w; h0 = h; continue; }
+    if (w != w0 || h != h0)
+      throw Error(videos[i] + ": its frames are " + std::to_string(w) + "x" + std::to_string(h) + ", " + videos[0] +
+                  "'s " + std::to_string(w0) + "x" + std::to_string(h0) +
+                  ": one model's footage must have one frame size (scale it first)");
+  }
   for (size_t i = 0; i < videos.size(); ++i) {
     readers_.push_back(std::make_unique<Reader>());
     Reader &reader = *readers_.back();
     reader.path = videos[i];
     cv::VideoCapture &cap = reader.cap;
-    if (!open_video(cap, videos[i])) throw Error(videos[i] + ": cannot open video");
+    if (!open_video(cap, videos[i])) throw Error(cannot_open_video(videos[i]));
     TrainingSequence s;
     s.name = videos[i];
     s.width = int(cap.get(cv::CAP_PROP_FRAME_WIDTH));

@@ -13,10 +13,21 @@
 
 #include <string>
 
+#include <sys/stat.h>
+
 #include <opencv2/videoio.hpp>
 
 namespace speechface {
 
 inline bool open_video(cv::VideoCapture &cap, const std::string &path) { return cap.open(path, cv::CAP_FFMPEG); }
+
+// Why open_video refused `path`, as the other tools say it: "no such file"
+// and "is a folder" before "cannot open video" (a file FFmpeg cannot read).
+inline std::string cannot_open_video(const std::string &path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) return path + ": no such file";
+  if (S_ISDIR(st.st_mode)) return path + ": is a folder, not a video";
+  return path + ": cannot open video";
+}
 
 }  // namespace speechface
