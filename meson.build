@@ -52,6 +52,12 @@ gstpbutils_dep = dependency('gstreamer-pbutils-1.0', version : '>= 1.20', requir
 dlib_dep   = dependency('dlib-1', version : '>= 19.20', required : get_option('landmarks'))
 
 pkgdatadir = get_option('prefix') / get_option('datadir') / 'speechface'
+# The user documentation, installed: the plugins' origin and each element's
+# documentation address (gst-inspect-1.0's "Origin URL" and "Documentation").
+docdir = get_option('prefix') / get_option('datadir') / 'doc' / 'speechface'
+install_data('README.md', 'docs/element.md', 'docs/training.md', 'docs/batch.md', 'docs/model-format.md',
+  'docs/how-it-works.md', 'docs/quality.md', install_dir : docdir)
+doc_url = 'file://' + docdir + '/'
 
 subdir('lib')
 if gst_dep.found()

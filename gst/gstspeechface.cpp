@@ -246,9 +246,23 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
       gobject_class, PROP_LATENCY,
       g_param_spec_uint64("latency", "Latency", "Algorithmic latency in nanoseconds (known once caps are set)", 0,
                           G_MAXUINT64, 0, GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
+  /* SECTION:element-speechface
+   * Synthesises video of a trained speaker's face from speech, any speaker's
+   * in any language: raw audio in, raw video out, one frame per video frame
+   * timed from the audio. The model property names the speaker (default: the
+   * installed default model).
+   *
+   *   gst-launch-1.0 filesrc location=speech.wav ! wavparse ! audioconvert ! audioresample \
+   *       ! speechface ! videoconvert ! autovideosink
+   */
   gst_element_class_set_static_metadata(element_class, "Speech-driven face", "Filter/Converter/Audio/Video",
-                                        "Synthesises video of a trained speaker's face from speech",
+                                        "Synthesises video of a trained speaker's face from speech (any voice, any "
+                                        "language): raw audio in, raw video out, one frame per video frame. "
+                                        "Example: filesrc location=speech.wav ! wavparse ! audioconvert ! "
+                                        "audioresample ! speechface ! videoconvert ! autovideosink",
                                         "speechface developers");
+  gst_element_class_add_static_metadata(element_class, GST_ELEMENT_METADATA_DOC_URI,
+                                        SPEECHFACE_DOC_URL "element.md#the-speechface-elements");
   gst_element_class_add_static_pad_template(element_class, &sink_template);
   gst_element_class_add_static_pad_template(element_class, &src_template);
   element_class->change_state = gst_speechface_change_state;

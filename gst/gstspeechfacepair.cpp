@@ -164,9 +164,22 @@ static void gst_speechface_sink_class_init(GstSpeechfaceSinkClass *klass) {
       g_param_spec_uint64("capacity", "Capacity",
                           "The most audio the channel keeps, ns: older speech is dropped first (memory stays bounded)",
                           GST_SECOND / 10, 60 * GST_SECOND, DEFAULT_CAPACITY, rw));
+  /* SECTION:element-speechfacesink
+   * The audio half of the broadcast pair: sends speech into a named channel,
+   * from which speechfacesrc makes live video at its own frame rate.
+   *
+   *   gst-launch-1.0 pulsesrc ! audioconvert ! audioresample ! audio/x-raw,format=F32LE,rate=16000,channels=1 \
+   *       ! speechfacesink channel=desk speechfacesrc channel=desk ! videoconvert ! autovideosink
+   */
   gst_element_class_set_static_metadata(ec, "Speech-driven face: speech sink", "Sink/Audio",
-                                        "Sends speech to the speechfacesrc elements of its channel",
+                                        "Sends speech into a named channel, for the speechfacesrc elements of that "
+                                        "channel to animate a face with. Example: pulsesrc ! audioconvert ! "
+                                        "audioresample ! audio/x-raw,format=F32LE,rate=16000,channels=1 ! "
+                                        "speechfacesink channel=desk  speechfacesrc channel=desk ! videoconvert ! "
+                                        "autovideosink",
                                         "speechface developers");
+  gst_element_class_add_static_metadata(ec, GST_ELEMENT_METADATA_DOC_URI,
+                                        SPEECHFACE_DOC_URL "element.md#speechfacesink-and-speechfacesrc-the-pair-for-broadcast-chains");
   gst_element_class_add_static_pad_template(ec, &sink_template);
   bc->start = GST_DEBUG_FUNCPTR(sink_start);
   bc->stop = GST_DEBUG_FUNCPTR(sink_stop);
@@ -532,10 +545,23 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
       gc, SRC_PROP_LATENCY,
       g_param_spec_uint64("latency", "Latency", "Speech-to-picture latency reported, ns (known once caps are set)", 0,
                           G_MAXUINT64, 0, GParamFlags(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)));
+  /* SECTION:element-speechfacesrc
+   * The video half of the broadcast pair: live video of a trained speaker's
+   * face, driven by the speech a speechfacesink sends into its channel. It
+   * keeps its frame rate when the speech stops (the face rests and blinks).
+   *
+   *   gst-launch-1.0 pulsesrc ! audioconvert ! audioresample ! audio/x-raw,format=F32LE,rate=16000,channels=1 \
+   *       ! speechfacesink channel=desk speechfacesrc channel=desk ! videoconvert ! autovideosink
+   */
   gst_element_class_set_static_metadata(ec, "Speech-driven face: video source", "Source/Video",
                                         "Live video of a trained speaker's face, driven by the speech of its "
-                                        "channel; keeps its frame rate when the speech stops",
+                                        "channel (from a speechfacesink); keeps its frame rate when the speech "
+                                        "stops. Example: pulsesrc ! audioconvert ! audioresample ! "
+                                        "audio/x-raw,format=F32LE,rate=16000,channels=1 ! speechfacesink "
+                                        "channel=desk  speechfacesrc channel=desk ! videoconvert ! autovideosink",
                                         "speechface developers");
+  gst_element_class_add_static_metadata(ec, GST_ELEMENT_METADATA_DOC_URI,
+                                        SPEECHFACE_DOC_URL "element.md#speechfacesink-and-speechfacesrc-the-pair-for-broadcast-chains");
   gst_element_class_add_static_pad_template(ec, &src_template);
   bc->start = GST_DEBUG_FUNCPTR(src_start);
   bc->stop = GST_DEBUG_FUNCPTR(src_stop);

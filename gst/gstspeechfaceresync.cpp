@@ -558,10 +558,27 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
       gobject_class, PROP_FRAMES_PASSED,
       g_param_spec_uint64("frames-passed", "Frames passed", "Frames without a face, passed through unchanged", 0,
                           G_MAXUINT64, 0, ro));
+  /* SECTION:element-speechfaceresync
+   * Lip re-sync: the speaker's own footage on the video pad and new speech on
+   * the audio pad give the same video, frame for frame, with only the mouth
+   * changed to follow the speech. The model property names the speaker's
+   * model (speechface-train), or $SPEECHFACE_MODEL; one of them is required.
+   *
+   *   gst-launch-1.0 -e filesrc location=speaker.mp4 ! decodebin ! videoconvert ! video/x-raw,format=RGB \
+   *       ! speechfaceresync name=r model=speaker.sfm ! videoconvert ! autovideosink \
+   *       filesrc location=new-speech.wav ! decodebin ! audioconvert ! audioresample \
+   *       ! audio/x-raw,format=F32LE,channels=1 ! r.audio
+   */
   gst_element_class_set_static_metadata(element_class, "Speech-driven lip re-sync", "Filter/Effect/Video",
-                                        "Re-syncs the mouth of a speaker's footage to new speech, leaving the rest "
-                                        "of each frame untouched",
+                                        "Re-syncs the mouth of a speaker's footage (video pad) to new speech (audio "
+                                        "pad), leaving the rest of each frame untouched; needs the speaker's model. "
+                                        "Example: filesrc location=speaker.mp4 ! decodebin ! videoconvert ! "
+                                        "video/x-raw,format=RGB ! speechfaceresync name=r model=speaker.sfm ! "
+                                        "videoconvert ! autovideosink  filesrc location=new-speech.wav ! decodebin ! "
+                                        "audioconvert ! audioresample ! audio/x-raw,format=F32LE,channels=1 ! r.audio",
                                         "speechface developers");
+  gst_element_class_add_static_metadata(element_class, GST_ELEMENT_METADATA_DOC_URI,
+                                        SPEECHFACE_DOC_URL "element.md#speechfaceresync-lip-re-sync-of-the-speakers-own-footage");
   gst_element_class_add_static_pad_template_with_gtype(element_class, &video_template, GST_TYPE_AGGREGATOR_PAD);
   gst_element_class_add_static_pad_template_with_gtype(element_class, &audio_template, GST_TYPE_AGGREGATOR_PAD);
   gst_element_class_add_static_pad_template_with_gtype(element_class, &src_template, GST_TYPE_AGGREGATOR_PAD);

@@ -6,6 +6,7 @@ gstspeechface = shared_library('gstspeechface',
   'plugin.cpp', 'gstspeechface.cpp', 'gstspeechfacemeta.cpp', 'model_cache.cpp', 'gstspeechfacepair.cpp',
   'channel.cpp', 'frame_meta.cpp', 'option_enum.cpp', 'synth_props.cpp', 'synth_core.cpp',
   dependencies : [speechface_dep, gst_dep, gstvideo_dep, gstaudio_dep, gstbase_dep],
+  cpp_args : ['-DSPEECHFACE_DOC_URL="' + doc_url + '"'],
   install : true,
   install_dir : plugins_install_dir)
 if dlib_dep.found()
@@ -17,6 +18,7 @@ if dlib_dep.found()
     'plugin_resync.cpp', 'gstspeechfaceresync.cpp', 'model_cache.cpp', 'synth_props.cpp', 'option_enum.cpp',
     'synth_core.cpp',
     dependencies : [speechface_dep, detect_dep, gst_dep, gstvideo_dep, gstaudio_dep, gstbase_dep],
+    cpp_args : ['-DSPEECHFACE_DOC_URL="' + doc_url + '"'],
     install : true,
     install_dir : plugins_install_dir)
 else

@@ -14,4 +14,4 @@ static gboolean plugin_init(GstPlugin *plugin) {
 #define PACKAGE "speechface"
 GST_PLUGIN_DEFINE(GST_VERSION_MAJOR, GST_VERSION_MINOR, speechface,
                   "Speech-driven facial animation (Cosker et al., hierarchical speech-appearance model)",
-                  plugin_init, SPEECHFACE_VERSION, "LGPL", "speechface", "speechface source distribution")
+                  plugin_init, SPEECHFACE_VERSION, "LGPL", "speechface", SPEECHFACE_DOC_URL "README.md")

@@ -60,9 +60,10 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                  0.01, 100.0, d.soft_temperature, rw);
     case SYNTH_PROP_DISTANCE_WEIGHT:
       return g_param_spec_double("distance-weight", "Distance weight",
-                                 "selection=soft: the share w of the paper's distance in each cluster's log weight, "
-                                 "(1 - w) log p(cluster | speech) + w (-D / 2), D the eq. (8) Mahalanobis distance under "
-                                 "the speech's shared covariance; 0 = the posterior alone",
+                                 "selection=soft: how much the choice of cluster goes by how near the speech is to each "
+                                 "cluster (the paper's eq. (8) distance) rather than by how likely each cluster is given "
+                                 "the speech. 0 = likelihood alone; 1 = distance alone (with a small temperature, the "
+                                 "paper's hard choice). Each cluster's weight: (1 - w) log p(cluster | speech) + w (-D / 2)",
                                  0.0, 1.0, d.distance_weight, rw);
     case SYNTH_PROP_CLAMP_SD:
       return g_param_spec_double("clamp-sd", "Clamp",
@@ -115,9 +116,9 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                  -1.0, 60.0, d.noise_margin_db, rw);
     case SYNTH_PROP_SPEECH_HOLD_S:
       return g_param_spec_double("speech-hold-s", "Speech hold",
-                                 "Over a noise floor, frames less than 15 dB above it that come this many seconds "
-                                 "after the last louder one count as silence (breaths and room noise in pauses); "
-                                 "0 = off, -1 = the model's setting",
+                                 "How long quiet sound still counts as speech after the last loud frame, in seconds. "
+                                 "Past it, sound within 15 dB of the noise floor (breaths, room noise in pauses) closes "
+                                 "the mouth. 0 = off, -1 = the model's setting",
                                  -1.0, 10.0, d.speech_hold_s, rw);
     case SYNTH_PROP_VAD:
       return g_param_spec_int("vad", "Voice activity gate",
@@ -137,10 +138,10 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                  50.0, 2999.0, d.drive_low_hz, rw);
     case SYNTH_PROP_QUIET_REST:
       return g_param_spec_double("quiet-rest", "Quiet rest",
-                                 "Quiet speech eased toward the rest pose: a frame keeps min(1, a / this) of its "
-                                 "departure from it, a being the voice band's largest amplitude over its running "
-                                 "peak in the last 0.12 s (the sounds in a continuous speaker's pauses); 0 = off "
-                                 "(the paper)",
+                                 "How quiet speech must be before the mouth eases toward rest, so that the murmurs in "
+                                 "a speaker's pauses barely move it: a frame keeps min(1, a / this) of its movement, a "
+                                 "being the voice's loudest moment in the last 0.12 s against its running peak. "
+                                 "0 = off (the paper)",
                                  0.0, 1.0, d.quiet_rest, rw);
   }
   return nullptr;

@@ -7,6 +7,7 @@
 #include <gst/video/video.h>
 
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <thread>
 #include <vector>
@@ -681,6 +682,29 @@ TEST(state_changes_null_playing_loop) {
   }
   CHECK(ok);
   if (pipe) gst_object_unref(pipe);
+}
+
+// What gst-inspect-1.0 shows of each element (issue 29 item 9): a description
+// with an example pipeline, a documentation address, and the plugin's origin
+// as a URL (the installed documentation), not a phrase.
+TEST(gst_inspect_shows_an_example_a_doc_address_and_an_origin_url) {
+  for (const char *name : {"speechface", "speechfacesink", "speechfacesrc", "speechfaceresync"}) {
+    GstElementFactory *f = gst_element_factory_find(name);
+    if (!f && std::string(name) == "speechfaceresync") continue;  // a build without dlib has no re-sync plugin
+    CHECK(f != nullptr);
+    if (!f) continue;
+    const std::string desc = gst_element_factory_get_metadata(f, GST_ELEMENT_METADATA_DESCRIPTION);
+    const char *doc = gst_element_factory_get_metadata(f, GST_ELEMENT_METADATA_DOC_URI);
+    std::printf("    %s: %zu-character description, documentation %s\n", name, desc.size(), doc ? doc : "(none)");
+    CHECK(desc.find("Example: ") != std::string::npos);
+    CHECK(desc.find(std::string(name) == "speechfacesink" ? "speechfacesink channel=" : name) != std::string::npos);
+    CHECK(doc && g_str_has_prefix(doc, "file:///") && std::strstr(doc, "/element.md#"));
+    GstPlugin *plugin = gst_plugin_feature_get_plugin(GST_PLUGIN_FEATURE(f));
+    CHECK(plugin && g_str_has_prefix(gst_plugin_get_origin(plugin), "file:///") &&
+          g_str_has_suffix(gst_plugin_get_origin(plugin), "/README.md"));
+    if (plugin) gst_object_unref(plugin);
+    gst_object_unref(f);
+  }
 }
 
 int main(int argc, char **argv) {
