@@ -81,6 +81,17 @@ expect "truncated model" 1 "truncated" -- $R --model "$T/cut.sfm" --audio "$T/sh
 printf 'garbage' > "$T/garbage.wav"
 expect "undecodable audio" 1 "garbage.wav" -- $R --model $M --audio "$T/garbage.wav" -o "$T/x.mp4"
 expect "video without an audio track" 1 "no audio track found (give the speech with --audio FILE)" -- $TR --video "$T/short/video.avi" --landmarks "$T/short/landmarks.csv" -o "$T/m.sfm"
+# The trainer's cluster warning says what it built against what was asked
+# for, or against the default when nothing was (issue 29 item 7), and the
+# time in all is given beside the training's own.
+expect "few frames, default clusters: the warning names the default" 0 "node 'mouth': .* frames made [0-9]* clusters, fewer than the default 60" -- \
+  $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/mc.sfm"
+expect "few frames, --clusters 30: the warning names what was asked for" 0 "frames made [0-9]* clusters, fewer than the 30 asked for" -- \
+  $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/mc.sfm" --clusters 30
+expect "train says the time in all, reading the footage included" 0 "^in all [0-9.]* s, with reading the footage" -- \
+  $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/mc.sfm"
+expect "train -o in a missing folder fails before the footage is read" 1 "nowhere/m.sfm: no such folder" -- \
+  $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" -o "$T/nowhere/m.sfm"
 # Footage in an MPEG program stream (.mpg: camcorders, the GRID corpus), its
 # speech an MP2 track of its own; without the stream's demuxer (its rank set to
 # none, as when its plugin package is not installed) the error names it.
@@ -269,7 +280,7 @@ wait $reader
 [ -p "$T/fifo" ] && cmp -s <(head -c 8 "$T/from-fifo.sfm") <(printf 'SPEECHFM') && ok "the FIFO is still a FIFO and carried the model" \
   || bad "the FIFO is still a FIFO and carried the model"
 mkdir "$T/adir"
-expect "model onto a directory" 1 "adir: is a directory" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
+expect "model onto a directory: refused before training" 1 "adir: is a folder, not a file to write" -- $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" \
   --landmarks "$T/short/landmarks.csv" -o "$T/adir" --clusters 8
 expect "render with the new model" 0 "frames" -- $R --model "$T/m.sfm" --audio "$T/silence.wav" --frames "$T/png"
 [ -f "$T/png/000000.png" ] && ok "PNG frames written" || bad "PNG frames written"

@@ -3,6 +3,7 @@
 // or are found automatically (dlib).
 #include <algorithm>
 #include <cmath>
+#include <chrono>
 #include <cstdio>
 
 #include <opencv2/imgproc.hpp>
@@ -89,6 +90,7 @@ int main(int argc, char **argv) {
   const std::string out = args.require("-o");
   TrainOptions opt;
   opt.clusters = args.get_int("--clusters", 60, 1, 1000);
+  opt.clusters_given = args.has("--clusters");
   opt.smoothing = args.get_int("--smoothing", 3, 1, 25);
   if (opt.smoothing % 2 == 0)
     args.fail("--smoothing must be odd (a window centred on the frame); got " + std::to_string(opt.smoothing));
@@ -101,7 +103,9 @@ int main(int argc, char **argv) {
   opt.texture_scale = args.get_double("--texture-scale", 1.0, 0.1, 4.0);
   opt.mouth_frames = args.get_int("--mouth-frames", media::kFootageMouthFrames, 0, 100000);
   const bool quiet = args.flag("--quiet");
+  const auto started = std::chrono::steady_clock::now();
   try {
+    media::check_writable(out);  // before the footage is read, not after it is trained on
     opt.features.norm = cli::named(args, "--norm", feature_norm_names(), FeatureNorm::None);
     opt.photometric = cli::named(args, "--photometric", photometric_names(), opt.photometric);
 
@@ -139,6 +143,9 @@ int main(int argc, char **argv) {
       std::printf("%s", summary.to_string().c_str());
       for (const auto &l : verdict.lines) std::printf("%s\n", l.c_str());
       std::printf("wrote %s\n", out.c_str());
+      std::printf("in all %.1f s, with reading the footage%s\n",
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count(),
+                  landmarked ? " and finding its landmarks" : "");
     }
     if (args.has("--report")) {
       report::write(args.get("--report"), rep, summary, verdict, notes);

@@ -646,16 +646,19 @@ void clusters(Work &w, size_t ni, const NodeFit &f, NodeSummary &ns, Observer &o
   NodeModel &node = w.m.nodes[ni];
   const size_t nused = w.used.size();
   const Eigen::MatrixXd &C = f.C;
-  int k = opt.clusters;
   const int kmax = std::max(1, int(nused) / std::max(1, opt.min_frames_per_cluster));
-  if (k > kmax) {
-    w.summary.warnings.push_back("node '" + node.name + "': " + std::to_string(nused) + " frames support " +
-                                 std::to_string(kmax) + " clusters, not the " + std::to_string(k) + " asked for");
-    k = kmax;
-  }
+  const int k = std::min(opt.clusters, kmax);
   const KMeansResult km = kmeans(C, k, opt.seed + ni);
   const Gmm gmm = fit_gmm(C, km, 50, 1e-3, 2);
   const int kk = int(gmm.means.rows());
+  if (kk < opt.clusters)  // what was built, against what was asked for or is the default
+    w.summary.warnings.push_back(
+        "node '" + node.name + "': " + std::to_string(nused) + " frames made " + std::to_string(kk) +
+        " clusters, fewer than " + (opt.clusters_given ? "the " + std::to_string(opt.clusters) + " asked for"
+                                                         : "the default " + std::to_string(opt.clusters)) +
+        " (a cluster needs " + std::to_string(opt.min_frames_per_cluster) + " frames or more" +
+        (kk < k ? "; the mixture merged " + std::to_string(k - kk) + " of " + std::to_string(k) + " that k-means found" : "") +
+        "): more footage gives more");
   node.wc = std::sqrt(w.speech.lambda.sum() / std::max(f.app.lambda.sum(), 1e-12));  // eq. (6)
   const int nc = f.app.modes(), nsd = w.speech.modes();
   const Eigen::RowVectorXd c_sd_all = (C.array().square().colwise().mean()).sqrt();

@@ -36,6 +36,7 @@ struct TrainOptions {
   int fps_n = 25, fps_d = 1;
   std::string scheme = "ibug68";
   int clusters = 60;                 // k (section 4.2); reduced when frames are few
+  bool clusters_given = false;       // k was the user's choice, not the default (the summary's wording)
   int min_frames_per_cluster = 8;    // k <= frames / this
   double shape_keep = 0.98;          // variance kept by each PCA
   double texture_keep = 0.98;
