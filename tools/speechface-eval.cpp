@@ -51,7 +51,25 @@ static std::string usage() {
              "  --closed X         openness below X counts as a closed mouth (default 0.03)\n"
              "  --against B.sfm    also evaluate model B (same synthesis options) and print B minus the\n"
              "                     model per figure, paired by clip, with its bootstrap s.e. over speakers\n") +
-         kSynthUsage + "  --quiet            no progress bar\n";
+         kSynthUsage + "  --quiet            no progress bar\n" +
+         "\n"
+         "The table: one line a clip, then the means over clips and over speakers.\n"
+         "  frames, pause      the clip's frames, and those in a pause of its speech (no voice within\n"
+         "                     0.15 s, from the audio's levels)\n"
+         "  rendered pixels    the mouth read by the tracker on the synthesised frames (what a viewer\n"
+         "                     sees); model landmarks: the model's own synthesised mouth points\n"
+         "  r0                 Pearson r of that mouth's openness (inner lip gap over the eye-corner\n"
+         "                     distance) with the true mouth's, frame by frame, at no time shift\n"
+         "  r0_hp              the same after removing each series' 9-frame moving average: how well the\n"
+         "                     syllable-rate opening and closing follows, whatever the slow drift\n"
+         "  lag                the shift within +-3 frames that gives the best r (+: the synthesised\n"
+         "                     mouth moves that many frames before the true one)\n"
+         "  closed             the share of pause frames whose synthesised mouth is closed (--closed)\n"
+         "  sd                 the synthesised openness' s.d. over the true one's: 1 moves as much, below\n"
+         "                     1 too little\n"
+         "  energy r0 r0_hp    the same r for the speech's 300-3000 Hz loudness: the naive peer to beat\n"
+         "  true closed        the share of pause frames whose true mouth is closed (the ceiling for\n"
+         "                     closed)\n";
 }
 
 struct Clip {

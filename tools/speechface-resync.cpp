@@ -269,7 +269,7 @@ int main(int argc, char **argv) {
     long n = 0, faces = 0;
     double t0 = 0, last_t = 0;
     double process_s = 0;
-    std::vector<double> open_out, open_placed, open_truth, corner_err, psnr_frames, seam_ratio;
+    std::vector<double> open_out, open_placed, open_in, open_truth, corner_err, psnr_frames, seam_ratio;
     // Sharpness and flicker over the mouth box, output and IN: Laplacian
     // variance per frame, and the change from the frame before.
     double lap_out = 0, lap_in = 0, change_out = 0, change_in = 0;
@@ -336,6 +336,7 @@ int main(int argc, char **argv) {
         const FitResult fo = out_tracker->track(rgb.data, W, H, size_t(rgb.step));
         open_out.push_back(fo.status == FitStatus::Ok ? lipsync::openness(fo.shape.data()) : nan);
         open_placed.push_back(r.face ? double(r.openness) : nan);
+        open_in.push_back(r.face ? lipsync::openness(rs.tracked().data()) : nan);  // IN's mouth, as the re-sync tracked it
         if (r.face && fo.status == FitStatus::Ok) {
           // The mouth corners (48, 54) found on the output against those found on the input.
           const std::vector<float> &ti = rs.tracked();
@@ -446,6 +447,10 @@ int main(int argc, char **argv) {
                   median(corner_err), ce.empty() ? 0.0 : ce[size_t(0.95 * double(ce.size() - 1))]);
       std::printf("  found on output vs placed   r %.3f (does the picture show the mouth the model meant?)\n",
                   lipsync::pearson(open_placed, open_out));
+      std::printf("  openness vs IN's            r0 %.3f, r0_hp %.3f (found on the output, against IN's as the re-sync\n"
+                  "                              tracked it: the truth when NEW is IN's own speech)\n",
+                  lipsync::pearson(open_in, open_out),
+                  lipsync::pearson(lipsync::highpass(open_in), lipsync::highpass(open_out)));
       if (!open_truth.empty()) {
         const double r0 = lipsync::pearson(open_truth, open_out);
         const double hp = lipsync::pearson(lipsync::highpass(open_truth), lipsync::highpass(open_out));
