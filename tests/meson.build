@@ -57,7 +57,7 @@ foreach name, src : unit_tests
 endforeach
 
 if espeak_dep.found() and gst_dep.found()
-  tool_targets = [speechface_render, speechface_train, speechface_corpus, default_model]
+  tool_targets = [speechface_render, speechface_train, speechface_corpus, speechface_info, default_model]
   if dlib_dep.found()
     tool_targets += [speechface_eval, speechface_resync]
   endif

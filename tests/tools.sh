@@ -31,7 +31,7 @@ expect "render with a bad --quiet-rest" 2 "--quiet-rest must be a number in \\[0
 expect "train without -o says so" 2 "error: missing -o" -- $TR --video x.avi
 expect "render refuses an even --smoothing" 2 "--smoothing must be odd .*got 4" -- $R --smoothing 4 --audio x.wav -o x.mp4
 expect "train refuses an even --smoothing" 2 "--smoothing must be odd .*got 2" -- $TR --smoothing 2 --video x.avi -o m.sfm
-for tool in speechface-render speechface-train speechface-corpus; do
+for tool in speechface-render speechface-train speechface-corpus speechface-info; do
   expect "$tool --version" 0 "^$tool (speechface) [0-9]" -- $B/tools/$tool --version
 done
 # A bad argument gives its error and where the options are, not 40 lines of
@@ -45,6 +45,10 @@ expect "landmarks both given and saved" 2 "--save-landmarks writes" -- $TR --vid
 expect "corpus without arguments shows usage" 2 "usage: speechface-corpus" -- $C
 expect "corpus without -o says so" 2 "error: missing -o" -- $C --voice en-us
 expect "missing audio file" 1 "no such file" -- $R --model $M --audio "$T/none.wav" -o "$T/x.mp4"
+# speechface-info: the model's own settings, which many defaults name (issue 29 item 8).
+expect "info: the default model's frame, smoothing and silence settings" 0 "smoothing    [0-9]* frames" -- $B/tools/speechface-info $M
+expect "info: the silence gate the --gate-db default means" 0 "silence      gate [0-9.]* dB below the speech peak" -- $B/tools/speechface-info $M
+expect "info of a missing model" 1 "none.sfm: cannot open model file" -- $B/tools/speechface-info "$T/none.sfm"
 expect "missing model file" 1 "cannot open model file" -- $R --model "$T/none.sfm" --audio "$T/none.wav" -o "$T/x.mp4"
 head -c 100000 $M > "$T/cut.sfm"
 timeout 120 $C -o "$T/short" --sentences <(echo "Glue the sheet to the dark blue background.") >/dev/null 2>&1 || bad "corpus for the smoke tests"

@@ -8,6 +8,7 @@ speechface_train = executable('speechface-train', 'speechface-train.cpp', 'repor
 json_glib_dep = dependency('json-glib-1.0', version : '>= 1.6', required : get_option('tools'))
 speechface_batch = executable('speechface-batch', 'speechface-batch.cpp', 'batch.cpp',
   dependencies : [tools_dep, json_glib_dep], install : true)
+speechface_info = executable('speechface-info', 'speechface-info.cpp', dependencies : [tools_dep], install : true)
 speechface_render = executable('speechface-render', 'speechface-render.cpp', dependencies : [tools_dep], install : true)
 if espeak_dep.found()
   speechface_corpus = executable('speechface-corpus', 'speechface-corpus.cpp',
