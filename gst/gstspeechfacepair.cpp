@@ -207,6 +207,8 @@ enum {
 };
 
 #define SRC_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA }"
+// The caps spell the library's frame sides (synth/synthesizer.h).
+static_assert(speechface::kMinFrameSide == 16 && speechface::kMaxFrameSide == 8192, "the caps below spell 16 and 8192");
 static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
     "src", GST_PAD_SRC, GST_PAD_ALWAYS,
     GST_STATIC_CAPS("video/x-raw, format = (string) " SRC_FORMATS ", width = (int) [ 16, 8192 ], "

@@ -55,6 +55,8 @@ enum {
 
 #define DEFAULT_REDETECT_INTERVAL 10
 
+// The caps spell the library's frame sides (synth/synthesizer.h).
+static_assert(speechface::kMinFrameSide == 16 && speechface::kMaxFrameSide == 8192, "the caps below spell 16 and 8192");
 static GstStaticPadTemplate video_template =
     GST_STATIC_PAD_TEMPLATE("video", GST_PAD_SINK, GST_PAD_ALWAYS,
                             GST_STATIC_CAPS("video/x-raw, format = (string) RGB, width = (int) [ 16, 8192 ], "

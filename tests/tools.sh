@@ -389,6 +389,10 @@ ok &= good["landmarks"]["r0"] is not None and j["speaker_means"]["landmarks r0"]
 ok &= abs(j["speaker_means"]["landmarks r0"]["mean"] - good["landmarks"]["r0"]) < 1e-3
 sys.exit(0 if ok else 1)
 PY
+  # One range of frame sides for everything that synthesises (issue 29 item 8).
+  expect "eval's --size range is render's" 2 "--size must be WxH with sides in \\[16, 8192\\]" -- $E --model $M --clip "$T/ev1.mkv" --size 10x10
+  expect "render's --size range" 2 "--size must be WxH with sides in \\[16, 8192\\]" -- $R --audio x.wav -o x.mp4 --size 10x10
+  expect "corpus's --size range says why it differs" 2 "sides in \\[64, 4096\\] (the virtual speaker's camera" -- $C -o "$T/tiny" --size 32x32
   expect "eval with no reads" 2 "--reads must be an integer in \\[1, 16\\], got '0'" -- $E --model $M --clip "$T/ev1.mkv" --reads 0
   expect "eval says where a clip's speech starts against its picture" 0 \
     "note: the speech starts 0.400 s after the first frame" -- $E --model $M --clip "$T/late.mkv" --reads 1 --fits 1

@@ -25,7 +25,8 @@ static const char *kUsage =
     "                    festival US English voice: festival:NAME (festival:ked_diphone)\n"
     "  --set S           train (the viseme-rich training script, default) or heldout\n"
     "  --sentences FILE  one sentence per line instead of a built-in set\n"
-    "  --size WxH        frame size (default 320x320)\n"
+    "  --size WxH        frame size, sides 64-4096 (default 320x320; a model renders at any size\n"
+    "                    from 16 to 8192 whatever its corpus's)\n"
     "  --fps N           frame rate (default 25)\n"
     "  --seed N          pauses, blinks and head motion (default 7)\n"
     "  --png-frames      also write DIR/frames/NNNNNN.png\n"
@@ -61,8 +62,11 @@ int main(int argc, char **argv) {
     }
     if (args.has("--size")) {
       int w = 0, h = 0;
-      if (std::sscanf(args.get("--size").c_str(), "%dx%d", &w, &h) != 2 || w < 64 || h < 64 || w > 4096 || h > 4096)
-        args.fail("--size must be WxH with sides in [64, 4096]");
+      const int lo = corpus::kMinCorpusSide, hi = corpus::kMaxCorpusSide;
+      if (std::sscanf(args.get("--size").c_str(), "%dx%d", &w, &h) != 2 || w < lo || h < lo || w > hi || h > hi)
+        args.fail("--size must be WxH with sides in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                  "] (the virtual speaker's camera: below " + std::to_string(lo) +
+                  " px its face is too small to train on)");
       o.width = w; o.height = h;
       o.eye_px = 88.0 * std::min(w, h) / 320.0;
     }

@@ -410,7 +410,7 @@ int main(int argc, char **argv) {
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
   cli::Args args(argc, argv, opts, flags, u.c_str());
   SynthOptions so = synth_options(args);
-  size_option(args, so, 64, 4096);
+  size_option(args, so);
   const bool pixels = !args.flag("--no-pixels");
   const double closed_below = args.get_double("--closed", 0.03, 0.0, 1.0);
   const int reads = args.get_int("--reads", 4, 1, 16);

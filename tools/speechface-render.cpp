@@ -42,7 +42,7 @@ int main(int argc, char **argv) {
   if (!args.has("-o") && !args.has("--frames") && !args.has("--landmarks"))
     args.fail("nothing to write: give -o OUT.mp4, --frames DIR or --landmarks OUT.csv");
   SynthOptions so = synth_options(args);
-  size_option(args, so, 16, 8192);
+  size_option(args, so);
   const int fps = args.get_int("--fps", 0, 1, 120);
   try {
     // Every output checked before any work; each written under a temporary

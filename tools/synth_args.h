@@ -99,8 +99,10 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   return o;
 }
 
-// --size WxH into o.width/height, sides in [lo, hi]; absent: the model's size.
-inline void size_option(const cli::Args &a, speechface::SynthOptions &o, int lo, int hi) {
+// --size WxH into o.width/height, sides in [kMinFrameSide, kMaxFrameSide];
+// absent: the model's size.
+inline void size_option(const cli::Args &a, speechface::SynthOptions &o) {
+  const int lo = speechface::kMinFrameSide, hi = speechface::kMaxFrameSide;
   if (!a.has("--size")) return;
   int w = 0, h = 0;
   if (std::sscanf(a.get("--size").c_str(), "%dx%d", &w, &h) != 2 || w < lo || h < lo || w > hi || h > hi)

@@ -44,6 +44,11 @@ struct FaceState {
   double rot = 0, tx = 0, ty = 0, scale = 1;  // head pose (radians, pixels, factor)
 };
 
+// The virtual speaker's camera frame, in pixels: below 64 its face has too
+// few pixels to train a model on, and 4096 keeps a corpus's frames in memory
+// (the synthesised frames of a model go from 16 to 8192: kMinFrameSide).
+inline constexpr int kMinCorpusSide = 64, kMaxCorpusSide = 4096;
+
 struct CorpusOptions {
   // espeak-ng voice name ("en-us", "en-us+f3", ...), flite voice (flite:slt,
   // flite:rms, flite:awb, flite:kal16) or festival voice (festival:ked_diphone,

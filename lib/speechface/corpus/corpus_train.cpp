@@ -77,8 +77,10 @@ Recipe read_recipe(const std::string &path) {
       r.sentences = v;
     } else if (k == "size") {
       int w = 0, h = 0;
-      if (std::sscanf(v.c_str(), "%dx%d", &w, &h) != 2 || w < 64 || h < 64 || w > 4096 || h > 4096)
-        throw Error(path + ":" + std::to_string(no) + ": size must be WxH");
+      if (std::sscanf(v.c_str(), "%dx%d", &w, &h) != 2 || w < kMinCorpusSide || h < kMinCorpusSide ||
+          w > kMaxCorpusSide || h > kMaxCorpusSide)
+        throw Error(path + ":" + std::to_string(no) + ": size must be WxH with sides in [" +
+                    std::to_string(kMinCorpusSide) + ", " + std::to_string(kMaxCorpusSide) + "]");
       r.corpus.width = w; r.corpus.height = h;
       r.corpus.eye_px = 88.0 * std::min(w, h) / 320.0;
     } else if (k == "fps") {

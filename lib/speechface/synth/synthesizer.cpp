@@ -53,8 +53,9 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   fps_d_ = fps_d > 0 ? fps_d : m.fps_d;
   w_ = opt_.width > 0 ? opt_.width : m.frame_width;
   h_ = opt_.height > 0 ? opt_.height : m.frame_height;
-  if (w_ < 16 || h_ < 16 || w_ > 8192 || h_ > 8192)
-    throw Error("output size " + std::to_string(w_) + "x" + std::to_string(h_) + " is outside 16..8192");
+  if (w_ < kMinFrameSide || h_ < kMinFrameSide || w_ > kMaxFrameSide || h_ > kMaxFrameSide)
+    throw Error("output size " + std::to_string(w_) + "x" + std::to_string(h_) + " is outside " +
+                std::to_string(kMinFrameSide) + ".." + std::to_string(kMaxFrameSide));
   if (opt_.channels != 3 && opt_.channels != 4) throw Error("output must have 3 or 4 bytes per pixel");
   if (!(opt_.clamp_sd >= 0 && opt_.clamp_sd <= 100)) throw Error("clamp_sd must be in [0, 100]");
   if (!(opt_.soft_temperature > 0 && opt_.soft_temperature <= 1e6)) throw Error("soft_temperature must be > 0");

@@ -33,6 +33,10 @@
 
 namespace speechface {
 
+// The sides of a synthesised frame, in pixels, everywhere: the tools' --size,
+// the elements' caps (gst/, which spell the same numbers), SynthOptions.
+inline constexpr int kMinFrameSide = 16, kMaxFrameSide = 8192;
+
 // Names and descriptions of these options: speechface/options.h.
 enum class Mapping { Paper, Conditional };      // d = R_s^T (s - s̄) (eq. 11) | E[d | s] under the cluster's Gaussian
 enum class Selection { Hard, Soft };            // nearest cluster (eq. 8) | blend by p(cluster | s)
