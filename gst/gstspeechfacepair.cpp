@@ -12,6 +12,7 @@
  */
 #include "gstspeechfacepair.h"
 
+#include <gst/audio/audio.h>
 #include <gst/video/video.h>
 
 #include <algorithm>
@@ -21,6 +22,7 @@
 
 #include "channel.h"
 #include "frame_meta.h"
+#include "speechface/audio/resampler.h"
 #include "speechface/error.h"
 #include "speechface/synth/synthesizer.h"
 #include "synth_core.h"
@@ -41,8 +43,27 @@ enum { SINK_PROP_0, SINK_PROP_CHANNEL, SINK_PROP_CAPACITY };
 
 static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
     "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
-    GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) 16000, channels = (int) 1, "
+    GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) [ 8000, 384000 ], channels = (int) 1, "
                     "layout = (string) interleaved"));
+
+// Speech at another rate than the channel's is resampled on the way in (the
+// library's band-limited resampler, as speechface does), so that the sink
+// takes what speechface takes. Output sample m of a run sits at its first
+// input sample's time plus m / kChannelRate, exactly; a run restarts at a
+// discontinuity, a flush and new caps. Its look-ahead (32 input samples, 4
+// ms at 8 kHz) lies well inside the source's buffer-time.
+struct SinkResample {
+  int rate = kChannelRate;
+  std::unique_ptr<Resampler> rs;   // null at kChannelRate
+  std::vector<float> out;
+  GstClockTime t0 = GST_CLOCK_TIME_NONE;  // absolute time of the run's first input sample
+  guint64 in = 0, emitted = 0;            // input samples taken, output samples written, in this run
+  void restart() {
+    if (rs) rs->reset();
+    t0 = GST_CLOCK_TIME_NONE;
+    in = emitted = 0;
+  }
+};
 
 struct _GstSpeechfaceSink {
   GstBaseSink parent;
@@ -50,6 +71,7 @@ struct _GstSpeechfaceSink {
   GstClockTime capacity;
   std::shared_ptr<AudioChannel> *channel;
   GstClockTime next;  // absolute time after the last sample written
+  SinkResample *resample;
 };
 
 G_DEFINE_TYPE_WITH_CODE(GstSpeechfaceSink, gst_speechface_sink, GST_TYPE_BASE_SINK,
@@ -72,7 +94,28 @@ static gboolean sink_start(GstBaseSink *bs) {
   ch->set_capacity(cap);
   *self->channel = ch;
   self->next = GST_CLOCK_TIME_NONE;
+  self->resample->restart();
   return TRUE;
+}
+
+static gboolean sink_set_caps(GstBaseSink *bs, GstCaps *caps) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(bs);
+  GstAudioInfo info;
+  if (!gst_audio_info_from_caps(&info, caps)) return FALSE;
+  SinkResample &r = *self->resample;
+  r.rate = GST_AUDIO_INFO_RATE(&info);
+  r.rs = r.rate == kChannelRate ? nullptr : std::make_unique<Resampler>(r.rate, kChannelRate);
+  r.restart();
+  return TRUE;
+}
+
+// The resampler's output so far into the channel, at its run's times.
+static void sink_write_resampled(GstSpeechfaceSink *self) {
+  SinkResample &r = *self->resample;
+  if (r.out.empty()) return;
+  (*self->channel)->write(r.t0 + gst_util_uint64_scale(r.emitted, GST_SECOND, kChannelRate), r.out.data(), r.out.size());
+  r.emitted += r.out.size();
+  r.out.clear();
 }
 
 static gboolean sink_stop(GstBaseSink *bs) {
@@ -99,9 +142,23 @@ static GstFlowReturn sink_render(GstBaseSink *bs, GstBuffer *buf) {
   const size_t n = map.size / sizeof(float);
   // NaN and infinities never reach the channel (the synthesiser sanitises too).
   const float *x = reinterpret_cast<const float *>(map.data);
-  (*self->channel)->write(t, x, n);
+  SinkResample &r = *self->resample;
+  if (!r.rs) {
+    (*self->channel)->write(t, x, n);
+  } else {
+    // A new run where this buffer does not follow the last one (within a millisecond).
+    const GstClockTime expect =
+        GST_CLOCK_TIME_IS_VALID(r.t0) ? r.t0 + gst_util_uint64_scale(r.in, GST_SECOND, guint64(r.rate)) : GST_CLOCK_TIME_NONE;
+    if (!GST_CLOCK_TIME_IS_VALID(expect) || t + GST_MSECOND < expect || t > expect + GST_MSECOND) {
+      r.restart();
+      r.t0 = t;
+    }
+    r.rs->push(x, n, r.out);
+    r.in += n;
+    sink_write_resampled(self);
+  }
   gst_buffer_unmap(buf, &map);
-  self->next = t + gst_util_uint64_scale(n, GST_SECOND, kChannelRate);
+  self->next = t + gst_util_uint64_scale(n, GST_SECOND, guint64(r.rate));
   return GST_FLOW_OK;
 }
 
@@ -109,6 +166,14 @@ static GstFlowReturn sink_render(GstBaseSink *bs, GstBuffer *buf) {
 // has no meaning backwards (as for speechface), and the base class's running
 // time of a reverse segment without a stop raises GStreamer criticals.
 static gboolean sink_event(GstBaseSink *bs, GstEvent *e) {
+  GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(bs);
+  if (GST_EVENT_TYPE(e) == GST_EVENT_EOS && self->resample->rs && GST_CLOCK_TIME_IS_VALID(self->resample->t0) &&
+      *self->channel) {
+    self->resample->rs->finish(self->resample->out);  // the run's last samples
+    sink_write_resampled(self);
+    self->resample->restart();
+  }
+  if (GST_EVENT_TYPE(e) == GST_EVENT_FLUSH_STOP) self->resample->restart();
   if (GST_EVENT_TYPE(e) == GST_EVENT_SEGMENT) {
     const GstSegment *seg;
     gst_event_parse_segment(e, &seg);
@@ -144,6 +209,7 @@ static void sink_finalize(GObject *o) {
   GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(o);
   g_free(self->channel_name);
   delete self->channel;
+  delete self->resample;
   G_OBJECT_CLASS(gst_speechface_sink_parent_class)->finalize(o);
 }
 
@@ -168,13 +234,13 @@ static void gst_speechface_sink_class_init(GstSpeechfaceSinkClass *klass) {
    * The audio half of the broadcast pair: sends speech into a named channel,
    * from which speechfacesrc makes live video at its own frame rate.
    *
-   *   gst-launch-1.0 pulsesrc ! audioconvert ! audioresample ! audio/x-raw,format=F32LE,rate=16000,channels=1 \
+   *   gst-launch-1.0 pulsesrc ! audioconvert ! audio/x-raw,format=F32LE,channels=1 \
    *       ! speechfacesink channel=desk speechfacesrc channel=desk ! videoconvert ! autovideosink
    */
   gst_element_class_set_static_metadata(ec, "Speech-driven face: speech sink", "Sink/Audio",
                                         "Sends speech into a named channel, for the speechfacesrc elements of that "
-                                        "channel to animate a face with. Example: pulsesrc ! audioconvert ! "
-                                        "audioresample ! audio/x-raw,format=F32LE,rate=16000,channels=1 ! "
+                                        "channel to animate a face with; any rate from 8 to 384 kHz. Example: "
+                                        "pulsesrc ! audioconvert ! audio/x-raw,format=F32LE,channels=1 ! "
                                         "speechfacesink channel=desk  speechfacesrc channel=desk ! videoconvert ! "
                                         "autovideosink",
                                         "speechface developers");
@@ -185,12 +251,14 @@ static void gst_speechface_sink_class_init(GstSpeechfaceSinkClass *klass) {
   bc->stop = GST_DEBUG_FUNCPTR(sink_stop);
   bc->render = GST_DEBUG_FUNCPTR(sink_render);
   bc->event = GST_DEBUG_FUNCPTR(sink_event);
+  bc->set_caps = GST_DEBUG_FUNCPTR(sink_set_caps);
 }
 
 static void gst_speechface_sink_init(GstSpeechfaceSink *self) {
   self->channel_name = g_strdup(DEFAULT_CHANNEL);
   self->capacity = DEFAULT_CAPACITY;
   self->channel = new std::shared_ptr<AudioChannel>();
+  self->resample = new SinkResample();
   self->next = GST_CLOCK_TIME_NONE;
   gst_base_sink_set_sync(GST_BASE_SINK(self), TRUE);  // a file source is paced in real time
 }
@@ -552,14 +620,14 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
    * face, driven by the speech a speechfacesink sends into its channel. It
    * keeps its frame rate when the speech stops (the face rests and blinks).
    *
-   *   gst-launch-1.0 pulsesrc ! audioconvert ! audioresample ! audio/x-raw,format=F32LE,rate=16000,channels=1 \
+   *   gst-launch-1.0 pulsesrc ! audioconvert ! audio/x-raw,format=F32LE,channels=1 \
    *       ! speechfacesink channel=desk speechfacesrc channel=desk ! videoconvert ! autovideosink
    */
   gst_element_class_set_static_metadata(ec, "Speech-driven face: video source", "Source/Video",
                                         "Live video of a trained speaker's face, driven by the speech of its "
                                         "channel (from a speechfacesink); keeps its frame rate when the speech "
-                                        "stops. Example: pulsesrc ! audioconvert ! audioresample ! "
-                                        "audio/x-raw,format=F32LE,rate=16000,channels=1 ! speechfacesink "
+                                        "stops. Example: pulsesrc ! audioconvert ! "
+                                        "audio/x-raw,format=F32LE,channels=1 ! speechfacesink "
                                         "channel=desk  speechfacesrc channel=desk ! videoconvert ! autovideosink",
                                         "speechface developers");
   gst_element_class_add_static_metadata(ec, GST_ELEMENT_METADATA_DOC_URI,

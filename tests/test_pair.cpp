@@ -136,23 +136,28 @@ struct Series {
   std::vector<float> open;
 };
 
-static Series through_element(const std::vector<float> &a, int fps_n, int fps_d) {
+static std::string audio_caps(int rate) {
+  return "audio/x-raw,format=F32LE,rate=" + std::to_string(rate) + ",channels=1,layout=interleaved";
+}
+
+static Series through_element(const std::vector<float> &a, int fps_n, int fps_d, int rate = 16000) {
   // A pipeline, not a harness: a harness's caps set after it starts make the
   // element renegotiate and start its timeline anew where the audio so far ends.
-  const std::string rate = std::to_string(fps_n) + "/" + std::to_string(fps_d);
-  GstElement *pipe = launch("appsrc name=in format=time caps=" + std::string(kAudioCaps) + " ! speechface model=" + g_model +
-                            " ! video/x-raw,format=RGB,width=32,height=32,framerate=" + rate +
+  const std::string fps = std::to_string(fps_n) + "/" + std::to_string(fps_d);
+  GstElement *pipe = launch("appsrc name=in format=time caps=" + audio_caps(rate) + " ! speechface model=" + g_model +
+                            " ! video/x-raw,format=RGB,width=32,height=32,framerate=" + fps +
                             " ! appsink name=out sync=false max-buffers=0");
   Series s;
   if (!pipe) return s;
   GstElement *src = gst_bin_get_by_name(GST_BIN(pipe), "in"), *sink = gst_bin_get_by_name(GST_BIN(pipe), "out");
   gst_element_set_state(pipe, GST_STATE_PLAYING);
-  for (size_t i = 0; i < a.size(); i += 160) {
-    const size_t n = std::min<size_t>(160, a.size() - i);
+  const size_t chunk = size_t(rate / 100);
+  for (size_t i = 0; i < a.size(); i += chunk) {
+    const size_t n = std::min<size_t>(chunk, a.size() - i);
     GstBuffer *b = gst_buffer_new_allocate(nullptr, n * sizeof(float), nullptr);
     gst_buffer_fill(b, 0, a.data() + i, n * sizeof(float));
-    GST_BUFFER_PTS(b) = gst_util_uint64_scale(i, GST_SECOND, 16000);
-    GST_BUFFER_DURATION(b) = gst_util_uint64_scale(i + n, GST_SECOND, 16000) - GST_BUFFER_PTS(b);
+    GST_BUFFER_PTS(b) = gst_util_uint64_scale(i, GST_SECOND, guint64(rate));
+    GST_BUFFER_DURATION(b) = gst_util_uint64_scale(i + n, GST_SECOND, guint64(rate)) - GST_BUFFER_PTS(b);
     if (gst_app_src_push_buffer(GST_APP_SRC(src), b) != GST_FLOW_OK) break;
   }
   gst_app_src_end_of_stream(GST_APP_SRC(src));
@@ -170,9 +175,10 @@ static Series through_element(const std::vector<float> &a, int fps_n, int fps_d)
   return s;
 }
 
-static Series through_pair(const std::vector<float> &a, int fps_n, int fps_d, long frames, const std::string &channel) {
+static Series through_pair(const std::vector<float> &a, int fps_n, int fps_d, long frames, const std::string &channel,
+                           int rate = 16000) {
   GstHarness *hs = gst_harness_new_parse(("speechfacesink sync=false channel=" + channel).c_str());
-  gst_harness_set_src_caps_str(hs, kAudioCaps);
+  gst_harness_set_src_caps_str(hs, audio_caps(rate).c_str());
   GstHarness *hv = gst_harness_new_parse(("speechfacesrc channel=" + channel + " model=" + g_model).c_str());
   gst_harness_use_testclock(hv);
   gst_harness_set_sink_caps_str(hv, ("video/x-raw,format=RGB,width=32,height=32,framerate=" + std::to_string(fps_n) +
@@ -183,12 +189,12 @@ static Series through_pair(const std::vector<float> &a, int fps_n, int fps_d, lo
   for (long n = 0; n < frames; ++n) {
     // The audio up to 120 ms past this frame's time, in 10 ms buffers.
     const GstClockTime until = gst_util_uint64_scale(GstClockTime(n), GST_SECOND * fps_d, GstClockTime(fps_n)) + 120 * GST_MSECOND;
-    while (pushed < a.size() && gst_util_uint64_scale(pushed, GST_SECOND, 16000) < until) {
-      const size_t k = std::min<size_t>(160, a.size() - pushed);
+    while (pushed < a.size() && gst_util_uint64_scale(pushed, GST_SECOND, guint64(rate)) < until) {
+      const size_t k = std::min<size_t>(size_t(rate / 100), a.size() - pushed);
       GstBuffer *b = gst_buffer_new_allocate(nullptr, k * sizeof(float), nullptr);
       gst_buffer_fill(b, 0, a.data() + pushed, k * sizeof(float));
-      GST_BUFFER_PTS(b) = gst_util_uint64_scale(pushed, GST_SECOND, 16000);
-      GST_BUFFER_DURATION(b) = gst_util_uint64_scale(pushed + k, GST_SECOND, 16000) - GST_BUFFER_PTS(b);
+      GST_BUFFER_PTS(b) = gst_util_uint64_scale(pushed, GST_SECOND, guint64(rate));
+      GST_BUFFER_DURATION(b) = gst_util_uint64_scale(pushed + k, GST_SECOND, guint64(rate)) - GST_BUFFER_PTS(b);
       if (gst_harness_push(hs, b) != GST_FLOW_OK) break;
       pushed += k;
     }
@@ -234,6 +240,43 @@ TEST(the_pair_gives_the_elements_frames) {
     CHECK(times == n);
     CHECK(mouths == n);
     CHECK(open > n / 4);  // the speech really moved the mouth
+  }
+}
+
+// speechfacesink takes speech at any rate speechface takes (8-384 kHz) and
+// resamples it into the channel with the library's resampler, as speechface
+// does inside (issue 29 item 8): the same 48 kHz and 8 kHz speech through the
+// pair and through speechface gives the same mouth, frame for frame.
+TEST(the_sink_takes_other_rates_and_the_pair_still_gives_the_elements_frames) {
+  const std::vector<float> &a16 = speech16k();
+  for (const int rate : {48000, 8000}) {
+    // The speech at `rate`: linear interpolation of the 16 kHz speech (any
+    // speech will do; the two paths must agree on it).
+    std::vector<float> a(size_t(double(a16.size()) * rate / 16000));
+    for (size_t i = 0; i < a.size(); ++i) {
+      const double x = double(i) * 16000 / rate;
+      const size_t j = std::min(a16.size() - 2, size_t(x));
+      a[i] = float(a16[j] + (x - double(j)) * (a16[j + 1] - a16[j]));
+    }
+    const Series e = through_element(a, 25, 1, rate);
+    const long n = long(e.pts.size()) - 5;
+    const Series p = through_pair(a, 25, 1, n, "rate" + std::to_string(rate), rate);
+    long times = 0, mouths = 0, open = 0;
+    double worst = 0;
+    for (long k = 0; k < n && k < long(p.pts.size()); ++k) {
+      times += p.pts[size_t(k)] == e.pts[size_t(k)];
+      const double d = std::abs(double(p.open[size_t(k)]) - e.open[size_t(k)]);
+      worst = std::max(worst, d);
+      mouths += d < 1e-6;
+      open += e.open[size_t(k)] > 0.03f;
+    }
+    std::printf("    %d Hz into the sink: %ld frames compared (%zu from the pair); timestamps the same in %ld; "
+                "the same mouth in %ld (worst difference %.5f); %ld open\n",
+                rate, n, p.pts.size(), times, mouths, worst, open);
+    CHECK(long(p.pts.size()) == n);
+    CHECK(times == n);
+    CHECK(mouths == n);
+    CHECK(open > n / 4);
   }
 }
 
