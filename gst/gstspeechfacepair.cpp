@@ -294,6 +294,7 @@ struct SrcState {
   guint64 n = 0;             // next frame
   guint64 pushed = 0;        // samples given to the synthesiser (sample 0 = running time 0)
   std::vector<float> chunk;  // scratch
+  int smoothing_applied = -1;  // the synthesiser's smoothing property value (0: the model's)
   FrameInfo info;
   Qos qos;                   // frames skipped because they were late (clock or QoS events)
 };
@@ -303,7 +304,7 @@ struct _GstSpeechfaceSrc {
   GstPushSrc parent;
   /* settings (object lock) */
   gchar *channel_name, *model;
-  SynthOptions *synth;  // the synthesis properties; copied when caps are set
+  SynthOptions *synth;  // the synthesis properties; copied when caps are set, smoothing also while playing
   GstClockTime buffer_time;
   PublishedLatency *latency;  // published by the streaming thread
   GstClockID wait;            // the clock wait in progress (unscheduled on unlock)
@@ -368,6 +369,7 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
   st->vinfo = vi;
   st->timing.set_rate(vi);
   st->n = st->pushed = 0;
+  st->smoothing_applied = o.smoothing;
   gst_base_src_set_blocksize(bs, guint(GST_VIDEO_INFO_SIZE(&vi)));
   publish_latency(GST_ELEMENT(self), *self->latency,
                   gst_util_uint64_scale(guint64(st->syn->latency_samples()), GST_SECOND, kChannelRate) + buffer_time);
@@ -477,7 +479,14 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
   const GstClockTime base = gst_element_get_base_time(GST_ELEMENT(self));
   GST_OBJECT_LOCK(self);
   const GstClockTime buffer_time = self->buffer_time;
+  const gint want_smoothing = self->synth->smoothing;
   GST_OBJECT_UNLOCK(self);
+  if (want_smoothing != st->smoothing_applied) {  // as speechface: from the next frame, the new latency announced
+    syn.set_smoothing(want_smoothing);
+    st->smoothing_applied = want_smoothing;
+    publish_latency(GST_ELEMENT(self), *self->latency,
+                    gst_util_uint64_scale(guint64(syn.latency_samples()), GST_SECOND, kChannelRate) + buffer_time);
+  }
   const GstClockTime lead =
       gst_util_uint64_scale(guint64(syn.latency_samples()), GST_SECOND, kChannelRate) + buffer_time / 2;
   // Late by a whole frame or more (the streaming thread was held up,
@@ -599,7 +608,8 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
   install_synth_props(gc, {SYNTH_PROP_TEXTURE, SYNTH_PROP_SHARED_MOTION, SYNTH_PROP_MOTION_RANGE, SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_TEMPERATURE, SYNTH_PROP_DISTANCE_WEIGHT, SYNTH_PROP_CLAMP_SD,
                            SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_EYES, SYNTH_PROP_BLINK_SEED,
                            SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB, SYNTH_PROP_NOISE_MARGIN_DB,
-                           SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_VAD, SYNTH_PROP_ENERGY_DRIVE, SYNTH_PROP_DRIVE_LOW_HZ, SYNTH_PROP_QUIET_REST});
+                           SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_VAD, SYNTH_PROP_ENERGY_DRIVE, SYNTH_PROP_DRIVE_LOW_HZ, SYNTH_PROP_QUIET_REST},
+                      true);  // smoothing changes while playing, as on speechface
   g_object_class_install_property(
       gc, SRC_PROP_BUFFER_TIME,
       g_param_spec_uint64("buffer-time", "Buffer time",

@@ -419,6 +419,30 @@ TEST(latency_is_reported_and_within_100_ms) {
   gst_object_unref(v);
 }
 
+// smoothing changes while playing on speechfacesrc as on speechface (issue
+// 29 item 8): applied from the next frame, the wider window's latency
+// reported, the frames going on at their rate.
+TEST(smoothing_changes_while_the_source_plays) {
+  GstElement *v = launch("speechfacesrc name=s channel=smooth smoothing=3 model=" + g_model +
+                         " ! video/x-raw,width=32,height=32 ! appsink name=out sync=true max-buffers=400");
+  gst_element_set_state(v, GST_STATE_PLAYING);
+  GstElement *src = gst_bin_get_by_name(GST_BIN(v), "s");
+  const Frames a = pull(v, 10);
+  guint64 before = 0, after = 0;
+  g_object_get(src, "latency", &before, nullptr);
+  g_object_set(src, "smoothing", 9, nullptr);
+  const Frames b = pull(v, 10);
+  g_object_get(src, "latency", &after, nullptr);
+  std::printf("    latency with smoothing 3: %.1f ms; set to 9 while playing: %.1f ms; %zu + %zu frames\n",
+              double(before) / 1e6, double(after) / 1e6, a.pts.size(), b.pts.size());
+  CHECK(a.pts.size() == 10 && b.pts.size() == 10);
+  // Three frames more of look-ahead (a centred window of 9 against 3): 3 x 40 ms.
+  CHECK(after >= before + 110 * GST_MSECOND && after <= before + 130 * GST_MSECOND);
+  gst_object_unref(src);
+  gst_element_set_state(v, GST_STATE_NULL);
+  gst_object_unref(v);
+}
+
 static std::string first_error(GstElement *p) { return bus_outcome(p, 10 * GST_SECOND); }
 
 TEST(errors_name_the_problem) {
