@@ -550,7 +550,8 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
       gobject_class, PROP_SYNTHESIS_LATENCY,
       g_param_spec_uint64("synthesis-latency", "Synthesis latency",
                           "How far the speech must run ahead of a video frame before it can be re-synced, ns "
-                          "(the element's reported latency)",
+                          "(the element's reported latency). Not the 'latency' property: that one is "
+                          "GstAggregator's, the extra time to wait for live inputs, and is set, not read",
                           0, G_MAXUINT64, 0, ro));
   g_object_class_install_property(
       gobject_class, PROP_FRAMES_RESYNCED,

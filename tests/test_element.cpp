@@ -699,6 +699,14 @@ TEST(gst_inspect_shows_an_example_a_doc_address_and_an_origin_url) {
     CHECK(desc.find("Example: ") != std::string::npos);
     CHECK(desc.find(std::string(name) == "speechfacesink" ? "speechfacesink channel=" : name) != std::string::npos);
     CHECK(doc && g_str_has_prefix(doc, "file:///") && std::strstr(doc, "/element.md#"));
+    if (std::string(name) == "speechfaceresync") {  // two latencies: the blurb tells them apart (item 8)
+      GstElementFactory *loaded = GST_ELEMENT_FACTORY(gst_plugin_feature_load(GST_PLUGIN_FEATURE(f)));
+      gpointer klass = loaded ? g_type_class_ref(gst_element_factory_get_element_type(loaded)) : nullptr;
+      GParamSpec *ps = klass ? g_object_class_find_property(G_OBJECT_CLASS(klass), "synthesis-latency") : nullptr;
+      CHECK(ps && std::strstr(g_param_spec_get_blurb(ps), "Not the 'latency' property: that one is GstAggregator's"));
+      if (klass) g_type_class_unref(klass);
+      if (loaded) gst_object_unref(loaded);
+    }
     GstPlugin *plugin = gst_plugin_feature_get_plugin(GST_PLUGIN_FEATURE(f));
     CHECK(plugin && g_str_has_prefix(gst_plugin_get_origin(plugin), "file:///") &&
           g_str_has_suffix(gst_plugin_get_origin(plugin), "/README.md"));
