@@ -18,6 +18,9 @@ M=$SPEECHFACE_MODEL
 source "$(dirname "$0")/slurm_cluster.sh"
 cleanup() { slurm_stop; rm -rf "$T"; }
 trap cleanup EXIT
+# A GStreamer registry of the test's own: no other process's rescans of the
+# user's (a build's plugins on GST_PLUGIN_PATH in a parallel run) to wait on.
+export GST_REGISTRY_1_0="$T/gst-registry.bin"
 pass=0; fail=0
 ok() { pass=$((pass + 1)); echo "ok   $1"; }
 bad() { fail=$((fail + 1)); echo "FAIL $1"; }

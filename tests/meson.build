@@ -89,12 +89,14 @@ if espeak_dep.found() and gst_dep.found()
 endif
 
 if espeak_dep.found()
-  # Robustness: the same floors (but PSNR) with a noise floor and with quiet speech.
+  # Robustness: the same floors, PSNR included, with a noise floor and with
+  # quiet speech (PSNR over 60 frames adds about 3 s a run: 26.88-27.41 dB
+  # measured on both, against the floor of 26).
   test('quality-noisy', speechface_quality,
-    args : ['--model', default_model.full_path(), '--noise-db', '-50', '--psnr-frames', '0', '--check'],
+    args : ['--model', default_model.full_path(), '--noise-db', '-50', '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
   test('quality-quiet', speechface_quality,
-    args : ['--model', default_model.full_path(), '--gain-db', '-20', '--psnr-frames', '0', '--check'],
+    args : ['--model', default_model.full_path(), '--gain-db', '-20', '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
 endif
 
@@ -130,8 +132,9 @@ if gst_dep.found()
       suite : 'element', timeout : 300, is_parallel : false)
     gstapp_test_dep = dependency('gstreamer-app-1.0', version : '>= 1.20')
     test_pair = executable('test-pair', 'test_pair.cpp', '../gst/gstspeechfacemeta.cpp',
-        dependencies : [corpus_dep, gst_dep, gstvideo_dep, gstapp_test_dep, gstcheck_dep])
-    test('pair', test_pair, env : element_env, depends : [gstspeechface, default_model], suite : 'element',
+        dependencies : [corpus_dep, gst_dep, gstvideo_dep, gstapp_test_dep, gstcheck_dep],
+        cpp_args : dlib_dep.found() ? ['-DSPEECHFACE_HAVE_RESYNC=1'] : [])
+    test('pair', test_pair, env : element_env, depends : [gstspeechface, gstspeechfaceresync, default_model], suite : 'element',
       timeout : 300, is_parallel : false)
     if dlib_dep.found()
       test('resync-element', executable('test-resync-element', 'test_resync_element.cpp',

@@ -198,7 +198,12 @@ TEST(an_empty_matrix_with_a_huge_side_is_refused) {
   const auto t0 = std::chrono::steady_clock::now();
   CHECK_THROWS_WITH(load_model_from_memory(d, "empty.sfm"), "empty.sfm: section 'SPCH': ");
   CHECK_THROWS_WITH(load_model_from_memory(d, "empty.sfm"), "claims a 0 x 4294967295 matrix");
-  std::printf("    refused in %.3f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  const double refused_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("    refused in %.3f s\n", refused_s);
+  // The bug this guards took 13 s to refuse (a loop over 2^32 columns); the
+  // two refusals take 0.04 s here. 2 s leaves room for a loaded machine and
+  // the sanitisers, and none for the loop.
+  CHECK(refused_s < 2.0);
 }
 
 TEST(kill_9_while_saving_leaves_a_whole_model) {

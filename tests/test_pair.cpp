@@ -756,7 +756,12 @@ TEST(the_source_uses_downstreams_pool_and_its_qos_events) {
 TEST(the_elements_share_the_synthesis_properties) {
   GstElement *f = gst_element_factory_make("speechface", nullptr);
   GstElement *src = gst_element_factory_make("speechfacesrc", nullptr);
-  GstElement *rs = gst_element_factory_make("speechfaceresync", nullptr);  // absent without dlib
+  GstElement *rs = gst_element_factory_make("speechfaceresync", nullptr);
+#ifdef SPEECHFACE_HAVE_RESYNC
+  CHECK(rs != nullptr);  // built with dlib: the element must load, not be skipped
+#else
+  std::printf("    SKIPPED: the speechfaceresync checks (this build has no dlib, so no speechfaceresync)\n");
+#endif
   CHECK(f && src);
   if (!f || !src) return;
   const char *names[] = {"smoothing", "mapping", "selection", "temperature", "distance-weight", "clamp-sd", "feather", "rest-pose", "eyes",

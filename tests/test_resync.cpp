@@ -165,11 +165,14 @@ TEST(own_speech_the_mouth_follows_speech_and_head_and_nothing_else_changes) {
   CHECK(p95_centre < 0.06);
   std::printf("    the changed pixel furthest outside the drawn patch: %.3f px\n", -worst_out);
   CHECK(outside == 0);
-  // (The fit error is printed, not checked: the default model learned the
-  // virtual face from its exact landmarks, and dlib reads that face's eyes and
-  // jaw a few pixels off, so to the model the tracked face looks like another
-  // person's; models trained on tracked footage measure 0.005-0.010 on their
-  // own speaker, docs/quality.md.)
+  // The fit error is large here, 0.096 of the eye distance measured: the
+  // default model learned the virtual face from its exact landmarks, and dlib
+  // reads that face's eyes and jaw a few pixels off, so to the model the
+  // tracked face looks like another person's (models trained on tracked
+  // footage measure 0.005-0.010 on their own speaker, docs/quality.md). The
+  // bound guards the fit itself: a broken one (shape modes lost, the pose
+  // unsolved) leaves errors of 0.3 and more, or none at all.
+  CHECK(o.median_fit > 0 && o.median_fit < 0.15);
 }
 
 TEST(other_speech_drives_the_mouth) {

@@ -6,6 +6,9 @@ set -u
 B=$1
 T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
+# A GStreamer registry of the test's own: no other process's rescans of the
+# user's (a build's plugins on GST_PLUGIN_PATH in a parallel run) to wait on.
+export GST_REGISTRY_1_0="$T/gst-registry.bin"
 pass=0; fail=0
 ok() { pass=$((pass + 1)); echo "ok   $1"; }
 bad() { fail=$((fail + 1)); echo "FAIL $1"; }
@@ -289,7 +292,10 @@ expect "model onto a directory: refused before training" 1 "adir: is a folder, n
 expect "render with the new model" 0 "frames" -- $R --model "$T/m.sfm" --audio "$T/silence.wav" --frames "$T/png"
 [ -f "$T/png/000000.png" ] && ok "PNG frames written" || bad "PNG frames written"
 # Automatic landmarks (dlib), written for inspection; a video with no face fails clearly.
-if [ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ]; then
+skipped=""
+[ -f /usr/share/dlib/shape_predictor_68_face_landmarks.dat ] ||
+  skipped="the automatic-landmark, eval and re-sync checks (no /usr/share/dlib/shape_predictor_68_face_landmarks.dat: install libdlib-data)"
+if [ -z "$skipped" ]; then
   expect "train with automatic landmarks" 0 "frames landmarked" -- $TR --video "$T/short/video.avi" \
     --audio "$T/short/audio.wav" --save-landmarks "$T/auto.csv" -o "$T/m4.sfm" --clusters 8
   head -1 "$T/auto.csv" | grep -q "^frame,time_s,x0,y0,.*,x67,y67$" && ok "saved landmarks have the CSV header" \
@@ -494,4 +500,7 @@ expect "bad landmark file" 1 "garbage.wav: line 1: expected header" -- $TR --vid
   --landmarks "$T/garbage.wav" -o "$T/m3.sfm"
 
 echo "$pass passed, $fail failed"
-[ "$fail" = 0 ]
+# Checks that could not run make the test skipped (meson's exit 77), never
+# passed: a build without dlib's data would otherwise pass without them.
+[ "$fail" = 0 ] || exit 1
+[ -z "$skipped" ] || { echo "SKIPPED: $skipped"; exit 77; }
