@@ -1,0 +1,176 @@
+#!/usr/bin/env python3
+"""Mutation check (issue 31): does the suite catch small, realistic breakages?
+
+Applies each mutant below to the source tree, one at a time, rebuilds the
+build directory incrementally, runs the tests that should catch it, and
+prints a table: killed (a test failed) or SURVIVED (all passed). The source
+file is restored after each mutant, whatever happens (also on Ctrl-C), and
+the build is brought back at the end. Not part of the default suite: it
+rebuilds and reruns, 15-25 minutes for the whole list on 2 cores.
+
+    tests/mutate.py BUILD_DIR [NAME ...]     (names: a subset; --list lists them)
+
+docs/reliability.md keeps the latest table.
+"""
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# name, file, exact text (must occur once), its replacement, the tests that should kill it, what it breaks.
+MUTANTS = [
+    ("channel-drops-writes", "gst/channel.cpp",
+     "void AudioChannel::write(GstClockTime t, const float *x, size_t n) {\n",
+     "void AudioChannel::write(GstClockTime t, const float *x, size_t n) {\n  static int mutant_k = 0;\n  if (mutant_k++ % 2) return;\n",
+     ["pair"], "the pair's channel drops every other write"),
+    ("feather-off", "lib/speechface/geometry/warp.cpp",
+     "alpha[i] = feather_px > 0 ? std::min(1.0f, d / (feather_px + 1.0f)) : 1.0f;",
+     "alpha[i] = 1.0f;",
+     ["resync"], "the feather's alpha forced to 1: a hard seam"),
+    ("held-key-half", "lib/speechface/synth/synthesizer.cpp",
+     "const size_t key_bytes = key_.size() * sizeof(float);",
+     "const size_t key_bytes = key_.size() / 2 * sizeof(float);",
+     ["synth"], "the held-frame key compared over half its floats"),
+    ("rest-pose-never", "lib/speechface/synth/shaping.cpp",
+     "if (silent_ && rest_pose_ && rest.size() == nc)",
+     "if (false && silent_ && rest_pose_ && rest.size() == nc)",
+     ["synth"], "the rest pose never shown"),
+    ("fuzz-crc-wrong", "tests/fuzz_model.cpp",
+     "uint32_t crc32(const uint8_t *d, size_t n) { return speechface::crc32(d, n); }",
+     "uint32_t crc32(const uint8_t *d, size_t n) { return speechface::crc32(d, n) ^ 1u; }",
+     ["fuzz-model-smoke"], "the fuzzer's checksum unlike the loader's"),
+    ("batch-no-checksum", "tools/batch.cpp",
+     "  if (deep) {\n    std::string sum;",
+     "  if (false && deep) {\n    std::string sum;",
+     ["batch"], "speechface-batch trusts a done output's size and time, never its checksum"),
+    ("batch-keeps-partials", "tools/speechface-batch.cpp",
+     "      batch::remove_dead_partials(j);\n",
+     "",
+     ["batch"], "speechface-batch leaves a killed writer's partial file"),
+    ("batch-record-first", "tools/speechface-batch.cpp",
+     "    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;",
+     "    const bool ok = true;",
+     ["batch"], "speechface-batch records a job done whatever its tool's exit"),
+    ("mp4-wall-clock", "tools/media.cpp",
+     "  clear_mp4_times(m.path);\n}",
+     "}",
+     ["batch"], "the MP4 keeps the muxer's wall-clock times (outputs differ run to run)"),
+    ("sink-resample-times", "gst/gstspeechfacepair.cpp",
+     "(*self->channel)->write(r.t0 + gst_util_uint64_scale(r.emitted, GST_SECOND, kChannelRate), r.out.data(), r.out.size());",
+     "(*self->channel)->write(r.t0 + gst_util_uint64_scale(r.emitted, GST_SECOND, guint64(r.rate)), r.out.data(), r.out.size());",
+     ["pair"], "speechfacesink stamps resampled speech at the input rate"),
+    ("src-smoothing-frozen", "gst/gstspeechfacepair.cpp",
+     "  if (want_smoothing != st->smoothing_applied) {  // as speechface",
+     "  if (false && want_smoothing != st->smoothing_applied) {  // as speechface",
+     ["pair"], "speechfacesrc ignores smoothing set while playing"),
+    ("opencv-dispatch-on", "lib/speechface/numerics.cpp",
+     "  cv::setUseOptimized(false);\n",
+     "",
+     ["deterministic-model"], "training leaves OpenCV's CPU dispatch on (models differ between machines)"),
+    ("fftw-simd", "lib/speechface/audio/mfcc.cpp",
+     "FFTW_ESTIMATE | FFTW_NO_SIMD",
+     "FFTW_ESTIMATE",
+     ["synth_parts"], "the MFCC's FFT with SIMD codelets (held sounds give changing features on some CPUs)"),
+    ("sizes-late", "lib/speechface/train/footage.cpp",
+     "  for (size_t i = 0; i < videos.size() && videos.size() > 1; ++i) {",
+     "  for (size_t i = 0; i < videos.size() && videos.size() > 1 && false; ++i) {",
+     ["tools"], "footage of two sizes found only after landmarking"),
+]
+
+
+def run(cmd, log, timeout):
+    with open(log, "a") as f:
+        f.write("\n$ " + " ".join(cmd) + "\n")
+        f.flush()
+        try:
+            return subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, timeout=timeout).returncode
+        except subprocess.TimeoutExpired:
+            return 124
+
+
+def main():
+    args = sys.argv[1:]
+    if not args or args[0] in ("-h", "--help"):
+        print(__doc__)
+        return 2 if not args else 0
+    if args[0] == "--list":
+        for m in MUTANTS:
+            print("%-22s %-38s %s" % (m[0], m[1], m[5]))
+        return 0
+    build = os.path.abspath(args[0])
+    wanted = set(args[1:])
+    unknown = wanted - {m[0] for m in MUTANTS}
+    if unknown:
+        print("unknown mutant(s): " + ", ".join(sorted(unknown)) + " (--list lists them)", file=sys.stderr)
+        return 2
+    log = os.path.join(build, "meson-logs", "mutate.log")
+    open(log, "w").close()
+    rows, current = [], [None]
+
+    def restore(*_):
+        if current[0]:
+            path, backup = current[0]
+            shutil.copyfile(backup, path)
+            os.unlink(backup)
+            current[0] = None
+
+    def on_signal(sig, _frame):
+        restore()
+        sys.exit(128 + sig)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    for name, rel, old, new, tests, what in MUTANTS:
+        if wanted and name not in wanted:
+            continue
+        path = os.path.join(ROOT, rel)
+        text = open(path).read()
+        if text.count(old) != 1:
+            rows.append((name, what, "-", "NOT APPLIED (the text is not there once: update the mutant)", 0))
+            continue
+        backup = path + ".mutate-backup"
+        shutil.copyfile(path, backup)
+        current[0] = (path, backup)
+        t0 = time.time()
+        try:
+            # Keep the file's time moving forward so that ninja rebuilds it.
+            with open(path, "w") as f:
+                f.write(text.replace(old, new))
+            if run(["meson", "compile", "-C", build, "-j", "2"], log, 1800) != 0:
+                outcome = "killed (does not build)"
+            else:
+                failed, why = [], ""
+                for t in tests:
+                    if run(["meson", "test", "-C", build, "--no-rebuild", t], log, 1800) == 0:
+                        continue
+                    failed.append(t)
+                    # The checks that failed, from the test's own output: the kill's reason.
+                    testlog = os.path.join(build, "meson-logs", "testlog.txt")
+                    lines = [l.strip() for l in open(testlog, errors="replace") if l.startswith(("FAIL", "  ../tests/"))]
+                    with open(log, "a") as f:
+                        f.write("".join(l + "\n" for l in lines))
+                    if lines and not why:
+                        why = lines[0][:110].replace("|", "/")
+                outcome = ("killed by " + ", ".join(failed) + (": " + why if why else "")) if failed \
+                    else "SURVIVED " + ", ".join(tests)
+        finally:
+            restore()
+        rows.append((name, what, ", ".join(tests), outcome, time.time() - t0))
+        print("%-22s %s (%.0f s)" % (name, outcome, rows[-1][4]), flush=True)
+    run(["meson", "compile", "-C", build, "-j", "2"], log, 1800)  # the build as the sources are
+    print()
+    print("| mutant | what it breaks | tests run | outcome |")
+    print("| --- | --- | --- | --- |")
+    for name, what, tests, outcome, _ in rows:
+        print("| `%s` | %s | %s | %s |" % (name, what, tests, outcome))
+    survived = sum(1 for r in rows if r[3].startswith("SURVIVED") or r[3].startswith("NOT APPLIED"))
+    print("\n%d mutants: %d killed, %d survived or not applied (log: %s)" % (len(rows), len(rows) - survived, survived, log))
+    return 1 if survived else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
