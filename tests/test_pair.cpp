@@ -633,7 +633,12 @@ TEST(a_simulated_hour_with_the_audio_clock_off_by_100_ppm_keeps_its_delay) {
     CHECK(made == frames);
     CHECK(exact);
     CHECK(lags.size() >= size_t(frames / 1500));
-    CHECK(hi < 200 && lo > -200);  // every sentence reached the face, in step with its sound
+    // Every sentence reached the face, in step with its sound: the mouth opens
+    // 34 ms before the first sound in all 60 sentences, at +100 and -100 ppm
+    // (the smoothing's look-ahead; two machines, the test clock makes it
+    // exact). One frame (40 ms) either side of that, not the +-200 ms this
+    // bound once was.
+    CHECK(lo > -34 - 40 && hi < -34 + 40);
     CHECK(hi - lo <= 40.0);   // and its delay did not grow: within one frame over the hour
   }
 }

@@ -725,7 +725,10 @@ TEST(a_smaller_texture_gives_a_smaller_model_of_the_same_face) {
   const double psnr = 10 * std::log10(255.0 * 255.0 / (se / double(count)));
   std::printf("  %d frames: PSNR %.1f dB against the full-resolution model\n", frames, psnr);
   CHECK(frames == 50);
-  CHECK(psnr > 25);  // the same face, softer
+  // The same face, softer: 51.1 dB measured (the AVX2 and the generic kernels
+  // alike). 45 leaves 6 dB for other machines' rounding; a texture sampled
+  // wrongly (another node's, shifted, or at the wrong scale) falls below 30.
+  CHECK(psnr > 45);
 }
 
 TEST_MAIN
