@@ -222,13 +222,22 @@ GstBuffer *hostile_buffer(std::mt19937_64 &rng, const char *fmt, int rate, int c
 }
 
 // What the element sends downstream, checked in streaming order by a probe
-// on its source pad: each buffer against the caps event before it, and
-// timestamps within each segment.
+// on its source pad: each buffer against the caps event before it, and its
+// timestamp and duration against the frame clock (docs/element.md, Timing):
+// frame n of a stream at t0 + n fps_d / fps_n exactly, t0 its first frame's,
+// lasting until frame n + 1's. A stream starts after caps, a segment or a
+// flush, and at a frame flagged DISCONT (a timestamp jump of over 10 s
+// restarts the stream at the new time). speechfaceresync passes its video's
+// own timestamps through: its input is on the frame clock, each frame lasting
+// `input_duration`, and so must its output be.
 struct Watch {
   long seed = 0;
   bool have_caps = false;
   GstVideoInfo vi;
   GstClockTime last_pts = GST_CLOCK_TIME_NONE;
+  GstClockTime t0 = GST_CLOCK_TIME_NONE;  // the stream's first frame's PTS
+  guint64 n = 0;                          // frames of the stream so far
+  GstClockTime input_duration = GST_CLOCK_TIME_NONE;  // resync: every frame's duration
   long frames = 0;
 };
 
@@ -241,8 +250,10 @@ GstPadProbeReturn watch_probe(GstPad *, GstPadProbeInfo *info, gpointer data) {
       gst_event_parse_caps(e, &caps);
       w->have_caps = gst_video_info_from_caps(&w->vi, caps);
       if (!w->have_caps) fail(w->seed, "caps downstream that are not video caps");
+      w->t0 = GST_CLOCK_TIME_NONE;
     } else if (GST_EVENT_TYPE(e) == GST_EVENT_SEGMENT || GST_EVENT_TYPE(e) == GST_EVENT_FLUSH_STOP) {
       w->last_pts = GST_CLOCK_TIME_NONE;
+      w->t0 = GST_CLOCK_TIME_NONE;
     }
     return GST_PAD_PROBE_OK;
   }
@@ -252,11 +263,25 @@ GstPadProbeReturn watch_probe(GstPad *, GstPadProbeInfo *info, gpointer data) {
     fail(w->seed, "a video buffer of " + std::to_string(gst_buffer_get_size(b)) + " bytes for caps of " +
                       std::to_string(w->vi.size));
   const GstClockTime pts = GST_BUFFER_PTS(b);
-  if (std::getenv("FUZZ_TRACE")) std::printf("  out pts %.3f size %zu\n", double(pts) / GST_SECOND, gst_buffer_get_size(b));
+  if (std::getenv("FUZZ_TRACE"))
+    std::printf("  out pts %" G_GUINT64_FORMAT " dur %" G_GUINT64_FORMAT " size %zu\n", guint64(pts), guint64(GST_BUFFER_DURATION(b)), gst_buffer_get_size(b));
   if (!GST_CLOCK_TIME_IS_VALID(pts)) fail(w->seed, "a video buffer without a timestamp");
   else if (GST_CLOCK_TIME_IS_VALID(w->last_pts) && pts < w->last_pts)
     fail(w->seed, "video timestamps went backwards within a segment");
   w->last_pts = pts;
+  if (GST_CLOCK_TIME_IS_VALID(pts) && w->have_caps && GST_VIDEO_INFO_FPS_N(&w->vi) > 0) {
+    if (!GST_CLOCK_TIME_IS_VALID(w->t0) || GST_BUFFER_FLAG_IS_SET(b, GST_BUFFER_FLAG_DISCONT)) { w->t0 = pts; w->n = 0; }
+    const guint64 fn = guint64(GST_VIDEO_INFO_FPS_N(&w->vi)), fd = guint64(GST_VIDEO_INFO_FPS_D(&w->vi));
+    const GstClockTime want = w->t0 + gst_util_uint64_scale(w->n, GST_SECOND * fd, fn);
+    const GstClockTime next = w->t0 + gst_util_uint64_scale(w->n + 1, GST_SECOND * fd, fn);
+    if (pts != want)
+      fail(w->seed, "frame " + std::to_string(w->n) + " of a stream at " + std::to_string(pts) +
+                        " ns, where the frame clock puts it at " + std::to_string(want));
+    else if (GST_BUFFER_DURATION(b) != (GST_CLOCK_TIME_IS_VALID(w->input_duration) ? w->input_duration : next - want))
+      fail(w->seed, "frame " + std::to_string(w->n) + " lasts " + std::to_string(GST_BUFFER_DURATION(b)) +
+                        " ns, not the " + std::to_string(next - want) + " to the next frame's time (or the input's)");
+    ++w->n;
+  }
   ++w->frames;
   return GST_PAD_PROBE_OK;
 }
@@ -389,6 +414,7 @@ Outcome run_resync_stream(long seed, const std::string &model) {
   const gulong probe = gst_pad_add_probe(esrc, GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM),
                                          watch_probe, &watch, nullptr);
   const int w = 16 + int(rng() % 80), h = 16 + int(rng() % 80), fps = 1 + int(rng() % 60);
+  watch.input_duration = gst_util_uint64_scale(1, GST_SECOND, guint64(fps));  // the frames below all last this
   gst_harness_set_src_caps_str(hv, ("video/x-raw,format=RGB,width=" + std::to_string(w) + ",height=" + std::to_string(h) +
                                     ",framerate=" + std::to_string(fps) + "/1").c_str());
   gst_harness_play(hv);
