@@ -511,13 +511,11 @@ int main(int argc, char **argv) {
     std::vector<Row> all = rows;
     all.push_back({"chance r0 (other clips' mouths)", [&](const ClipResult &r) { return chance_of[r.clip.path + "r0"]; }});
     all.push_back({"chance r0_hp", [&](const ClipResult &r) { return chance_of[r.clip.path + "hp"]; }});
-    const char *which = pixels ? "px" : "lm";
     auto syn_of = [pixels](const ClipResult &r) -> const Figures & { return pixels ? r.px : r.lm; };
     all.push_back({pixels ? "pixels r0 - energy r0" : "landmarks r0 - energy r0",
                    [&](const ClipResult &r) { return syn_of(r).r0 - r.energy.r0; }});
     all.push_back({pixels ? "pixels r0_hp - energy r0_hp" : "landmarks r0_hp - energy r0_hp",
                    [&](const ClipResult &r) { return syn_of(r).r0_hp - r.energy.r0_hp; }});
-    (void)which;
     std::map<std::string, int> speakers;
     for (auto &r : rs) speakers[r.clip.speaker]++;
     std::printf("\nmeans over %zu speakers (each speaker's clips averaged first), +- bootstrap s.e. over speakers:\n",

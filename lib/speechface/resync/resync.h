@@ -47,7 +47,6 @@ public:
   const std::vector<float> &tracked() const { return face_; }
   float median_fit_error() const;
   static constexpr float kMisfit = 0.02f;
-  const TrackerStats &tracker_stats() const { return tracker_.stats(); }
   void reset();
 
 private:
