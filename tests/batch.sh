@@ -255,6 +255,13 @@ if slurm_start "$T/slurm"; then
   check "cluster: every task wrote its summary" "[ \$(ls '$T'/.jobs.jsonl.batch/summary-*.json | wc -l) = 5 ]"
   expect "submit again: only the 4 failed jobs are pending" 0 "4 pending jobs of '$T/jobs.jsonl' in 4 tasks" -- \
     $SB submit --slurm "$T/jobs.jsonl" --out-dir "$T/cluster" --dry-run
+  # The tasks run a snapshot of the pending jobs: read back, it is the same
+  # 20 jobs (paths, models, options), so the records made from the manifest
+  # prove its jobs done.
+  $SB submit --slurm "$T/jobs.jsonl" --out-dir "$T/cluster" --force --dry-run >/dev/null 2>&1
+  snap=$(ls -t "$T"/.jobs.jsonl.batch/pending-*.jsonl | head -1)
+  expect "the submit's snapshot is the manifest's jobs: the records prove 16 done" 1 \
+    "20 jobs: 16 done (.* h of audio), 4 failed, 0 stale, 0 missing" -- $SB status "$snap" --verify
   # A task cancelled mid-job: nothing half-written, and a resubmit completes.
   out=$($SB submit --slurm "$T/kill.jsonl" --out-dir "$T/ckill" --tasks 2 2>&1)
   jobid=$(grep -o '^[0-9][0-9]*$' <<<"$out" | head -1)

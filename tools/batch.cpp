@@ -190,6 +190,19 @@ std::string manifest_line(const Job &j) {
   member("model", j.model);
   member("size", j.size);
   if (j.fps > 0) put(b.p, "fps", int64_t(j.fps));
+  if (!j.options.empty()) {
+    json_builder_set_member_name(b.p, "options");
+    json_builder_begin_object(b.p);
+    for (const auto &[k, v] : j.options) {
+      if (v.empty()) {  // a switch
+        json_builder_set_member_name(b.p, k.c_str() + 2);
+        json_builder_add_boolean_value(b.p, TRUE);
+      } else {
+        put(b.p, k.c_str() + 2, v);
+      }
+    }
+    json_builder_end_object(b.p);
+  }
   json_builder_end_object(b.p);
   return to_json(b.p, false);
 }

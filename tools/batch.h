@@ -60,7 +60,8 @@ std::vector<Job> read_manifest(const std::string &path, const Defaults &d);
 // The jobs for every speech file in a folder (by extension, sorted by name):
 // DIR/NAME.EXT -> OUT/NAME.mp4.
 std::vector<Job> jobs_from_folder(const std::string &dir, const Defaults &d);
-// One manifest line for a job, as read_manifest takes it.
+// One manifest line for a job, as read_manifest takes it: its paths as
+// resolved (so, read back from anywhere, the same job), its options too.
 std::string manifest_line(const Job &j);
 
 // The record beside an output: OUTPUT.job.json.

@@ -113,7 +113,8 @@ const char *kSubmitUsage =
     "  --wait             wait for the array to finish (sbatch --wait); exit 1 if a task failed\n"
     "  --dry-run          print the batch script instead of submitting it\n"
     "\n"
-    "The script, the pending list, the tasks' logs and summaries go to .MANIFEST.batch/ beside\n"
+    "The pending jobs (a snapshot: later edits of the manifest change nothing), the script, the\n"
+    "tasks' logs and summaries go to .MANIFEST.batch/ beside\n"
     "the manifest (OUT/.speechface-batch/ for a folder).\n";
 
 const char *kManifestUsage =
@@ -754,12 +755,16 @@ int cmd_submit(int argc, char **argv) {
     return 2;
   }
   const std::string stamp = std::to_string(::time(nullptr)) + "-" + std::to_string(::getpid());
-  const std::string list = p.state_dir + "/pending-" + stamp + ".txt";
+  // The pending jobs as they are now, every path absolute and every model
+  // named: the tasks run this snapshot, so that a manifest edited or a folder
+  // added to after the submit cannot shift which job a task's share holds.
+  const std::string list = p.state_dir + "/pending-" + stamp + ".jsonl";
   const std::string script = p.state_dir + "/submit-" + stamp + ".sh";
   {
     std::ofstream l(list);
-    for (size_t k : pending) l << k << "\n";
-    if (!l) { std::fprintf(stderr, "error: %s: cannot write the pending list\n", list.c_str()); return 2; }
+    l << "# speechface-batch submit: the pending jobs of " << absolute(source) << "\n";
+    for (size_t k : pending) l << batch::manifest_line(p.jobs[k]) << "\n";
+    if (!l) { std::fprintf(stderr, "error: %s: cannot write the pending jobs\n", list.c_str()); return 2; }
   }
   std::ostringstream s;
   s << "#!/bin/bash\n"
@@ -776,11 +781,9 @@ int cmd_submit(int argc, char **argv) {
   if (a.has("--time")) s << "#SBATCH --time=" << a.get("--time") << "\n";
   if (a.has("--mem")) s << "#SBATCH --mem=" << a.get("--mem") << "\n";
   for (const std::string &x : a.get_all("--sbatch-arg")) s << "#SBATCH " << x << "\n";
-  s << "exec " << shell_quote(self_path()) << " run " << shell_quote(absolute(source)) << " --quiet"
-    << " --jobs-from " << shell_quote(list) << " --shard \"$SLURM_ARRAY_TASK_ID/" << n_tasks << "\""
+  s << "exec " << shell_quote(self_path()) << " run " << shell_quote(list) << " --quiet"
+    << " --shard \"$SLURM_ARRAY_TASK_ID/" << n_tasks << "\""
     << " --workers " << cpus << " --summary " << shell_quote(p.state_dir) << "/summary-\"$SLURM_ARRAY_JOB_ID\"_\"$SLURM_ARRAY_TASK_ID\".json";
-  if (a.has("--out-dir") || a.has("-o")) s << " --out-dir " << shell_quote(absolute(a.get("--out-dir", a.get("-o"))));
-  if (a.has("--model")) s << " --model " << shell_quote(absolute(a.get("--model")));
   if (a.has("--job-timeout")) s << " --job-timeout " << shell_quote(a.get("--job-timeout"));
   if (a.flag("--force")) s << " --force";
   if (a.flag("--quick")) s << " --quick";
