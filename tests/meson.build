@@ -91,9 +91,13 @@ endif
 if espeak_dep.found()
   # Robustness: the same floors, PSNR included, with a noise floor and with
   # quiet speech (PSNR over 60 frames adds about 3 s a run: 26.88-27.41 dB
-  # measured on both, against the floor of 26).
+  # measured on both, against the floor of 26). But the training voice's
+  # r_open under -50 dBFS white noise: 0.755 with the noise seed used here,
+  # and 0.745-0.757 over eleven seeds (median 0.750; docs/quality.md), so the
+  # clean floor of 0.75 sat inside the noise's own spread. The noisy floor is
+  # that range's bottom less 0.01: 0.735. The clean run keeps 0.75 (0.768).
   test('quality-noisy', speechface_quality,
-    args : ['--model', default_model.full_path(), '--noise-db', '-50', '--check'],
+    args : ['--model', default_model.full_path(), '--noise-db', '-50', '--own-floor', '0.735', '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
   test('quality-quiet', speechface_quality,
     args : ['--model', default_model.full_path(), '--gain-db', '-20', '--check'],

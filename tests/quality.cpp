@@ -46,7 +46,13 @@ struct Result {
 };
 
 bool g_validation = false;
-double g_noise_db = 0, g_gain_db = 0;  // evaluation audio: added white noise (dBFS RMS; 0 = none) and gain
+std::string cli_num(double x) {  // 0.75, not 0.750000
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", x);
+  return b;
+}
+double g_noise_db = 0, g_gain_db = 0;
+uint64_t g_noise_seed = 17;  // --noise-seed: the added noise's seed (its spread is in docs/quality.md)  // evaluation audio: added white noise (dBFS RMS; 0 = none) and gain
 
 Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, const std::string &voice, int psnr_frames,
                 const std::string &strip = "") {
@@ -62,7 +68,7 @@ Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, cons
   co.seed = 11;  // different pauses, blinks and head motion from training
   corpus::Corpus c = corpus::make_corpus(co);
   if (g_noise_db != 0 || g_gain_db != 0) {
-    Rng rng(17);
+    Rng rng(g_noise_seed);
     const double g = std::pow(10.0, g_gain_db / 20), a = g_noise_db != 0 ? std::pow(10.0, g_noise_db / 20) : 0;
     for (float &x : c.audio) x = float(g * x + a * std::sqrt(3.0) * (2 * rng.uniform() - 1));
   }
@@ -197,7 +203,8 @@ int main(int argc, char **argv) {
   static const std::string usage =
       std::string("usage: speechface-quality --model M.sfm [--voice V]... [--psnr-frames N] [--check] [options]\n") +
       kSynthUsage;
-  std::set<std::string> opts = {"--model", "--voice", "--psnr-frames", "--strip", "--noise-db", "--gain-db"};
+  std::set<std::string> opts = {"--model", "--voice", "--psnr-frames", "--strip", "--noise-db", "--gain-db", "--noise-seed",
+                                "--own-floor"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());
   std::set<std::string> flags = {"--check", "--validation"};
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
@@ -207,6 +214,10 @@ int main(int argc, char **argv) {
     const SynthOptions so = synth_options(args);
     g_validation = args.flag("--validation");
     g_noise_db = args.get_double("--noise-db", 0, -120, -10);
+    g_noise_seed = uint64_t(args.get_int("--noise-seed", 17, 0, 1 << 30));
+    // The training voice's r_open floor (0.75; quality-noisy's is lower, and
+    // says why in tests/meson.build).
+    const double own_floor = args.get_double("--own-floor", 0.75, 0.0, 1.0);
     g_gain_db = args.get_double("--gain-db", 0, -40, 20);
     std::vector<std::string> vs = args.get_all("--voice");
     if (vs.empty())
@@ -221,7 +232,8 @@ int main(int argc, char **argv) {
       const Result r = evaluate(model, so, v, pf, v == vs[0] ? args.get("--strip") : "");
       const bool same = v == train_voice;
       std::vector<std::string> miss;
-      if (r.r_open < (same ? 0.75 : 0.6)) miss.push_back(same ? "r_open<0.75" : "r_open<0.6");
+      if (r.r_open < (same ? own_floor : 0.6))
+        miss.push_back(same ? "r_open<" + cli_num(own_floor) : "r_open<0.6");
       if (same && r.mouth_err > 0.06) miss.push_back("mouth_err>0.06");
       if (r.r_open <= r.r_energy) miss.push_back("not better than the energy peer");
       if (pf > 0 && r.psnr < 26) miss.push_back("psnr<26");
@@ -233,8 +245,9 @@ int main(int argc, char **argv) {
       for (const auto &m : miss) std::printf("           floor missed: %s\n", m.c_str());
       if (!miss.empty()) ok = false;
     }
-    std::printf("floors: r_open >= 0.75 (training voice) / 0.6 (others), mouth_err <= 0.06 (training voice), "
-                "r_open > r_energy, psnr >= 26 dB, closed >= 0.95, |lag| <= 1, jitter <= 1.5\n");
+    std::printf("floors: r_open >= %s (training voice) / 0.6 (others), mouth_err <= 0.06 (training voice), "
+                "r_open > r_energy, psnr >= 26 dB, closed >= 0.95, |lag| <= 1, jitter <= 1.5\n",
+                cli_num(own_floor).c_str());
     if (args.flag("--check") && !ok) return 1;
   } catch (const std::exception &e) {
     std::fprintf(stderr, "error: %s\n", e.what());
