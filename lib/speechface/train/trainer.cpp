@@ -651,7 +651,10 @@ void clusters(Work &w, size_t ni, const NodeFit &f, NodeSummary &ns, Observer &o
   const KMeansResult km = kmeans(C, k, opt.seed + ni);
   const Gmm gmm = fit_gmm(C, km, 50, 1e-3, 2);
   const int kk = int(gmm.means.rows());
-  if (kk < opt.clusters)  // what was built, against what was asked for or is the default
+  // Too few frames for the clusters asked for (or the default): said, with
+  // what was built. A mixture that merges a cluster or two of plenty of
+  // frames is ordinary, and not a warning.
+  if (kmax < opt.clusters)
     w.summary.warnings.push_back(
         "node '" + node.name + "': " + std::to_string(nused) + " frames made " + std::to_string(kk) +
         " clusters, fewer than " + (opt.clusters_given ? "the " + std::to_string(opt.clusters) + " asked for"
