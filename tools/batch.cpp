@@ -111,12 +111,6 @@ std::string resolve(const std::string &base, const std::string &p) {
   return base + (base.back() == '/' ? "" : "/") + q;
 }
 
-std::string folder_of(const std::string &path) {
-  const size_t slash = path.find_last_of('/');
-  if (slash == std::string::npos) return ".";
-  return slash == 0 ? "/" : path.substr(0, slash);
-}
-
 std::string hostname() {
   char host[256] = {};
   if (::gethostname(host, sizeof host - 1) != 0 || !host[0]) return "localhost";

@@ -10,6 +10,8 @@
 
 #include <json-glib/json-glib.h>
 
+#include "media.h"
+
 namespace batch {
 
 // One member of the JSON object being built: "key": value.
@@ -112,7 +114,7 @@ int remove_dead_partials(const Job &j);
 
 // Resolves `p` against `base` unless absolute; removes "./" prefixes.
 std::string resolve(const std::string &base, const std::string &p);
-std::string folder_of(const std::string &path);
+using media::folder_of;
 std::string utc_now();      // 2026-12-24T14:00:00Z
 std::string hostname();
 

@@ -395,12 +395,13 @@ void remove_temporaries(int sig) {
   std::raise(sig);
 }
 
+}  // namespace
+
 std::string folder_of(const std::string &path) {
   const size_t slash = path.find_last_of('/');
   if (slash == std::string::npos) return ".";
   return slash == 0 ? "/" : path.substr(0, slash);
 }
-}  // namespace
 
 std::string partial_infix() {
   char host[256] = {};

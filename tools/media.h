@@ -97,6 +97,8 @@ private:
 // slashes as "_"), so that a batch on a shared folder can tell its own
 // host's dead writers' leftovers from another machine's live ones.
 std::string partial_infix();
+// The folder a path's file is in: "." for a bare name, "/" for one at the root.
+std::string folder_of(const std::string &path);
 // Throws Error saying why `path` cannot be written (no such folder, a folder,
 // permission denied); for outputs written by the library itself (models).
 void check_writable(const std::string &path);

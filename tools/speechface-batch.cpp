@@ -141,14 +141,7 @@ int usable_cpus() {
   return std::max(1u, std::thread::hardware_concurrency());
 }
 
-// The folder this program was run from: the tools it runs sit beside it.
-std::string self_dir() {
-  char b[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", b, sizeof b - 1);
-  if (n <= 0) return "";
-  b[n] = 0;
-  return batch::folder_of(b);
-}
+// This program's own path; the tools it runs sit beside it.
 std::string self_path() {
   char b[4096];
   const ssize_t n = ::readlink("/proc/self/exe", b, sizeof b - 1);
@@ -157,10 +150,8 @@ std::string self_path() {
   return b;
 }
 
-// The tool's path: beside this program, else on $PATH; empty when neither.
-std::string find_tool(const std::string &name) {
-  const std::string here = self_dir() + "/" + name;
-  if (::access(here.c_str(), X_OK) == 0) return here;
+// The program `name` on $PATH; empty when it is not there.
+std::string on_path(const std::string &name) {
   const char *path = std::getenv("PATH");
   std::stringstream ss(path ? path : "");
   std::string dir;
@@ -169,6 +160,12 @@ std::string find_tool(const std::string &name) {
     if (::access(p.c_str(), X_OK) == 0) return p;
   }
   return "";
+}
+
+// The tool's path: beside this program, else on $PATH; empty when neither.
+std::string find_tool(const std::string &name) {
+  const std::string here = batch::folder_of(self_path()) + "/" + name;
+  return ::access(here.c_str(), X_OK) == 0 ? here : on_path(name);
 }
 
 std::string absolute(const std::string &p) {
@@ -399,6 +396,18 @@ std::string signal_text(int sig) {
   return "killed by signal " + std::to_string(sig) + (n ? std::string(" (SIG") + n + ")" : "");
 }
 
+// A record of job j as it ends now: the job, its inputs as they are, this
+// host and version; the caller adds the outcome.
+batch::Record record_of(const Job &j) {
+  batch::Record r;
+  r.spec = j.spec_json();
+  for (const std::string &in : j.inputs()) r.inputs.push_back(batch::stamp(in));
+  r.host = batch::hostname();
+  r.finished = batch::utc_now();
+  r.version = SPEECHFACE_VERSION;
+  return r;
+}
+
 int cmd_run(int argc, char **argv) {
   const std::set<std::string> opts = {"--out-dir", "-o", "--model", "--workers", "--job-timeout", "--summary", "--shard",
                                       "--jobs-from"};
@@ -496,14 +505,9 @@ int cmd_run(int argc, char **argv) {
     Outcome o;
     o.seconds = now_s() - w.started;
     o.audio_seconds = length[w.job];
-    batch::Record r;
-    r.spec = j.spec_json();
-    for (const std::string &in : j.inputs()) r.inputs.push_back(batch::stamp(in));
+    batch::Record r = record_of(j);
     r.seconds = o.seconds;
     r.audio_seconds = o.audio_seconds;
-    r.host = batch::hostname();
-    r.finished = batch::utc_now();
-    r.version = SPEECHFACE_VERSION;
     const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0;
     if (ok) {
       r.status = "done";
@@ -565,14 +569,9 @@ int cmd_run(int argc, char **argv) {
       batch::remove_dead_partials(j);
       const std::string tool = tools[j.tool()];
       if (tool.empty()) {
-        batch::Record r;
+        batch::Record r = record_of(j);
         r.status = "failed";
-        r.spec = j.spec_json();
         r.error = std::string(j.tool()) + " is not installed beside speechface-batch or on $PATH";
-        for (const std::string &in : j.inputs()) r.inputs.push_back(batch::stamp(in));
-        r.host = batch::hostname();
-        r.finished = batch::utc_now();
-        r.version = SPEECHFACE_VERSION;
         try { batch::write_record(batch::record_path(j), r); } catch (const Error &) {}
         out[k] = Outcome{"failed", r.error, 0, length[k]};
         ++failed;
@@ -798,14 +797,7 @@ int cmd_submit(int argc, char **argv) {
     std::fputs(s.str().c_str(), stdout);
     return 0;
   }
-  const std::string sbatch = [] {
-    const char *path = std::getenv("PATH");
-    std::stringstream ss(path ? path : "");
-    std::string dir;
-    while (std::getline(ss, dir, ':'))
-      if (::access((dir + "/sbatch").c_str(), X_OK) == 0) return dir + "/sbatch";
-    return std::string();
-  }();
+  const std::string sbatch = on_path("sbatch");
   if (sbatch.empty()) {
     std::fprintf(stderr, "error: sbatch is not on $PATH: is this a Slurm login node? (--dry-run prints the script)\n");
     return 2;
