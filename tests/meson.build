@@ -142,7 +142,7 @@ if gst_dep.found()
       timeout : 300, is_parallel : false)
     if dlib_dep.found()
       test('resync-element', executable('test-resync-element', 'test_resync_element.cpp',
-          dependencies : [corpus_dep, gst_dep, gstcheck_dep]),
+          dependencies : [corpus_dep, detect_dep, gst_dep, gstcheck_dep]),
         env : element_env, depends : [gstspeechfaceresync, default_model], suite : 'element', timeout : 300)
       # Hostile audio into speechfaceresync's audio pad (about 2 s a stream:
       # each loads the face tracker).

@@ -141,24 +141,36 @@ void probe(GstElement *pipe, const char *name, Frames *f) {
   gst_object_unref(e);
 }
 
-// What a demuxed MP4 holds: caps, first PTS and buffer count per stream.
+// What a demuxed MP4 holds: caps, buffer count, and the running times a
+// player shows them at (the first start, the last end) per stream. The edit
+// list's offset for B-frames is in the segment, not the buffers' PTS.
 struct Track {
   std::string caps;
   GstClockTime first = GST_CLOCK_TIME_NONE, last_end = 0;
   int buffers = 0;
+  GstSegment segment;
+  Track() { gst_segment_init(&segment, GST_FORMAT_TIME); }
 };
 
 GstPadProbeReturn on_track(GstPad *pad, GstPadProbeInfo *info, gpointer data) {
   auto *t = static_cast<Track *>(data);
+  if (GST_PAD_PROBE_INFO_TYPE(info) & GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM) {
+    GstEvent *e = GST_PAD_PROBE_INFO_EVENT(info);
+    if (GST_EVENT_TYPE(e) == GST_EVENT_SEGMENT) gst_event_copy_segment(e, &t->segment);
+    return GST_PAD_PROBE_OK;
+  }
   GstBuffer *b = GST_PAD_PROBE_INFO_BUFFER(info);
   if (t->caps.empty())
     if (GstCaps *c = gst_pad_get_current_caps(pad)) {
       t->caps = gst_structure_get_name(gst_caps_get_structure(c, 0));
       gst_caps_unref(c);
     }
-  if (!GST_CLOCK_TIME_IS_VALID(t->first)) t->first = GST_BUFFER_PTS(b);
+  const auto running = [t](GstClockTime pts) {
+    return gst_segment_to_running_time(&t->segment, GST_FORMAT_TIME, pts);
+  };
+  if (!GST_CLOCK_TIME_IS_VALID(t->first) && GST_BUFFER_PTS_IS_VALID(b)) t->first = running(GST_BUFFER_PTS(b));
   if (GST_BUFFER_PTS_IS_VALID(b) && GST_BUFFER_DURATION_IS_VALID(b))
-    t->last_end = std::max(t->last_end, GST_BUFFER_PTS(b) + GST_BUFFER_DURATION(b));
+    t->last_end = std::max(t->last_end, running(GST_BUFFER_PTS(b)) + GST_BUFFER_DURATION(b));
   ++t->buffers;
   return GST_PAD_PROBE_OK;
 }
@@ -170,7 +182,8 @@ bool demux(const std::string &mp4, Track *video, Track *audio) {
   for (auto [name, t] : {std::pair<const char *, Track *>{"v", video}, {"a", audio}}) {
     GstElement *e = gst_bin_get_by_name(GST_BIN(p), name);
     GstPad *pad = gst_element_get_static_pad(e, "sink");
-    gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, on_track, t, nullptr);
+    gst_pad_add_probe(pad, GstPadProbeType(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM), on_track,
+                      t, nullptr);
     gst_object_unref(pad);
     gst_object_unref(e);
   }
@@ -180,84 +193,121 @@ bool demux(const std::string &mp4, Track *video, Track *audio) {
 }
 
 // The README's pipelines, with a name for probing. Offline: a WAV file.
-std::string transcode_pipeline(const std::string &wav, const std::string &mp4) {
+// `rate` is a frame rate for the caps after speechface ("" = the model's).
+std::string transcode_pipeline(const std::string &wav, const std::string &mp4, const std::string &rate = "") {
   return "filesrc location=" + wav + " ! wavparse ! audioconvert ! audioresample ! tee name=t ! queue ! "
-         "speechface name=sf ! videoconvert ! x264enc ! queue ! mp4mux name=mux ! filesink location=" + mp4 +
+         "speechface name=sf ! " + (rate.empty() ? "" : "video/x-raw,framerate=" + rate + " ! ") +
+         "videoconvert ! x264enc ! queue ! mp4mux name=mux ! filesink location=" + mp4 +
          " t. ! queue ! audioconvert ! avenc_aac ! queue ! mux.";
 }
 
 // Lip re-synching: the new speech in any container or codec (here the
 // transcoded MP4's own AAC track), decoded and re-timed from zero.
-std::string resync_pipeline(const std::string &in, const std::string &mp4) {
+std::string resync_pipeline(const std::string &in, const std::string &mp4, const std::string &rate = "") {
   return "uridecodebin uri=file://" + in + " expose-all-streams=false caps=audio/x-raw ! audioconvert ! "
-         "audioresample ! tee name=t ! queue ! speechface name=sf ! videoconvert ! x264enc tune=zerolatency ! "
+         "audioresample ! tee name=t ! queue ! speechface name=sf ! " +
+         (rate.empty() ? "" : "video/x-raw,framerate=" + rate + " ! ") + "videoconvert ! x264enc tune=zerolatency ! "
          "queue ! mp4mux name=mux ! filesink location=" + mp4 + " t. ! queue ! audioconvert ! avenc_aac ! queue ! mux.";
+}
+
+// The frame rates every whole-pipeline test runs at: 25 fps, where a frame is
+// 40 ms exactly, and NTSC's 30000/1001, where frame times are rounded, so
+// that rounding that adds up over a clip would show.
+struct Rate {
+  int n, d;
+  std::string caps() const { return std::to_string(n) + "/" + std::to_string(d); }
+  GstClockTime time(size_t k) const { return gst_util_uint64_scale(k, GST_SECOND * guint64(d), guint64(n)); }
+};
+const Rate kRates[] = {{25, 1}, {30000, 1001}};
+
+// The truth (one value per 25 fps frame) at frame k of `r`, interpolated.
+double truth_at(const std::vector<double> &truth, const Rate &r, size_t k) {
+  const double t = double(k) * r.d / r.n * 25;
+  const size_t i = size_t(t);
+  if (i + 1 >= truth.size()) return truth.empty() ? 0 : truth.back();
+  return truth[i] + (t - double(i)) * (truth[i + 1] - truth[i]);
 }
 
 }  // namespace
 
 TEST(offline_transcoding_gives_an_h264_mp4_with_the_audio) {
   const Speech &sp = speech();
-  const std::string mp4 = g_dir + "/transcode.mp4";
-  GstElement *p = parse(transcode_pipeline(sp.wav, mp4));
-  CHECK(p != nullptr);
-  if (!p) return;
-  Frames f;
-  probe(p, "sf", &f);
-  const RunResult r = run(p, 120);
-  gst_object_unref(p);
-  CHECK(r.error.empty());
-  const int want = int(std::ceil(sp.seconds * 25 - 1e-9));
-  std::printf("  %.2f s of speech: %zu frames (want %d) in %.2f s\n", sp.seconds, f.pts.size(), want, r.wall_s);
-  CHECK(int(f.pts.size()) == want);
-  Track v, a;
-  CHECK(demux(mp4, &v, &a));
-  std::printf("  mp4: video %s, %d frames; audio %s, %d buffers, ends %.3f s\n", v.caps.c_str(), v.buffers,
-              a.caps.c_str(), a.buffers, double(a.last_end) / GST_SECOND);
-  CHECK(v.caps == "video/x-h264");
-  CHECK(a.caps == "audio/mpeg");
-  CHECK(v.buffers == want);
-  CHECK(std::abs(double(a.last_end) / GST_SECOND - sp.seconds) < 0.1);
+  for (const Rate &rate : kRates) {
+    const std::string mp4 = g_dir + "/transcode.mp4";
+    GstElement *p = parse(transcode_pipeline(sp.wav, mp4, rate.caps()));
+    CHECK(p != nullptr);
+    if (!p) return;
+    Frames f;
+    probe(p, "sf", &f);
+    const RunResult r = run(p, 120);
+    gst_object_unref(p);
+    CHECK(r.error.empty());
+    const int want = int(std::ceil(sp.seconds * rate.n / rate.d - 1e-9));
+    bool exact = int(f.pts.size()) == want;  // each frame stamped at its own rounded time
+    for (size_t i = 0; exact && i < f.pts.size(); ++i) exact = f.pts[i] == rate.time(i);
+    std::printf("  %s fps, %.2f s of speech: %zu frames (want %d), timestamps %s, in %.2f s\n", rate.caps().c_str(),
+                sp.seconds, f.pts.size(), want, exact ? "exact" : "WRONG", r.wall_s);
+    CHECK(exact);
+    Track v, a;
+    CHECK(demux(mp4, &v, &a));
+    std::printf("  mp4: video %s, %d frames, %.3f-%.3f s; audio %s, %d buffers, %.3f-%.3f s\n", v.caps.c_str(),
+                v.buffers, double(v.first) / GST_SECOND, double(v.last_end) / GST_SECOND, a.caps.c_str(), a.buffers,
+                double(a.first) / GST_SECOND, double(a.last_end) / GST_SECOND);
+    CHECK(v.caps == "video/x-h264");
+    CHECK(a.caps == "audio/mpeg");
+    CHECK(v.buffers == want);
+    CHECK(std::abs(double(a.last_end) / GST_SECOND - sp.seconds) < 0.1);
+    CHECK(v.first == 0 && a.first == 0);  // they start together
+    // The video ends within a frame of the speech, however the times round.
+    CHECK(std::abs(double(v.last_end) / GST_SECOND - sp.seconds) <= double(rate.d) / rate.n + 1e-3);
+  }
 }
 
 TEST(lip_resync_video_and_audio_in_sync) {
   const Speech &sp = speech();
-  const std::string mp4 = g_dir + "/resync.mp4";
-  GstElement *p = parse(resync_pipeline(sp.wav, mp4));
-  CHECK(p != nullptr);
-  if (!p) return;
-  Frames f;
-  probe(p, "sf", &f);
-  CHECK(run(p, 120).error.empty());
-  gst_object_unref(p);
-  // The mouth follows the speech: the openness in the meta, indexed by the
-  // frames' own timestamps, correlates best with the truth at lag 0.
-  std::vector<double> syn(sp.truth.size(), 0.0);
-  bool meta = !f.open.empty();
-  for (size_t i = 0; i < f.pts.size(); ++i) {
-    const size_t n = size_t(std::llround(double(f.pts[i]) * 25 / GST_SECOND));
-    if (n < syn.size()) syn[n] = f.open[i];
-    meta = meta && f.open[i] >= 0;
+  for (const Rate &rate : kRates) {
+    const std::string mp4 = g_dir + "/resync.mp4";
+    GstElement *p = parse(resync_pipeline(sp.wav, mp4, rate.caps()));
+    CHECK(p != nullptr);
+    if (!p) return;
+    Frames f;
+    probe(p, "sf", &f);
+    CHECK(run(p, 120).error.empty());
+    gst_object_unref(p);
+    // The mouth follows the speech: the openness in the meta, indexed by the
+    // frames' own timestamps, correlates best with the truth at lag 0.
+    const size_t frames = size_t(std::ceil(sp.seconds * rate.n / rate.d - 1e-9));
+    std::vector<double> truth(frames), syn(frames, 0.0);
+    for (size_t k = 0; k < frames; ++k) truth[k] = truth_at(sp.truth, rate, k);
+    bool meta = !f.open.empty();
+    for (size_t i = 0; i < f.pts.size(); ++i) {
+      const size_t n = size_t(std::llround(double(f.pts[i]) * rate.n / rate.d / GST_SECOND));
+      if (n < syn.size()) syn[n] = f.open[i];
+      meta = meta && f.open[i] >= 0;
+    }
+    CHECK(meta);
+    int best_lag = 99;
+    double best = -2;
+    for (int lag = -6; lag <= 6; ++lag) {
+      const double v = pearson(truth, syn, lag);
+      if (v > best) { best = v; best_lag = lag; }
+    }
+    const double r0 = pearson(truth, syn, 0);
+    std::printf("  %s fps: openness vs truth through the pipeline: r = %.3f at lag 0, best lag %d\n",
+                rate.caps().c_str(), r0, best_lag);
+    CHECK(std::abs(best_lag) <= 1);
+    CHECK(r0 >= 0.6);  // the floor for a voice never heard in training
+    // ... and the muxed streams start together and last as long as each other.
+    Track v, a;
+    CHECK(demux(mp4, &v, &a));
+    const double v0 = double(v.first) / GST_SECOND, a0 = double(a.first) / GST_SECOND;
+    const double v1 = double(v.last_end) / GST_SECOND, a1 = double(a.last_end) / GST_SECOND;
+    std::printf("  mp4: video starts %.3f s, ends %.3f s (%d frames); audio starts %.3f s, ends %.3f s\n", v0, v1,
+                v.buffers, a0, a1);
+    CHECK(v.buffers == int(frames));
+    CHECK(std::abs(v0 - a0) <= 0.04);
+    CHECK(std::abs(v1 - a1) <= 0.08);
   }
-  CHECK(meta);
-  int best_lag = 99;
-  double best = -2;
-  for (int lag = -6; lag <= 6; ++lag) {
-    const double v = pearson(sp.truth, syn, lag);
-    if (v > best) { best = v; best_lag = lag; }
-  }
-  const double r0 = pearson(sp.truth, syn, 0);
-  std::printf("  openness vs truth through the pipeline: r = %.3f at lag 0, best lag %d\n", r0, best_lag);
-  CHECK(std::abs(best_lag) <= 1);
-  CHECK(r0 >= 0.6);  // the floor for a voice never heard in training
-  // ... and the muxed streams start together and last as long as each other.
-  Track v, a;
-  CHECK(demux(mp4, &v, &a));
-  const double v0 = double(v.first) / GST_SECOND, a0 = double(a.first) / GST_SECOND;
-  const double v1 = double(v.buffers) / 25, a1 = double(a.last_end) / GST_SECOND;
-  std::printf("  mp4: video starts %.3f s, lasts %.3f s; audio starts %.3f s, ends %.3f s\n", v0, v1, a0, a1);
-  CHECK(std::abs(v0 - a0) <= 0.04);
-  CHECK(std::abs(v1 - a1) <= 0.08);
 }
 
 TEST(a_seek_restarts_the_frames_at_the_new_position) {

@@ -1,12 +1,15 @@
 // speechfaceresync, the element: every input frame comes out with its own
-// timestamps whatever the audio's buffer sizes, gaps or absence; faceless
-// frames pass through untouched; errors name the problem; state cycles.
+// timestamps whatever the audio's buffer sizes, gaps or absence; at 25 fps
+// and at 30000/1001 its frames are the library's Resyncer's, byte for byte;
+// faceless frames pass through untouched; errors name the problem; state
+// cycles.
 #include <gst/check/gstharness.h>
 #include <gst/gst.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <random>
 #include <string>
 #include <thread>
@@ -15,6 +18,8 @@
 #include "check.h"
 #include "gst_bus.h"
 #include "speechface/corpus/corpus.h"
+#include "speechface/model/model.h"
+#include "speechface/resync/resync.h"
 
 using namespace speechface;
 
@@ -23,20 +28,29 @@ static std::string g_model;
 namespace {
 
 struct Feed {
-  int w = 320, h = 320, rate = 0;
+  int w = 320, h = 320, rate = 0, fps_n = 25, fps_d = 1;
   std::vector<std::vector<uint8_t>> frames;
   std::vector<float> audio;
 };
 
-// The virtual speaker (the default model's own face) saying a held-out sentence.
-const Feed &feed() {
-  static const Feed f = [] {
+// The virtual speaker (the default model's own face) saying a held-out
+// sentence, filmed at fps_n/fps_d.
+const Feed &feed(int fps_n = 25, int fps_d = 1) {
+  static std::map<std::pair<int, int>, Feed> made;
+  auto it = made.find({fps_n, fps_d});
+  if (it != made.end()) return it->second;
+  Feed &out = made[{fps_n, fps_d}];
+  out = [&] {
     corpus::CorpusOptions o;
     o.sentences = {corpus::heldout_sentences()[0]};
     o.seed = 3;
+    o.fps_n = fps_n;
+    o.fps_d = fps_d;
     const corpus::Corpus c = corpus::make_corpus(o);
     Feed f;
     f.rate = c.sample_rate;
+    f.fps_n = fps_n;
+    f.fps_d = fps_d;
     f.audio = c.audio;
     corpus::FaceRenderer r(o.width, o.height, o.eye_px, o.seed);
     for (int n = 0; n < c.frames(); ++n) {
@@ -46,7 +60,7 @@ const Feed &feed() {
     }
     return f;
   }();
-  return f;
+  return out;
 }
 
 struct Audio {
@@ -57,6 +71,10 @@ struct Audio {
   double jump_s = 0;
 };
 
+GstClockTime frame_time(size_t n, const Feed &f) {
+  return gst_util_uint64_scale(n, GST_SECOND * guint64(f.fps_d), guint64(f.fps_n));
+}
+
 struct Result {
   std::vector<GstClockTime> pts, dur;
   std::vector<std::vector<uint8_t>> frames;
@@ -64,13 +82,15 @@ struct Result {
   std::string caps;
 };
 
-Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int w = 320, int h = 320, int fits = 1) {
-  const Feed &f = feed();
+// The frames through the element at f's frame rate, with f's audio.
+Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int w = 320, int h = 320, int fits = 1,
+           const Feed &f = feed()) {
   GstHarness *hv = gst_harness_new_with_padnames("speechfaceresync", "video", "src");
   g_object_set(hv->element, "model", g_model.c_str(), "fits", fits, nullptr);
   GstHarness *ha = gst_harness_new_with_element(hv->element, "audio", nullptr);
   gst_harness_set_src_caps_str(
-      hv, ("video/x-raw,format=RGB,width=" + std::to_string(w) + ",height=" + std::to_string(h) + ",framerate=25/1").c_str());
+      hv, ("video/x-raw,format=RGB,width=" + std::to_string(w) + ",height=" + std::to_string(h) +
+              ",framerate=" + std::to_string(f.fps_n) + "/" + std::to_string(f.fps_d)).c_str());
   gst_harness_set_src_caps_str(ha, ("audio/x-raw,format=F32LE,rate=" + std::to_string(f.rate) +
                                     ",channels=1,layout=interleaved").c_str());
   gst_harness_play(hv);
@@ -97,8 +117,8 @@ Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int 
   for (size_t n = 0; n < frames.size(); ++n) {
     GstBuffer *b = gst_buffer_new_allocate(nullptr, frames[n].size(), nullptr);
     gst_buffer_fill(b, 0, frames[n].data(), frames[n].size());
-    GST_BUFFER_PTS(b) = n * GST_SECOND / 25;
-    GST_BUFFER_DURATION(b) = GST_SECOND / 25;
+    GST_BUFFER_PTS(b) = frame_time(n, f);
+    GST_BUFFER_DURATION(b) = frame_time(n + 1, f) - frame_time(n, f);
     if (gst_harness_push(hv, b) != GST_FLOW_OK) break;
   }
   gst_harness_push_event(hv, gst_event_new_eos());
@@ -130,10 +150,11 @@ Result run(const std::vector<std::vector<uint8_t>> &frames, const Audio &a, int 
   return r;
 }
 
-bool same_timing(const Result &r, size_t n) {
+// Every frame out, each with its input's timestamp and duration.
+bool same_timing(const Result &r, size_t n, const Feed &f = feed()) {
   if (r.pts.size() != n) return false;
   for (size_t k = 0; k < n; ++k)
-    if (r.pts[k] != k * GST_SECOND / 25 || r.dur[k] != GST_SECOND / 25) return false;
+    if (r.pts[k] != frame_time(k, f) || r.dur[k] != frame_time(k + 1, f) - frame_time(k, f)) return false;
   return true;
 }
 
@@ -153,6 +174,41 @@ TEST(every_frame_out_with_its_timestamps_whatever_the_audio_buffers) {
     size_t differ = 0;
     for (size_t k = 0; k < r.frames.size(); ++k) differ += r.frames[k] != f.frames[k];
     CHECK(differ > f.frames.size() / 2);
+  }
+}
+
+// At 25 fps a frame is 40 ms exactly; at 30000/1001 frame times are rounded
+// to nanoseconds and audio samples, so an element that counted in either
+// would drift from the library over a sentence. The element's frames are the
+// library's Resyncer's at the same rate, fed the same speech, byte for byte.
+TEST(at_25_and_30000_1001_fps_the_frames_are_the_librarys) {
+  const auto model = load_model(g_model);
+  for (const auto &[fn, fd] : {std::pair<int, int>{25, 1}, std::pair<int, int>{30000, 1001}}) {
+    const Feed &f = feed(fn, fd);
+    // The video stops 5 frames before the speech does, so that every frame's
+    // speech (up to the synthesis latency past it) is the sentence's own.
+    const std::vector<std::vector<uint8_t>> frames(f.frames.begin(), f.frames.end() - 5);
+    const Result r = run(frames, Audio{1013}, 320, 320, 1, f);
+    SynthOptions so;
+    so.eyes = Eyes::Open;  // as the element sets it
+    TrackerOptions to;
+    to.fits = 1;
+    to.redetect_interval = 10;  // the element's defaults
+    Resyncer rs(model, so, to, f.rate, fn, fd);
+    rs.synth().push(f.audio.data(), f.audio.size());
+    size_t same = 0, changed = 0, faces = 0;
+    for (size_t n = 0; n < frames.size() && n < r.frames.size(); ++n) {
+      std::vector<uint8_t> img = frames[n];
+      if (rs.synth().frames_ready() <= 0) break;
+      faces += rs.process(ImageView{img.data(), f.w, f.h, size_t(f.w) * 3, 3, false}).face;
+      same += img == r.frames[n];
+      changed += img != frames[n];
+    }
+    std::printf("    %d/%d fps: %zu frames, %zu the library's to the byte, %zu with a face, %zu re-drawn\n", fn, fd,
+                frames.size(), same, faces, changed);
+    CHECK(same_timing(r, frames.size(), f));
+    CHECK(same == frames.size());
+    CHECK(faces >= frames.size() * 9 / 10 && changed > frames.size() / 2);
   }
 }
 
