@@ -84,6 +84,11 @@ GParamSpec *spec(SynthProp id, bool smoothing_while_playing) {
                                "Where the mouth's texture comes from: the speaker's own frames (models trained on "
                                "footage keep them) or the paper's texture PCA",
                                texture_get_type(), int(d.texture), rw);
+    case SYNTH_PROP_FRAME_CORRECTION:
+      return g_param_spec_double("frame-correction", "Frame correction",
+                                 "texture=frames: how far the texture PCA moves the chosen frame toward the "
+                                 "synthesised opening, as a share of the frames' range (0 = the frame as filmed)",
+                                 0.0, 1.0, d.frame_correction, rw);
     case SYNTH_PROP_SHARED_MOTION:
       return g_param_spec_double("shared-motion", "Shared motion",
                                  "Models trained on footage with the shared stage: the share of the mouth's opening "
@@ -163,6 +168,7 @@ bool set_synth_prop(SynthOptions &o, guint id, const GValue *v) {
     case SYNTH_PROP_REST_POSE: o.rest_pose = g_value_get_boolean(v); return true;
     case SYNTH_PROP_EYES: o.eyes = Eyes(g_value_get_enum(v)); return true;
     case SYNTH_PROP_TEXTURE: o.texture = MouthTexture(g_value_get_enum(v)); return true;
+    case SYNTH_PROP_FRAME_CORRECTION: o.frame_correction = g_value_get_double(v); return true;
     case SYNTH_PROP_SHARED_MOTION: {
       // -1 is the automatic setting; values between -1 and 0 mean nothing and become it.
       const double w = g_value_get_double(v);
@@ -195,6 +201,7 @@ bool get_synth_prop(const SynthOptions &o, guint id, GValue *v) {
     case SYNTH_PROP_REST_POSE: g_value_set_boolean(v, o.rest_pose); return true;
     case SYNTH_PROP_EYES: g_value_set_enum(v, int(o.eyes)); return true;
     case SYNTH_PROP_TEXTURE: g_value_set_enum(v, int(o.texture)); return true;
+    case SYNTH_PROP_FRAME_CORRECTION: g_value_set_double(v, o.frame_correction); return true;
     case SYNTH_PROP_SHARED_MOTION: g_value_set_double(v, o.shared_motion); return true;
     case SYNTH_PROP_MOTION_RANGE: g_value_set_enum(v, int(o.motion_range)); return true;
     case SYNTH_PROP_BLINK_SEED: g_value_set_uint64(v, o.blink_seed); return true;

@@ -35,6 +35,7 @@ enum SynthProp : guint {
   SYNTH_PROP_TEXTURE,
   SYNTH_PROP_SHARED_MOTION,
   SYNTH_PROP_MOTION_RANGE,
+  SYNTH_PROP_FRAME_CORRECTION,
 };
 
 // Installs `which`. All are mutable in READY; smoothing also while playing

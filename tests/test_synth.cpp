@@ -396,25 +396,29 @@ TEST(a_frame_whose_shape_stands_still_is_drawn_anew_when_its_texture_moves) {
 
 TEST(no_heap_allocation_per_frame) {
   const auto &c = speech();
-  Synthesizer s(tiny_model(), SynthOptions{}, c.sample_rate);
-  std::vector<uint8_t> img(size_t(s.width()) * s.height() * 3);
-  ImageView v{img.data(), s.width(), s.height(), size_t(s.width()) * 3, 3, false};
-  FrameInfo info;
-  size_t i = 0;
-  const size_t chunk = 882;  // one frame of 22.05 kHz audio
-  auto step = [&] {
-    s.push(c.audio.data() + i, chunk);
-    i += chunk;
-    while (s.frames_ready() > 0) s.render(v, &info);
-  };
-  for (int k = 0; k < 20; ++k) step();  // warm up: buffers reach their working size
-  const long before = g_allocs.load();
-  int frames = 0;
-  while (i + chunk <= c.audio.size() && frames < 100) { step(); ++frames; }
-  const long allocs = g_allocs.load() - before;
-  std::printf("  %ld heap allocations over %d frames\n", allocs, frames);
-  CHECK(frames >= 50);
-  CHECK(allocs == 0);
+  // The paper's PCA texture, and the speaker's own frames with their correction.
+  for (const auto &model : {tiny_model(), tiny_model_with_frames()}) {
+    Synthesizer s(model, SynthOptions{}, c.sample_rate);
+    std::vector<uint8_t> img(size_t(s.width()) * s.height() * 3);
+    ImageView v{img.data(), s.width(), s.height(), size_t(s.width()) * 3, 3, false};
+    FrameInfo info;
+    size_t i = 0;
+    const size_t chunk = 882;  // one frame of 22.05 kHz audio
+    auto step = [&] {
+      s.push(c.audio.data() + i, chunk);
+      i += chunk;
+      while (s.frames_ready() > 0) s.render(v, &info);
+    };
+    for (int k = 0; k < 20; ++k) step();  // warm up: buffers reach their working size
+    const long before = g_allocs.load();
+    int frames = 0;
+    while (i + chunk <= c.audio.size() && frames < 100) { step(); ++frames; }
+    const long allocs = g_allocs.load() - before;
+    std::printf("  %s: %ld heap allocations over %d frames\n", s.uses_frames(1) ? "texture=frames" : "texture=pca",
+                allocs, frames);
+    CHECK(frames >= 50);
+    CHECK(allocs == 0);
+  }
 }
 
 static double sd_of(const std::vector<float> &v, size_t from = 0) {

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "check.h"
+#include "metrics.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/synth/estimator.h"
 #include "speechface/synth/eyes.h"
@@ -297,6 +298,106 @@ TEST(the_frames_mouth_is_as_sharp_as_the_truth) {
               sharp[0] / truth, sharp[1], sharp[1] / truth);
   CHECK(sharp[0] / truth >= kFramesSharpFloor);
   CHECK(sharp[0] > 1.2 * sharp[1]);
+}
+
+// frames_pca_correction: nothing to add when the synthesised mouth is the
+// chosen frame's own; for an opening the frame lacks, a change along the
+// opening that grows with the limit until the wanted opening is reached, and
+// never past the range the frames span.
+TEST(the_frame_correction_adds_only_the_opening_the_frame_lacks) {
+  const auto m = tiny_model_with_frames();
+  const NodeModel &node = m->nodes[1];
+  const Model::Derived &d = m->derived[1];
+  CHECK(!d.frames_pca_idx.empty() && d.motion_D.size() > 0);
+  const int nc = node.n_c();
+  const FrameChoice ch{3, 3, 1.0f};
+  const VecF own = Eigen::Map<const VecF>(&node.frames.c[size_t(3) * size_t(nc)], nc);
+  VecF plain, g;
+  frames_texture(node, ch, plain);
+  FramesScratch sc;
+  g = plain;
+  frames_pca_correction(node, d, ch, own, 0.2f, sc, g);
+  CHECK(g == plain);  // the frame's own c: the frame as filmed
+  // Wanted: the frame opened by the whole range of the frames' openings.
+  const float range = d.frames_f_hi(0) - d.frames_f_lo(0);
+  Eigen::Matrix<float, SharedMotion::kFeatures, 1> df;
+  df << range, 0.0f;
+  const VecF wide = own + d.motion_D * df;
+  double norm[4];
+  const float limits[4] = {0.05f, 0.1f, 0.2f, 1.0f};
+  for (int k = 0; k < 4; ++k) {
+    g = plain;
+    frames_pca_correction(node, d, ch, wide, limits[k], sc, g);
+    norm[k] = (g - plain).norm();
+  }
+  g = plain;
+  frames_pca_correction(node, d, ch, wide, 0.0f, sc, g);
+  std::printf("    |change| at limits 0.05 / 0.1 / 0.2 / 1 of the range: %.3f / %.3f / %.3f / %.3f (range %.4f)\n",
+              norm[0], norm[1], norm[2], norm[3], range);
+  CHECK(g == plain);  // limit 0: off
+  CHECK(norm[0] > 0);
+  CHECK(std::abs(norm[1] / norm[0] - 2.0) < 0.01 && std::abs(norm[2] / norm[0] - 4.0) < 0.02);  // linear to the limit
+  // At limit 1 the wanted opening is held to the frames' widest: the change is
+  // at most what the range allows, and no more than from this frame to it.
+  const float own_f = (d.motion_G * own)(0);
+  CHECK(norm[3] <= norm[0] / 0.05 * (d.frames_f_hi(0) - own_f) / range * 1.001 + 1e-6);
+}
+
+// On the virtual speaker's held-out speech the frames' mouth, as filmed,
+// darkens in steps as the chooser moves from frame to frame; with the
+// correction the darkness inside the lips follows the true opening more
+// closely, while the mouth keeps its detail and stays as near the true frames.
+TEST(the_frame_correction_darkens_the_mouth_with_the_true_opening) {
+  const corpus::Corpus &c = heldout();
+  corpus::FaceRenderer truth_r(c.options.width, c.options.height, c.options.eye_px, c.options.seed);
+  std::vector<std::vector<uint8_t>> truth;
+  std::vector<double> open;
+  for (int n = 0; n < c.frames(); ++n) {
+    std::vector<uint8_t> rgb;
+    truth_r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
+    truth.push_back(std::move(rgb));
+    open.push_back(metrics::openness(c.shapes[size_t(n)]));
+  }
+  double psnr[2], sharp[2], r_dark[2];
+  for (int k = 0; k < 2; ++k) {
+    SynthOptions o;
+    o.frame_correction = k ? 0.2 : 0.0;
+    const Rendered r = render_all(tiny_model_with_frames(), o, c.audio, c.sample_rate);
+    double se = 0, cnt = 0;
+    sharp[k] = 0;
+    std::vector<double> dark;
+    for (size_t n = 0; n < r.frames.size() && n < truth.size(); ++n) {
+      const std::vector<float> lm(c.shapes[n].data(), c.shapes[n].data() + 136);
+      const cv::Rect b = lips_box(lm.data(), 160, 160);
+      for (int y = b.y; y < b.y + b.height; ++y)
+        for (int x = b.x; x < b.x + b.width; ++x)
+          for (int ch = 0; ch < 3; ++ch) {
+            const size_t i = (size_t(y) * 160 + size_t(x)) * 3 + size_t(ch);
+            const double e = double(r.frames[n][i]) - truth[n][i];
+            se += e * e;
+            ++cnt;
+          }
+      sharp[k] += laplacian_variance(r.frames[n], 160, 160, lips_box(r.landmarks[n].data(), 160, 160));
+      // Darkness: 255 less the mean grey between the inner lips' corners (60, 64) and lids (62, 66).
+      const float *p = r.landmarks[n].data();
+      const int x0 = int(p[2 * 60]), x1 = int(p[2 * 64]), y0 = int(std::min(p[2 * 62 + 1], p[2 * 66 + 1])) - 1,
+                y1 = int(std::max(p[2 * 62 + 1], p[2 * 66 + 1])) + 1;
+      double grey = 0, m = 0;
+      for (int y = std::max(0, y0); y <= std::min(159, y1); ++y)
+        for (int x = std::max(0, x0); x <= std::min(159, x1); ++x, ++m)
+          for (int ch = 0; ch < 3; ++ch) grey += r.frames[n][(size_t(y) * 160 + size_t(x)) * 3 + size_t(ch)] / 3.0;
+      dark.push_back(m > 0 ? 255.0 - grey / m : 0.0);
+    }
+    psnr[k] = 10 * std::log10(255.0 * 255.0 / (se / cnt));
+    sharp[k] /= double(r.frames.size());
+    r_dark[k] = metrics::pearson(open, dark);
+  }
+  std::printf("    as filmed / with the correction: darkness inside the lips vs the true opening r %.3f / %.3f; "
+              "PSNR over the lips %.2f / %.2f dB; Laplacian variance %.1f / %.1f\n",
+              r_dark[0], r_dark[1], psnr[0], psnr[1], sharp[0], sharp[1]);
+  CHECK(r_dark[1] > r_dark[0]);
+  CHECK(psnr[1] > psnr[0] - 0.25);
+  CHECK(sharp[1] > 0.9 * sharp[0]);
 }
 
 // A held sound holds one frame: the chooser does not wander between the

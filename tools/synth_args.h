@@ -24,6 +24,9 @@ inline const char *kSynthUsage =
     "  --root-only        synthesise the root node only (no mouth node)\n"
     "  --texture T        the mouth's texture: frames (default: the speaker's own nearest training frame,\n"
     "                     where the model keeps them, as speechface-train does) or pca (the paper, eq. 2)\n"
+    "  --frame-correction F  texture frames: how far the texture PCA moves the chosen frame toward the\n"
+    "                     synthesised opening, as a share of the frames' range of openings (default 0.2;\n"
+    "                     0 = the frame as filmed)\n"
     "  --shared-motion W  where the model has the shared motion stage (footage models, speechface-train):\n"
     "                     the share of the mouth's opening and width taken from the speaker-independent\n"
     "                     stage against the model's own mapping: 0 = the speaker's own only (the paper),\n"
@@ -50,7 +53,7 @@ inline const char *kSynthUsage =
     "                     pose, no energy drive, no quiet rest, no voice activity gate, eyes driven by speech,\n"
     "                     the texture PCA, the speaker's own motion only\n";
 
-inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--texture", "--clamp", "--temperature", "--distance-weight",
+inline const std::set<std::string> kSynthOptions = {"--smoothing", "--mapping", "--selection", "--texture", "--frame-correction", "--clamp", "--temperature", "--distance-weight",
                                                      "--gate-db", "--noise-margin-db", "--speech-hold-s", "--vad", "--eyes",
                                                      "--blink-seed", "--energy-drive", "--drive-low-hz", "--quiet-rest",
                                                      "--shared-motion", "--motion-range"};
@@ -85,6 +88,7 @@ inline speechface::SynthOptions synth_options(const cli::Args &a) {
   if (a.flag("--no-rest")) o.rest_pose = false;
   o.eyes = cli::named(a, "--eyes", speechface::eyes_names(), o.eyes);
   o.texture = cli::named(a, "--texture", speechface::texture_names(), o.texture);
+  o.frame_correction = a.get_double("--frame-correction", o.frame_correction, 0.0, 1.0);
   o.blink_seed = uint64_t(a.get_int("--blink-seed", 1, 0, 2147483647));
   o.gate_db = a.get_double("--gate-db", -1.0, -1.0, 120.0);
   o.noise_margin_db = a.get_double("--noise-margin-db", -1.0, -1.0, 60.0);

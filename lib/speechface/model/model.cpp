@@ -137,6 +137,52 @@ std::string FeatureOptions::to_string() const {
   return o.str();
 }
 
+// Both texture frames are the node's mean shape, scaled and offset: fit the
+// map from the frames' pixels to the PCA frame's at the vertices (least
+// squares, one scale), then give each frames sample its four PCA neighbours.
+static void frames_in_pca_frame(const NodeModel &n, Model::Derived &d) {
+  const TextureFrame &to = n.frame, &from = n.frames.frame;
+  const size_t P = to.vertices.size() / 2;
+  double mf[2] = {0, 0}, mp[2] = {0, 0};
+  for (size_t k = 0; k < P; ++k)
+    for (int a = 0; a < 2; ++a) {
+      mf[a] += from.vertices[2 * k + size_t(a)] / double(P);
+      mp[a] += to.vertices[2 * k + size_t(a)] / double(P);
+    }
+  double num = 0, den = 0;
+  for (size_t k = 0; k < P; ++k)
+    for (int a = 0; a < 2; ++a) {
+      const double f = from.vertices[2 * k + size_t(a)] - mf[a];
+      num += f * (to.vertices[2 * k + size_t(a)] - mp[a]);
+      den += f * f;
+    }
+  const double scale = den > 0 ? num / den : 1.0;
+  std::vector<int32_t> at(size_t(to.width) * size_t(to.height), -1);  // PCA pixel -> sample
+  for (int i = 0; i < to.samples(); ++i) at[size_t(to.pixels[size_t(i)])] = i;
+  const int S = from.samples();
+  d.frames_pca_idx.assign(size_t(S) * 4, 0);
+  d.frames_pca_w.assign(size_t(S) * 4, 0.0f);
+  for (int i = 0; i < S; ++i) {
+    const int pix = from.pixels[size_t(i)];
+    const double x = mp[0] + scale * (pix % from.width - mf[0]), y = mp[1] + scale * (pix / from.width - mf[1]);
+    const int x0 = int(std::floor(x)), y0 = int(std::floor(y));
+    const double fx = x - x0, fy = y - y0;
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) {
+      const int xx = x0 + (k & 1), yy = y0 + (k >> 1);
+      const double w = ((k & 1) ? fx : 1 - fx) * ((k >> 1) ? fy : 1 - fy);
+      const int32_t j = xx >= 0 && yy >= 0 && xx < to.width && yy < to.height
+                            ? at[size_t(yy) * size_t(to.width) + size_t(xx)] : -1;
+      if (j < 0) continue;
+      d.frames_pca_idx[4 * size_t(i) + size_t(k)] = j;
+      d.frames_pca_w[4 * size_t(i) + size_t(k)] = float(w);
+      sum += w;
+    }
+    for (int k = 0; k < 4; ++k)
+      d.frames_pca_w[4 * size_t(i) + size_t(k)] = sum > 1e-6 ? float(d.frames_pca_w[4 * size_t(i) + size_t(k)] / sum) : 0.0f;
+  }
+}
+
 void Model::prepare() {
   const LandmarkScheme &sch = scheme();
   auto bad = [](const std::string &what) { throw Error("model is inconsistent: " + what); };
@@ -228,6 +274,16 @@ void Model::prepare() {
     d.maps = cluster_maps(n, speech);
     d.open_dir = opening_direction(n, d.Ax, nodes[0], sch);
     motion_directions(n, d.Ax, nodes[0], sch, d);
+    if (fr.count > 0) frames_in_pca_frame(n, d);
+    d.frames_f_lo.setZero();
+    d.frames_f_hi.setZero();
+    if (fr.count > 0 && d.motion_G.size() > 0)
+      for (int q = 0; q < fr.count; ++q) {
+        const Eigen::Matrix<float, SharedMotion::kFeatures, 1> f =
+            d.motion_G * Eigen::Map<const VecF>(&fr.c[size_t(q) * size_t(n.n_c())], n.n_c());
+        d.frames_f_lo = q ? d.frames_f_lo.cwiseMin(f) : f;
+        d.frames_f_hi = q ? d.frames_f_hi.cwiseMax(f) : f;
+      }
   }
   if (!shared.empty()) {
     const size_t q = size_t(SharedMotion::kFeatures) * SharedMotion::kQuantiles;

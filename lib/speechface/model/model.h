@@ -229,6 +229,14 @@ struct Model {
     // node without the inner lips and mouth corners.
     VecF motion_f0;
     MatF motion_G, motion_D;
+    // texture=frames: where each sample of the training frames' texture frame
+    // lies in the PCA's (node.frame): four PCA samples and their bilinear
+    // weights (0 for a neighbour outside the mesh, the rest renormalised).
+    // Empty for a node without frames.
+    std::vector<int32_t> frames_pca_idx;
+    std::vector<float> frames_pca_w;
+    // The range of G c (the mouth's features less f0) over the frames.
+    Eigen::Matrix<float, SharedMotion::kFeatures, 1> frames_f_lo, frames_f_hi;
   };
   std::vector<Derived> derived;
   // Throws Error naming the first inconsistency (dimension mismatch, bad

@@ -87,7 +87,11 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
   const TextureFrame &tf = tex_frame();
   for (size_t k = 0; k < node.points.size(); ++k) place(size_t(node.points[k]), &pts_[2 * k]);
   if (syn.uses_frames(1) != frames_) throw Error("re-sync: the compositor and the synthesiser disagree on the texture");
-  if (frames_) frames_texture(node, syn.frame_choice(1), g_);  // texture=frames
+  if (frames_) {  // texture=frames
+    frames_texture(node, syn.frame_choice(1), g_);
+    frames_pca_correction(node, m.derived[1], syn.frame_choice(1), syn.appearance(1),
+                          float(syn.options().frame_correction), scratch_, g_);
+  }
   else pca_texture(m.derived[1], node.texture.mean, syn.appearance(1), g_);  // eq. (2)
   float gain[3], offset[3];
   for (int k = 0; k < 3; ++k) { gain[k] = node.tex_sd[k]; offset[k] = node.tex_mean[k]; }

@@ -42,6 +42,7 @@ private:
   std::vector<int> ring_;    // mouth samples under the feathered border
   // Scratch, sized once.
   VecF g_;
+  FramesScratch scratch_;
   TextureCanvas canvas_;
   std::vector<float> pts_;
 };

@@ -117,4 +117,50 @@ void frames_texture(const NodeModel &node, const FrameChoice &ch, VecF &g) {
   frame(ch.to, ch.alpha, true);
 }
 
+void frames_pca_correction(const NodeModel &node, const Model::Derived &d, const FrameChoice &ch, const VecF &c,
+                           float limit, FramesScratch &sc, VecF &g) {
+  if (!(limit > 0) || d.frames_pca_idx.empty() || d.motion_D.size() == 0) return;
+  const NodeModel::Frames &f = node.frames;
+  const int nc = node.n_c();
+  const Eigen::Map<const VecF> to(&f.c[size_t(ch.to) * size_t(nc)], nc), from(&f.c[size_t(ch.from) * size_t(nc)], nc);
+  // The mouth's features (openness, width; f = f0 + G c) wanted and shown by
+  // the chosen frames (a blend's: its own c), the wanted ones held to the
+  // range the frames span: beyond it the PCA would extrapolate (a black,
+  // tinted mouth for an opening wider than any filmed).
+  Eigen::Matrix<float, SharedMotion::kFeatures, 1> want, shown, was;  // fixed size: no allocation
+  want.noalias() = d.motion_G * c;
+  shown.noalias() = d.motion_G * to;
+  if (ch.alpha < 1.0f && ch.from != ch.to) {
+    was.noalias() = d.motion_G * from;
+    shown = (1.0f - ch.alpha) * was + ch.alpha * shown;
+  }
+  for (int k = 0; k < SharedMotion::kFeatures; ++k)
+    want(k) = std::clamp(want(k), d.frames_f_lo(k), d.frames_f_hi(k));
+  // The most probable change of c that makes that difference (motion_D), and
+  // the texture the PCA gives it, eq. (2): the texture the frame would have
+  // at the wanted opening, not the PCA's picture of the whole mouth.
+  sc.dc.resize(nc);
+  Eigen::Matrix<float, SharedMotion::kFeatures, 1> delta = want - shown;  // Δf
+  for (int k = 0; k < SharedMotion::kFeatures; ++k) {
+    const float r = limit * (d.frames_f_hi(k) - d.frames_f_lo(k));
+    delta(k) = std::clamp(delta(k), -r, r);
+  }
+  sc.dc.noalias() = d.motion_D * delta;
+  sc.diff.resize(d.Ag.rows());
+  if (simd::active() == simd::Level::Avx2 && !d.Ag16.empty()) {
+    if (sc.zero.size() != d.Ag.rows()) sc.zero = VecF::Zero(d.Ag.rows());
+    simd::apply_f16(d.Ag16, sc.zero.data(), sc.dc.data(), sc.diff.data());
+  } else {
+    sc.diff.noalias() = d.Ag * sc.dc;  // eq. (2), the change only
+  }
+  const size_t S = d.frames_pca_w.size() / 4;
+  const int32_t *idx = d.frames_pca_idx.data();
+  const float *w = d.frames_pca_w.data(), *df = sc.diff.data();
+  float *gp = g.data();
+  for (size_t i = 0; i < S; ++i, idx += 4, w += 4)
+    for (int k = 0; k < 3; ++k)
+      gp[3 * i + size_t(k)] += w[0] * df[3 * idx[0] + k] + w[1] * df[3 * idx[1] + k] + w[2] * df[3 * idx[2] + k] +
+                               w[3] * df[3 * idx[3] + k];
+}
+
 }  // namespace speechface

@@ -12,7 +12,9 @@
 //   costs nothing to go on to; any other frame costs kSwitchCost times the
 //   footage's typical frame-to-frame change, so a held sound holds one frame
 //   and speech plays runs of real frames. A jump cross-fades over
-//   kFadeFrames frames.
+//   kFadeFrames frames. Then the frame's texture moves, through the texture
+//   PCA, by what its opening lacks against the synthesised one
+//   (frames_pca_correction).
 #pragma once
 
 #include "speechface/model/model.h"
@@ -58,5 +60,22 @@ private:
 // own texture frame (3 * node.frames.frame.samples()), photometrically
 // normalised as pca_texture's is.
 void frames_texture(const NodeModel &node, const FrameChoice &choice, VecF &g);
+
+// texture=frames, then the opening the frame lacks: the chosen frame shows
+// the mouth's features (openness, width; f = f0 + G c, eq. (1)) of its own c,
+// the synthesised c wants others. The texture PCA gives the change that
+// difference makes to the texture: the most probable change of c with that
+// Δf (Model::Derived::motion_D), through eq. (2), read into the frames'
+// texture frame bilinearly, g += P_g Q_g D Δf. The wanted features are held
+// to the range the frames span, and Δf to `limit` times that range: beyond
+// them the linear PCA paints the inside of the mouth black and tinted (seen
+// on the anchor driven by another voice). The frame keeps its detail; between
+// two frames the texture now follows the opening continuously. limit 0 = the
+// frame as filmed. Scratch keeps its size after the first call.
+struct FramesScratch {
+  VecF dc, diff, zero;
+};
+void frames_pca_correction(const NodeModel &node, const Model::Derived &d, const FrameChoice &choice, const VecF &c,
+                           float limit, FramesScratch &scratch, VecF &g);
 
 }  // namespace speechface

@@ -14,7 +14,7 @@ namespace speechface {
 Renderer::Renderer(const Model &m, const SynthOptions &opt, int w, int h, const std::vector<int> &root_local,
                    const std::vector<char> &frames_on)
     : m_(m), feather_(opt.feather), intensity_match_(opt.intensity_match), mouth_node_(opt.mouth_node),
-      bgr_(opt.bgr), frames_on_(frames_on) {
+      bgr_(opt.bgr), frame_correction_(float(opt.frame_correction)), frames_on_(frames_on) {
   nodes_.resize(m.nodes.size());
   for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
     const TextureFrame &tf = frame_of(ni);
@@ -80,7 +80,10 @@ void Renderer::draw(const std::vector<float> &img_shape, const std::vector<const
   for (size_t ni = 0; ni < nodes; ++ni) {
     Node &st = nodes_[ni];
     const NodeModel &node = m.nodes[ni];
-    if (frames_on_[ni]) frames_texture(node, choice[ni], st.g);      // texture=frames
+    if (frames_on_[ni]) {  // texture=frames
+      frames_texture(node, choice[ni], st.g);
+      frames_pca_correction(node, m.derived[ni], choice[ni], *c[ni], frame_correction_, st.scratch, st.g);
+    }
     else pca_texture(m.derived[ni], node.texture.mean, *c[ni], st.g);  // eq. (2)
     if (ni == 0) eyes.paint(node.texture.mean, st.g, blink);
     // Undo the photometric normalisation with the training's average statistics.

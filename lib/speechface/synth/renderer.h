@@ -43,12 +43,14 @@ private:
   }
   struct Node {
     VecF g;
+    FramesScratch scratch;  // texture=frames' PCA correction
     TextureCanvas canvas;
     std::vector<std::pair<int, int>> match;  // (child sample, root sample) for intensity matching
     std::vector<float> pts;                  // node points in output pixels
   };
   const Model &m_;
   bool feather_, intensity_match_, mouth_node_, bgr_;
+  float frame_correction_;
   std::vector<Node> nodes_;
   std::vector<char> frames_on_;
   std::vector<uint8_t> plate_;  // plate at output size and layout

@@ -22,6 +22,7 @@ std::string SynthOptions::to_string() const {
     << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
     << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose << " texture=" << texture_names().nick(int(texture))
     << " eyes=" << speechface::to_string(eyes);
+  if (texture == MouthTexture::Frames) o << " frame_correction=" << frame_correction;
   if (eyes == Eyes::Blink) o << " blink_seed=" << blink_seed;
   if (gate_db >= 0) o << " gate_db=" << gate_db;
   if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
@@ -80,6 +81,8 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     throw Error("drive_low_hz must be in [50, 3000) Hz");
   ff_->set_drive_low_hz(opt_.drive_low_hz);
   if (!(opt_.quiet_rest >= 0 && opt_.quiet_rest <= 1)) throw Error("quiet_rest must be in [0, 1]");
+  if (!(opt_.frame_correction >= 0 && opt_.frame_correction <= 1))
+    throw Error("frame_correction must be in [0, 1]");
   shaping_ = std::make_unique<Shaping>(m, opt_, fps);
   if (!((opt_.shared_motion >= 0 && opt_.shared_motion <= 1) || opt_.shared_motion == -1))
     throw Error("shared_motion must be in [0, 1], or -1 (by whose voice it is)");

@@ -113,6 +113,13 @@ struct SynthOptions {
   // paper); 0.25 chosen on the real-speech tuning part (docs/quality.md).
   double quiet_rest = 0.25;
   MouthTexture texture = MouthTexture::Frames;
+  // texture=frames: how far the texture PCA may move the chosen frame's
+  // texture toward the synthesised opening, as a share of the range of
+  // openings (and widths) the frames span (synth/node_texture.h,
+  // frames_pca_correction). 0 = the frame as filmed. 0.2 chosen on the
+  // real-speech tuning part; at 0.3 and beyond, another voice's wide openings
+  // turn the inside of the mouth black (docs/quality.md).
+  double frame_correction = 0.2;
   // Motion from any voice (synth/motion.h), where the model has a shared
   // stage: the share w of the mouth's openness and width taken from the
   // speaker-independent stage, against the speaker's own mapping (1 - w).
