@@ -86,12 +86,27 @@ if espeak_dep.found() and gst_dep.found()
             'sh', make_model.full_path(), files('../models/default.recipe'),
             meson.current_build_dir() / 'default-again.sfm', default_model.full_path()],
     depends : [make_model, default_model], suite : 'quality', timeout : 300)
+  # ... and the same bytes on every machine: models/default.sfm.md5 records
+  # them (80c1d524: two fresh Debian 12 machines built it since d4e206d). A
+  # change to the training, the recipe or the corpus that changes the default
+  # model on purpose updates that file in the same commit, with the figures.
+  test('default-model-bytes', find_program('bash'),
+    args : ['-c', 'want=$(cat "$2"); got=$(md5sum < "$1" | cut -d" " -f1); if [ "$got" = "$want" ]; then ' +
+            'echo "default model md5 $got, as recorded; 1 passed, 0 failed"; else echo "the default model has md5 ' +
+            '$got, not the $want recorded in models/default.sfm.md5: training gives other bytes here (or the ' +
+            'model was changed on purpose: then record the new md5)"; exit 1; fi',
+            'sh', default_model.full_path(), files('../models/default.sfm.md5')],
+    depends : [default_model], suite : 'quality', timeout : 60)
 endif
 
 if espeak_dep.found()
   # Robustness: the same floors, PSNR included, with a noise floor and with
-  # quiet speech (PSNR over 60 frames adds about 3 s a run: 26.88-27.41 dB
-  # measured on both, against the floor of 26). But the training voice's
+  # quiet speech (PSNR over 60 frames adds about 3 s a run). PSNR's floor of
+  # 26 dB is the quality bar of the virtual speaker's face, not a measured
+  # value less a margin: the lowest voice (en-us+f3) measures 26.88 dB clean
+  # and quiet and 26.92-26.93 dB over seven noise seeds (the others 26.97-27.41),
+  # on this machine and the one before (26.88), so the 0.88 dB margin is about
+  # ninety times the spread over seeds and machines. But the training voice's
   # r_open under -50 dBFS white noise: 0.755 with the noise seed used here,
   # and 0.745-0.757 over eleven seeds (median 0.750; docs/quality.md), so the
   # clean floor of 0.75 sat inside the noise's own spread. The noisy floor is
