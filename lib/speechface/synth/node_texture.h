@@ -11,8 +11,8 @@
 //   A frame's natural successor in the footage (the next frame, or itself)
 //   costs nothing to go on to; any other frame costs kSwitchCost times the
 //   footage's typical frame-to-frame change, so a held sound holds one frame
-//   and speech plays runs of real frames. A jump cross-fades over
-//   kFadeFrames frames. Then the frame's texture moves, through the texture
+//   and speech plays runs of real frames. A jump cuts (or cross-fades over
+//   kFadeFrames frames). Then the frame's texture moves, through the texture
 //   PCA, by what its opening lacks against the synthesised one
 //   (frames_pca_correction).
 #pragma once
@@ -38,7 +38,12 @@ struct FrameChoice {
 class FrameChooser {
 public:
   static constexpr double kSwitchCost = 2.0;  // in the footage's median squared frame-to-frame change of c
-  static constexpr int kFadeFrames = 2;       // frames a jump's cross-fade takes after its first
+  // Frames a jump's cross-fade takes after its first. 0: a jump cuts, as the
+  // footage itself does. A fade blends two openings into one blurred mouth
+  // that lags the speech; with frame_correction's continuous opening, cuts
+  // measured sharper and followed real voices better than fades of 1 or 2
+  // frames, for a little more frame-to-frame change (docs/quality.md).
+  static constexpr int kFadeFrames = 0;
 
   explicit FrameChooser(const NodeModel &node);  // requires node.frames.count > 0
   // in: c (n_c). Returns the choice for this frame and moves on.
