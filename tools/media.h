@@ -65,6 +65,12 @@ std::vector<std::string> audio_timing_notes(const AudioTiming &timing);
 speechface::FootageOptions footage_options(bool quiet, const std::string &no_audio_advice = "");
 // The mouth frames a model trained on footage keeps (TrainOptions::mouth_frames).
 inline constexpr int kFootageMouthFrames = 3000;
+// The silence gate of a model trained on footage (FeatureOptions::gate_db):
+// frames 30 dB below the running speech peak are silence. The library's 35
+// stays the virtual speaker's (the default model's recipe); on real voices a
+// footage model gated at 30 closed its mouth in more pauses without losing
+// the speech (docs/quality.md, "The opening the frame lacks").
+inline constexpr double kFootageGateDb = 30.0;
 // The shared motion stage for training on footage (TrainOptions::motion_stage):
 // the default model's (speechface::default_model_path()) speech -> shape
 // stage. When it cannot be loaded, says so (unless quiet) and gives null: the

@@ -225,6 +225,7 @@ int main(int argc, char **argv) {
       Footage footage(fo);
       TrainOptions to;
       to.mouth_frames = media::kFootageMouthFrames;
+      to.features.gate_db = media::kFootageGateDb;
       to.motion_stage = media::motion_stage(quiet);
       to.fps_n = footage.fps_n;
       to.fps_d = footage.fps_d;

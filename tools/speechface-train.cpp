@@ -47,7 +47,7 @@ static const char *kUsage =
     "                     (running statistics updated on speech frames only)\n"
     "  --context K        MFCC frames stacked each side (default 0, the paper)\n"
     "  --smoothing N      default synthesis smoothing window in frames, odd (default 3)\n"
-    "  --gate-db D        frames more than D dB below the running speech peak count as silence (default 35; 0 = off)\n"
+    "  --gate-db D        frames more than D dB below the running speech peak count as silence (default 30; 0 = off)\n"
     "  --speech-hold-s S  over a noise floor, frames under 15 dB above it that come S seconds after the\n"
     "                     last louder one count as silence (default 0 = off; docs/quality.md)\n"
     "  --vad L            frames WebRTC's voice activity detector hears no voice in count as silence:\n"
@@ -96,7 +96,7 @@ int main(int argc, char **argv) {
     args.fail("--smoothing must be odd (a window centred on the frame); got " + std::to_string(opt.smoothing));
   opt.seed = uint64_t(args.get_int("--seed", 1, 0, 1 << 30));
   opt.features.context = args.get_int("--context", 0, 0, 10);
-  opt.features.gate_db = args.get_double("--gate-db", 35.0, 0.0, 120.0);
+  opt.features.gate_db = args.get_double("--gate-db", media::kFootageGateDb, 0.0, 120.0);
   opt.features.speech_hold_s = args.get_double("--speech-hold-s", opt.features.speech_hold_s, 0.0, 10.0);
   opt.features.vad = args.get_int("--vad", opt.features.vad, 0, 4);
   opt.features.level_norm = !args.flag("--no-level-norm");
