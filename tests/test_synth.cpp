@@ -673,9 +673,30 @@ TEST(quiet_rest_relaxes_quiet_speech_and_leaves_loud_speech_alone) {
   if (ra.landmarks.size() != rb.landmarks.size() || ra.landmarks.size() <= 90) return;
   const double rest = metrics::openness(ra.landmarks[0]);  // the leading silence: the rest pose
   // Frames well inside the quiet stretch (past the 0.12 s hold and the
-  // smoothing), and loud frames well before it.
+  // smoothing), and loud frames well before it. A loud frame is untouched
+  // when no frame within the smoothing window of it is quiet: the largest
+  // 40 ms RMS over its last 0.12 s (the hold) under quiet_rest (0.25) of the
+  // largest so far. The sentence's own dips (a stop's closure, -41 and -50 dB
+  // at 1.04-1.12 s) are quiet too, and eased, as they should be.
+  const auto rms = [&](double t) {
+    const long i0 = long(t * rate), m = long(0.02 * rate);
+    double e = 0;
+    long n = 0;
+    for (long i = std::max(0L, i0 - m); i < std::min(long(audio.size()), i0 + m); ++i, ++n) e += double(audio[size_t(i)]) * audio[size_t(i)];
+    return n ? std::sqrt(e / double(n)) : 0.0;
+  };
+  std::vector<char> quiet_frame(ra.landmarks.size(), 0);
+  double peak = 0;
+  const int hold = int(std::ceil(0.12 * 25));
+  for (size_t n = 0; n < ra.landmarks.size(); ++n) {
+    double held = 0;
+    for (int k = 0; k <= hold && k <= int(n); ++k) held = std::max(held, rms(double(n - size_t(k)) / 25));
+    peak = std::max(peak, rms(double(n) / 25));
+    quiet_frame[n] = held < 0.25 * peak;
+  }
+  const int reach = 1;  // the smoothing's half window (3 frames)
   double dep_a = 0, dep_b = 0;
-  int quiet = 0, loud_same = 0, loud = 0;
+  int quiet = 0, loud_same = 0, loud = 0, loud_all = 0;
   for (size_t n = 0; n < ra.landmarks.size(); ++n) {
     const double t = double(n) / 25;
     const double oa = metrics::openness(ra.landmarks[n]), ob = metrics::openness(rb.landmarks[n]);
@@ -684,15 +705,22 @@ TEST(quiet_rest_relaxes_quiet_speech_and_leaves_loud_speech_alone) {
       dep_b += std::abs(ob - rest);
       ++quiet;
     } else if (t < 1.6 - 0.4) {
+      ++loud_all;
+      bool near_quiet = false;
+      for (long k = long(n) - reach; k <= long(n) + reach; ++k)
+        near_quiet = near_quiet || (k >= 0 && k < long(quiet_frame.size()) && quiet_frame[size_t(k)]);
+      if (near_quiet) continue;
       ++loud;
-      loud_same += std::abs(oa - ob) < 0.004;
+      loud_same += ra.landmarks[n] == rb.landmarks[n];
     }
   }
   std::printf("  quiet stretch (%d frames): mean departure from the rest pose %.4f without, %.4f with; "
-              "%d of %d loud frames within 0.004\n", quiet, dep_a / quiet, dep_b / quiet, loud_same, loud);
+              "%d of %d loud frames far from any quiet one, %d of them the same to the bit\n", quiet, dep_a / quiet,
+              dep_b / quiet, loud, loud_all, loud_same);
   CHECK(dep_a / quiet > 0.005);       // the quiet speech moves the mouth without quiet_rest
   CHECK(dep_b < 0.5 * dep_a);         // and much less with it
-  CHECK(loud_same >= loud * 9 / 10);  // loud speech keeps its motion (a quiet frame's dip is eased, not a syllable)
+  CHECK(loud >= loud_all / 2);        // most of the loud speech is far from a quiet frame
+  CHECK(loud_same == loud);           // and keeps its motion exactly
   SynthOptions bad;
   bad.quiet_rest = 2;
   CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "quiet_rest");
