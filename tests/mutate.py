@@ -23,6 +23,18 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # name, file, exact text (must occur once), its replacement, the tests that should kill it, what it breaks.
 MUTANTS = [
+    ("quiet-rest-no-hold", "lib/speechface/synth/shaping.cpp",
+     "    keep_ = float(std::min(1.0, held / quiet_rest_));",
+     "    keep_ = float(std::min(1.0, level_ / quiet_rest_));",
+     ["synth"], "quiet_rest eases every dip between syllables (its hold ignored)"),
+    ("frame-correction-sign", "lib/speechface/synth/node_texture.cpp",
+     "  sc.dc.noalias() = d.motion_D * delta;",
+     "  sc.dc.noalias() = d.motion_D * (-delta);",
+     ["synth_parts"], "frame-correction moves the texture away from the wanted opening"),
+    ("frame-correction-unlimited", "lib/speechface/synth/node_texture.cpp",
+     "    delta(k) = std::clamp(delta(k), -r, r);",
+     "    (void)r;",
+     ["synth_parts"], "frame-correction's limit ignored (another voice's wide openings turn black)"),
     ("channel-drops-writes", "gst/channel.cpp",
      "void AudioChannel::write(GstClockTime t, const float *x, size_t n) {\n",
      "void AudioChannel::write(GstClockTime t, const float *x, size_t n) {\n  static int mutant_k = 0;\n  if (mutant_k++ % 2) return;\n",
