@@ -194,10 +194,13 @@ bool demux(const std::string &mp4, Track *video, Track *audio) {
 
 // The README's pipelines, with a name for probing. Offline: a WAV file.
 // `rate` is a frame rate for the caps after speechface ("" = the model's).
+std::string rate_caps(const std::string &rate) {
+  return rate.empty() ? "" : "video/x-raw,framerate=" + rate + " ! ";
+}
+
 std::string transcode_pipeline(const std::string &wav, const std::string &mp4, const std::string &rate = "") {
   return "filesrc location=" + wav + " ! wavparse ! audioconvert ! audioresample ! tee name=t ! queue ! "
-         "speechface name=sf ! " + (rate.empty() ? "" : "video/x-raw,framerate=" + rate + " ! ") +
-         "videoconvert ! x264enc ! queue ! mp4mux name=mux ! filesink location=" + mp4 +
+         "speechface name=sf ! " + rate_caps(rate) + "videoconvert ! x264enc ! queue ! mp4mux name=mux ! filesink location=" + mp4 +
          " t. ! queue ! audioconvert ! avenc_aac ! queue ! mux.";
 }
 
@@ -205,8 +208,8 @@ std::string transcode_pipeline(const std::string &wav, const std::string &mp4, c
 // transcoded MP4's own AAC track), decoded and re-timed from zero.
 std::string resync_pipeline(const std::string &in, const std::string &mp4, const std::string &rate = "") {
   return "uridecodebin uri=file://" + in + " expose-all-streams=false caps=audio/x-raw ! audioconvert ! "
-         "audioresample ! tee name=t ! queue ! speechface name=sf ! " +
-         (rate.empty() ? "" : "video/x-raw,framerate=" + rate + " ! ") + "videoconvert ! x264enc tune=zerolatency ! "
+         "audioresample ! tee name=t ! queue ! speechface name=sf ! " + rate_caps(rate) +
+         "videoconvert ! x264enc tune=zerolatency ! "
          "queue ! mp4mux name=mux ! filesink location=" + mp4 + " t. ! queue ! audioconvert ! avenc_aac ! queue ! mux.";
 }
 
@@ -217,8 +220,24 @@ struct Rate {
   int n, d;
   std::string caps() const { return std::to_string(n) + "/" + std::to_string(d); }
   GstClockTime time(size_t k) const { return gst_util_uint64_scale(k, GST_SECOND * guint64(d), guint64(n)); }
+  // Frames of `seconds` of speech: one per started frame period.
+  size_t frames(double seconds) const { return size_t(std::ceil(seconds * n / d - 1e-9)); }
 };
 const Rate kRates[] = {{25, 1}, {30000, 1001}};
+
+// Runs `desc` to EOS, with speechface (named sf) probed into f.
+RunResult run_probed(const std::string &desc, Frames *f) {
+  GstElement *p = parse(desc);
+  if (!p) {
+    RunResult r;
+    r.error = "cannot build the pipeline";
+    return r;
+  }
+  probe(p, "sf", f);
+  const RunResult r = run(p, 120);
+  gst_object_unref(p);
+  return r;
+}
 
 // The truth (one value per 25 fps frame) at frame k of `r`, interpolated.
 double truth_at(const std::vector<double> &truth, const Rate &r, size_t k) {
@@ -234,15 +253,11 @@ TEST(offline_transcoding_gives_an_h264_mp4_with_the_audio) {
   const Speech &sp = speech();
   for (const Rate &rate : kRates) {
     const std::string mp4 = g_dir + "/transcode.mp4";
-    GstElement *p = parse(transcode_pipeline(sp.wav, mp4, rate.caps()));
-    CHECK(p != nullptr);
-    if (!p) return;
     Frames f;
-    probe(p, "sf", &f);
-    const RunResult r = run(p, 120);
-    gst_object_unref(p);
+    const RunResult r = run_probed(transcode_pipeline(sp.wav, mp4, rate.caps()), &f);
     CHECK(r.error.empty());
-    const int want = int(std::ceil(sp.seconds * rate.n / rate.d - 1e-9));
+    if (!r.error.empty()) return;
+    const int want = int(rate.frames(sp.seconds));
     bool exact = int(f.pts.size()) == want;  // each frame stamped at its own rounded time
     for (size_t i = 0; exact && i < f.pts.size(); ++i) exact = f.pts[i] == rate.time(i);
     std::printf("  %s fps, %.2f s of speech: %zu frames (want %d), timestamps %s, in %.2f s\n", rate.caps().c_str(),
@@ -267,16 +282,13 @@ TEST(lip_resync_video_and_audio_in_sync) {
   const Speech &sp = speech();
   for (const Rate &rate : kRates) {
     const std::string mp4 = g_dir + "/resync.mp4";
-    GstElement *p = parse(resync_pipeline(sp.wav, mp4, rate.caps()));
-    CHECK(p != nullptr);
-    if (!p) return;
     Frames f;
-    probe(p, "sf", &f);
-    CHECK(run(p, 120).error.empty());
-    gst_object_unref(p);
+    const RunResult r = run_probed(resync_pipeline(sp.wav, mp4, rate.caps()), &f);
+    CHECK(r.error.empty());
+    if (!r.error.empty()) return;
     // The mouth follows the speech: the openness in the meta, indexed by the
     // frames' own timestamps, correlates best with the truth at lag 0.
-    const size_t frames = size_t(std::ceil(sp.seconds * rate.n / rate.d - 1e-9));
+    const size_t frames = rate.frames(sp.seconds);
     std::vector<double> truth(frames), syn(frames, 0.0);
     for (size_t k = 0; k < frames; ++k) truth[k] = truth_at(sp.truth, rate, k);
     bool meta = !f.open.empty();

@@ -267,6 +267,22 @@ const corpus::Corpus &heldout() {
   return c;
 }
 
+// The true frames of heldout(), rendered once.
+const std::vector<std::vector<uint8_t>> &heldout_truth() {
+  static const std::vector<std::vector<uint8_t>> t = [] {
+    const corpus::Corpus &c = heldout();
+    corpus::FaceRenderer r(c.options.width, c.options.height, c.options.eye_px, c.options.seed);
+    std::vector<std::vector<uint8_t>> out;
+    for (int n = 0; n < c.frames(); ++n) {
+      std::vector<uint8_t> rgb;
+      r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
+      out.push_back(std::move(rgb));
+    }
+    return out;
+  }();
+  return t;
+}
+
 }  // namespace
 
 // texture=frames keeps the detail of the speaker's own frames where the
@@ -274,13 +290,11 @@ const corpus::Corpus &heldout() {
 // the lips against the true frames of the same held-out speech.
 TEST(the_frames_mouth_is_as_sharp_as_the_truth) {
   const corpus::Corpus &c = heldout();
-  corpus::FaceRenderer truth_r(c.options.width, c.options.height, c.options.eye_px, c.options.seed);
   double truth = 0;
   for (int n = 0; n < c.frames(); ++n) {
-    std::vector<uint8_t> rgb;
-    truth_r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
     std::vector<float> lm(c.shapes[size_t(n)].data(), c.shapes[size_t(n)].data() + 136);
-    truth += laplacian_variance(rgb, c.options.width, c.options.height, lips_box(lm.data(), c.options.width, c.options.height));
+    truth += laplacian_variance(heldout_truth()[size_t(n)], c.options.width, c.options.height,
+                                lips_box(lm.data(), c.options.width, c.options.height));
   }
   truth /= c.frames();
   SynthOptions frames, pca;
@@ -349,15 +363,9 @@ TEST(the_frame_correction_adds_only_the_opening_the_frame_lacks) {
 // closely, while the mouth keeps its detail and stays as near the true frames.
 TEST(the_frame_correction_darkens_the_mouth_with_the_true_opening) {
   const corpus::Corpus &c = heldout();
-  corpus::FaceRenderer truth_r(c.options.width, c.options.height, c.options.eye_px, c.options.seed);
-  std::vector<std::vector<uint8_t>> truth;
+  const std::vector<std::vector<uint8_t>> &truth = heldout_truth();
   std::vector<double> open;
-  for (int n = 0; n < c.frames(); ++n) {
-    std::vector<uint8_t> rgb;
-    truth_r.render(c.states[size_t(n)], c.shapes[size_t(n)], rgb);
-    truth.push_back(std::move(rgb));
-    open.push_back(metrics::openness(c.shapes[size_t(n)]));
-  }
+  for (int n = 0; n < c.frames(); ++n) open.push_back(metrics::openness(c.shapes[size_t(n)]));
   double psnr[2], sharp[2], r_dark[2];
   for (int k = 0; k < 2; ++k) {
     SynthOptions o;

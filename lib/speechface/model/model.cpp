@@ -137,10 +137,20 @@ std::string FeatureOptions::to_string() const {
   return o.str();
 }
 
-// Both texture frames are the node's mean shape, scaled and offset: fit the
-// map from the frames' pixels to the PCA frame's at the vertices (least
-// squares, one scale), then give each frames sample its four PCA neighbours.
-static void frames_in_pca_frame(const NodeModel &n, Model::Derived &d) {
+// texture=frames' correction (synth/node_texture.h): the range of the mouth's
+// features over the frames, and where the frames' samples lie in the PCA's
+// texture frame. Both texture frames are the node's mean shape, scaled and
+// offset: fit the map from the frames' pixels to the PCA frame's at the
+// vertices (least squares, one scale), then give each frames sample its four
+// PCA neighbours. Needs motion_directions' G.
+static void frames_tables(const NodeModel &n, Model::Derived &d) {
+  if (d.motion_G.size() > 0)
+    for (int q = 0; q < n.frames.count; ++q) {
+      const Eigen::Matrix<float, SharedMotion::kFeatures, 1> f =
+          d.motion_G * Eigen::Map<const VecF>(&n.frames.c[size_t(q) * size_t(n.n_c())], n.n_c());
+      d.frames_f_lo = q ? d.frames_f_lo.cwiseMin(f) : f;
+      d.frames_f_hi = q ? d.frames_f_hi.cwiseMax(f) : f;
+    }
   const TextureFrame &to = n.frame, &from = n.frames.frame;
   const size_t P = to.vertices.size() / 2;
   double mf[2] = {0, 0}, mp[2] = {0, 0};
@@ -274,16 +284,9 @@ void Model::prepare() {
     d.maps = cluster_maps(n, speech);
     d.open_dir = opening_direction(n, d.Ax, nodes[0], sch);
     motion_directions(n, d.Ax, nodes[0], sch, d);
-    if (fr.count > 0) frames_in_pca_frame(n, d);
     d.frames_f_lo.setZero();
     d.frames_f_hi.setZero();
-    if (fr.count > 0 && d.motion_G.size() > 0)
-      for (int q = 0; q < fr.count; ++q) {
-        const Eigen::Matrix<float, SharedMotion::kFeatures, 1> f =
-            d.motion_G * Eigen::Map<const VecF>(&fr.c[size_t(q) * size_t(n.n_c())], n.n_c());
-        d.frames_f_lo = q ? d.frames_f_lo.cwiseMin(f) : f;
-        d.frames_f_hi = q ? d.frames_f_hi.cwiseMax(f) : f;
-      }
+    if (fr.count > 0) frames_tables(n, d);
   }
   if (!shared.empty()) {
     const size_t q = size_t(SharedMotion::kFeatures) * SharedMotion::kQuantiles;

@@ -21,7 +21,8 @@ constexpr double kGainLo = 0.5, kGainHi = 2.0;
 
 MouthCompositor::MouthCompositor(const Model &m, const SynthOptions &opt)
     : m_(m), feather_(opt.feather), intensity_match_(opt.intensity_match), mouth_node_(opt.mouth_node),
-      frames_(m.nodes.size() > 1 && opt.texture == MouthTexture::Frames && m.nodes[1].frames.count > 0) {
+      frames_(m.nodes.size() > 1 && opt.texture == MouthTexture::Frames && m.nodes[1].frames.count > 0),
+      frame_correction_(float(opt.frame_correction)) {
   const LandmarkScheme &sch = m.scheme();
   const NodeModel &root = m.nodes[0];
   std::vector<int> local(size_t(sch.n_points), -1);
@@ -89,8 +90,7 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
   if (syn.uses_frames(1) != frames_) throw Error("re-sync: the compositor and the synthesiser disagree on the texture");
   if (frames_) {  // texture=frames
     frames_texture(node, syn.frame_choice(1), g_);
-    frames_pca_correction(node, m.derived[1], syn.frame_choice(1), syn.appearance(1),
-                          float(syn.options().frame_correction), scratch_, g_);
+    frames_pca_correction(node, m.derived[1], syn.frame_choice(1), syn.appearance(1), frame_correction_, scratch_, g_);
   }
   else pca_texture(m.derived[1], node.texture.mean, syn.appearance(1), g_);  // eq. (2)
   float gain[3], offset[3];

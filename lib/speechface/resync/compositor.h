@@ -37,6 +37,7 @@ private:
   const Model &m_;
   bool feather_, intensity_match_, mouth_node_;
   bool frames_;              // texture=frames, and the model has the mouth's frames
+  float frame_correction_;   // SynthOptions::frame_correction
   const TextureFrame &tex_frame() const { return frames_ ? m_.nodes[1].frames.frame : m_.nodes[1].frame; }
   std::vector<int> rigid_;   // points the pose is fitted on
   std::vector<int> ring_;    // mouth samples under the feathered border
