@@ -104,7 +104,7 @@ struct _GstSpeechface {
   GstPad *sinkpad, *srcpad;
   /* settings (object lock), copied out when a stream starts */
   gchar *model;
-  SynthOptions *synth;  // the synthesis properties; smoothing also applies while playing
+  SynthSettings *synth;  // the synthesis properties; smoothing also applies while playing
   /* published by the streaming thread, read from any other */
   PublishedLatency *latency;
   const char *normalisation;  // the loaded model's (a static string; object lock), null before READY
@@ -232,12 +232,7 @@ static void gst_speechface_class_init(GstSpeechfaceClass *klass) {
       g_param_spec_string("model", "Model",
                           "Path of the speaker model (*.sfm); unset = $SPEECHFACE_MODEL or the installed default model",
                           DEFAULT_MODEL, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
-  install_synth_props(gobject_class,
-                      {SYNTH_PROP_TEXTURE, SYNTH_PROP_FRAME_CORRECTION, SYNTH_PROP_SHARED_MOTION, SYNTH_PROP_MOTION_RANGE, SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_TEMPERATURE, SYNTH_PROP_DISTANCE_WEIGHT, SYNTH_PROP_CLAMP_SD,
-                       SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_EYES, SYNTH_PROP_BLINK_SEED,
-                       SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB, SYNTH_PROP_NOISE_MARGIN_DB,
-                       SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_VAD, SYNTH_PROP_ENERGY_DRIVE, SYNTH_PROP_DRIVE_LOW_HZ, SYNTH_PROP_QUIET_REST},
-                      true);
+  install_synth_props(gobject_class, true, true);
   g_object_class_install_property(
       gobject_class, PROP_NORMALISATION,
       g_param_spec_string("normalisation", "Feature normalisation",
@@ -282,7 +277,7 @@ static void gst_speechface_init(GstSpeechface *self) {
   gst_pad_use_fixed_caps(self->srcpad);
   gst_element_add_pad(GST_ELEMENT(self), self->srcpad);
   self->model = nullptr;
-  self->synth = new SynthOptions();  // the library's defaults
+  self->synth = new SynthSettings();  // the library's defaults
   self->latency = new PublishedLatency();
   self->normalisation = nullptr;
   self->state = nullptr;
@@ -327,7 +322,7 @@ static gboolean negotiate_output(GstSpeechface *self) {
     return FALSE;
   }
   GST_OBJECT_LOCK(self);
-  SynthOptions o = options_for_output(*self->synth, vi);
+  SynthOptions o = options_for_output(self->synth->effective(), vi);
   GST_OBJECT_UNLOCK(self);
   try {
     st->syn = std::make_unique<Synthesizer>(st->model, o, GST_AUDIO_INFO_RATE(&st->ainfo), GST_VIDEO_INFO_FPS_N(&vi),
@@ -405,7 +400,7 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
   }
   Synthesizer &syn = *st->syn;
   GST_OBJECT_LOCK(self);
-  const gint want_smoothing = self->synth->smoothing;
+  const gint want_smoothing = self->synth->effective().smoothing;
   GST_OBJECT_UNLOCK(self);
   if (want_smoothing != st->smoothing_applied) {  // a wider window is more latency: announced
     syn.set_smoothing(want_smoothing);

@@ -304,7 +304,7 @@ struct _GstSpeechfaceSrc {
   GstPushSrc parent;
   /* settings (object lock) */
   gchar *channel_name, *model;
-  SynthOptions *synth;  // the synthesis properties; copied when caps are set, smoothing also while playing
+  SynthSettings *synth;  // the synthesis properties; copied when caps are set, smoothing also while playing
   GstClockTime buffer_time;
   PublishedLatency *latency;  // published by the streaming thread
   GstClockID wait;            // the clock wait in progress (unscheduled on unlock)
@@ -356,7 +356,7 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
   GstVideoInfo vi;
   if (!gst_video_info_from_caps(&vi, caps) || GST_VIDEO_INFO_FPS_N(&vi) <= 0) return FALSE;
   GST_OBJECT_LOCK(self);
-  const SynthOptions o = options_for_output(*self->synth, vi);
+  const SynthOptions o = options_for_output(self->synth->effective(), vi);
   const GstClockTime buffer_time = self->buffer_time;
   GST_OBJECT_UNLOCK(self);
   try {
@@ -479,7 +479,7 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
   const GstClockTime base = gst_element_get_base_time(GST_ELEMENT(self));
   GST_OBJECT_LOCK(self);
   const GstClockTime buffer_time = self->buffer_time;
-  const gint want_smoothing = self->synth->smoothing;
+  const gint want_smoothing = self->synth->effective().smoothing;
   GST_OBJECT_UNLOCK(self);
   if (want_smoothing != st->smoothing_applied) {  // as speechface: from the next frame, the new latency announced
     syn.set_smoothing(want_smoothing);
@@ -605,11 +605,7 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
                           "Path of the speaker model (*.sfm); unset = $SPEECHFACE_MODEL or the installed default model",
                           nullptr, rw));
   // The synthesis properties of speechface, all of them.
-  install_synth_props(gc, {SYNTH_PROP_TEXTURE, SYNTH_PROP_FRAME_CORRECTION, SYNTH_PROP_SHARED_MOTION, SYNTH_PROP_MOTION_RANGE, SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_TEMPERATURE, SYNTH_PROP_DISTANCE_WEIGHT, SYNTH_PROP_CLAMP_SD,
-                           SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_EYES, SYNTH_PROP_BLINK_SEED,
-                           SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB, SYNTH_PROP_NOISE_MARGIN_DB,
-                           SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_VAD, SYNTH_PROP_ENERGY_DRIVE, SYNTH_PROP_DRIVE_LOW_HZ, SYNTH_PROP_QUIET_REST},
-                      true);  // smoothing changes while playing, as on speechface
+  install_synth_props(gc, true, true);  // smoothing changes while playing, as on speechface
   g_object_class_install_property(
       gc, SRC_PROP_BUFFER_TIME,
       g_param_spec_uint64("buffer-time", "Buffer time",
@@ -658,7 +654,7 @@ static void gst_speechface_src_class_init(GstSpeechfaceSrcClass *klass) {
 static void gst_speechface_src_init(GstSpeechfaceSrc *self) {
   self->channel_name = g_strdup(DEFAULT_CHANNEL);
   self->model = nullptr;
-  self->synth = new SynthOptions();  // the library's defaults
+  self->synth = new SynthSettings();  // the library's defaults
   self->buffer_time = DEFAULT_BUFFER_TIME;
   self->latency = new PublishedLatency();
   self->wait = nullptr;

@@ -86,7 +86,7 @@ struct _GstSpeechfaceResync {
   GstAggregatorPad *vpad, *apad;
   /* settings (object lock) */
   gchar *model;
-  SynthOptions *synth;  // the synthesis properties; copied when a stream starts
+  SynthSettings *synth;  // the synthesis properties; copied when a stream starts
   gint redetect_interval;
   gint fits;
   guint64 resynced, passed;
@@ -122,7 +122,7 @@ static void remove_unlinked_probes(GstSpeechfaceResync *self) {
 
 static SynthOptions synth_options(GstSpeechfaceResync *self) {
   GST_OBJECT_LOCK(self);
-  SynthOptions o = *self->synth;
+  SynthOptions o = self->synth->effective();
   GST_OBJECT_UNLOCK(self);
   o.eyes = Eyes::Open;  // the eyes are the footage's; only the mouth node is drawn
   return o;
@@ -531,10 +531,7 @@ static void gst_speechface_resync_class_init(GstSpeechfaceResyncClass *klass) {
                           "speaker, whose mouth does not belong on a real face",
                           nullptr, GParamFlags(rw | GST_PARAM_MUTABLE_READY)));
   // The synthesis properties of speechface, but the eyes: they are the footage's.
-  install_synth_props(gobject_class,
-                      {SYNTH_PROP_TEXTURE, SYNTH_PROP_FRAME_CORRECTION, SYNTH_PROP_SHARED_MOTION, SYNTH_PROP_MOTION_RANGE, SYNTH_PROP_SMOOTHING, SYNTH_PROP_MAPPING, SYNTH_PROP_SELECTION, SYNTH_PROP_TEMPERATURE, SYNTH_PROP_DISTANCE_WEIGHT, SYNTH_PROP_CLAMP_SD,
-                       SYNTH_PROP_FEATHER, SYNTH_PROP_REST_POSE, SYNTH_PROP_INTENSITY_MATCH, SYNTH_PROP_GATE_DB,
-                       SYNTH_PROP_NOISE_MARGIN_DB, SYNTH_PROP_SPEECH_HOLD_S, SYNTH_PROP_VAD, SYNTH_PROP_ENERGY_DRIVE, SYNTH_PROP_DRIVE_LOW_HZ, SYNTH_PROP_QUIET_REST});
+  install_synth_props(gobject_class, false);
   g_object_class_install_property(
       gobject_class, PROP_REDETECT_INTERVAL,
       g_param_spec_int("redetect-interval", "Re-detection interval",
@@ -661,7 +658,7 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   for (GstAggregatorPad *p : {self->vpad, self->apad})
     gst_pad_add_probe(GST_PAD(p), GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM, refuse_reverse, self, nullptr);
   self->model = nullptr;
-  self->synth = new SynthOptions();  // the library's defaults
+  self->synth = new SynthSettings();  // the library's defaults
   self->redetect_interval = DEFAULT_REDETECT_INTERVAL;
   self->fits = TrackerOptions().fits;
   self->resynced = self->passed = 0;

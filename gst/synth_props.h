@@ -1,52 +1,40 @@
-// The synthesis properties of speechface, speechfacesrc and speechfaceresync:
-// each defined once (name, blurb, range, and the library's default, from
-// SynthOptions), kept in the element as a SynthOptions under the object lock,
-// and copied out whole when a stream starts. Each element installs the ones
-// it offers; their property ids start at kSynthPropFirst, above the
-// element's own.
+// The synthesis properties of speechface, speechfacesrc and speechfaceresync,
+// made from the library's one option table (speechface/synth/synth_options.h):
+// the options it marks for the elements, each with the table's name, blurb,
+// range and default, plus `paper`, the paper's settings as one switch. The
+// element keeps them as SynthSettings under the object lock and takes
+// effective() when a stream starts. Their property ids start at
+// kSynthPropFirst, above the element's own.
 #pragma once
 
-#include <initializer_list>
+#include <cstdint>
 
 #include <glib-object.h>
 
-#include "speechface/synth/synthesizer.h"
+#include "speechface/synth/synth_options.h"
 
-enum SynthProp : guint {
-  kSynthPropFirst = 64,
-  SYNTH_PROP_SMOOTHING = kSynthPropFirst,
-  SYNTH_PROP_MAPPING,
-  SYNTH_PROP_SELECTION,
-  SYNTH_PROP_CLAMP_SD,
-  SYNTH_PROP_FEATHER,
-  SYNTH_PROP_REST_POSE,
-  SYNTH_PROP_EYES,
-  SYNTH_PROP_BLINK_SEED,
-  SYNTH_PROP_INTENSITY_MATCH,
-  SYNTH_PROP_GATE_DB,
-  SYNTH_PROP_NOISE_MARGIN_DB,
-  SYNTH_PROP_SPEECH_HOLD_S,
-  SYNTH_PROP_VAD,
-  SYNTH_PROP_ENERGY_DRIVE,
-  SYNTH_PROP_QUIET_REST,
-  SYNTH_PROP_DRIVE_LOW_HZ,
-  SYNTH_PROP_TEMPERATURE,
-  SYNTH_PROP_DISTANCE_WEIGHT,
-  SYNTH_PROP_TEXTURE,
-  SYNTH_PROP_SHARED_MOTION,
-  SYNTH_PROP_MOTION_RANGE,
-  SYNTH_PROP_FRAME_CORRECTION,
+inline constexpr guint kSynthPropFirst = 64;  // + the option's place in the table
+inline constexpr guint kSynthPropPaper = 63;  // the paper switch
+
+// What the synthesis properties were set to.
+struct SynthSettings {
+  speechface::SynthOptions user;  // the values set (the library's defaults where none was)
+  uint64_t set = 0;               // bit i: the table's i-th option was set
+  bool paper = false;             // paper=true
+  // The library's defaults, the paper's settings over them when paper is on,
+  // and every option that was set over those, whatever the order it was set in.
+  speechface::SynthOptions effective() const;
 };
 
-// Installs `which`. All are mutable in READY; smoothing also while playing
-// when smoothing_while_playing (the element then applies it on the next frame).
-void install_synth_props(GObjectClass *klass, std::initializer_list<SynthProp> which,
-                         bool smoothing_while_playing = false);
+// Installs the table's element options (without the eyes' when !eyes) and
+// `paper`. All are mutable in READY; smoothing also while playing when
+// smoothing_while_playing (the element then applies it on the next frame).
+void install_synth_props(GObjectClass *klass, bool eyes, bool smoothing_while_playing = false);
 
 // set_property/get_property for the synthesis properties, with the object
 // lock held by the caller: false when `id` is not one of them.
-bool set_synth_prop(speechface::SynthOptions &o, guint id, const GValue *value);
-bool get_synth_prop(const speechface::SynthOptions &o, guint id, GValue *value);
+bool set_synth_prop(SynthSettings &s, guint id, const GValue *value);
+bool get_synth_prop(const SynthSettings &s, guint id, GValue *value);
 
 // Marks the enum types of the properties as plugin API (for gst-inspect's docs).
 void mark_synth_prop_types();

@@ -18,6 +18,7 @@ speechface_sources = files(
   'speechface/synth/renderer.cpp',
   'speechface/synth/shaping.cpp',
   'speechface/synth/synthesizer.cpp',
+  'speechface/synth/synth_options.cpp',
   'speechface/synth/motion.cpp',
   'speechface/resync/compositor.cpp',
   'speechface/train/trainer.cpp',
@@ -67,3 +68,4 @@ footage_lib = static_library('speechface-footage', 'speechface/train/footage.cpp
   dependencies : footage_deps,
   cpp_args : ['-fPIC'])
 footage_dep = declare_dependency(link_with : footage_lib, dependencies : footage_deps)
+

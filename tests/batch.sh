@@ -61,18 +61,18 @@ for i in 1 2 3 4; do
        "--audio $T/in/libri.wav --size 160x160 --blink-seed $i"
 done
 good '{"audio": "in/glue.wav", "output": "fps30.mp4", "fps": 30}' "--audio $T/in/glue.wav --fps 30"
-good '{"audio": "in/glue.wav", "output": "smooth.mp4", "options": {"smoothing": 5, "no-feather": true}}' \
-     "--audio $T/in/glue.wav --smoothing 5 --no-feather"
-good '{"audio": "in/glue.wav", "output": "paper.mp4", "options": {"paper": true, "clamp": 2.5}}' \
-     "--audio $T/in/glue.wav --paper --clamp 2.5"
+good '{"audio": "in/glue.wav", "output": "smooth.mp4", "options": {"smoothing": 5, "feather": false}}' \
+     "--audio $T/in/glue.wav --smoothing 5 --feather=false"
+good '{"audio": "in/glue.wav", "output": "paper.mp4", "options": {"paper": true, "clamp-sd": 2.5}}' \
+     "--audio $T/in/glue.wav --paper --clamp-sd 2.5"
 good '{"audio": "in/libri.wav", "output": "eyes.mp4", "options": {"eyes": "open", "energy-drive": 0}}' \
      "--audio $T/in/libri.wav --eyes open --energy-drive 0"
 good "{\"audio\": \"$T/in/glue.wav\", \"output\": \"abs.mp4\", \"model\": \"$M\"}" "--audio $T/in/glue.wav --model $M"
 good '{"audio": "in/libri.wav", "output": "small.mp4", "size": "96x128"}' "--audio $T/in/libri.wav --size 96x128"
 good '{"audio": "in/glue.wav", "output": "sel.mp4", "options": {"selection": "hard", "mapping": "paper"}}' \
      "--audio $T/in/glue.wav --selection hard --mapping paper"
-good '{"audio": "in/libri.wav", "output": "rest.mp4", "options": {"no-rest": true, "vad": 0}}' \
-     "--audio $T/in/libri.wav --no-rest --vad 0"
+good '{"audio": "in/libri.wav", "output": "rest.mp4", "options": {"rest-pose": false, "vad": 0}}' \
+     "--audio $T/in/libri.wav --rest-pose=false --vad 0"
 n_good=${#jobs[@]}
 cat > "$T/jobs.jsonl" <<EOF
 # speechface-batch test manifest: 16 good jobs and 4 bad ones
@@ -199,7 +199,9 @@ mal "a list, not an object" "bad.jsonl:1: not a JSON object but a list" '["in/gl
 mal "no output" "bad.jsonl:1: no \"output\"" '{"audio": "in/glue.wav"}'
 mal "an unknown key" "bad.jsonl:1: unknown key \"audoi\"" '{"audoi": "in/glue.wav", "output": "a.mp4"}'
 mal "an unknown option" "bad.jsonl:1: unknown synthesis option \"smoothness\"" '{"audio": "x.wav", "output": "a.mp4", "options": {"smoothness": 3}}'
-mal "a switch given a number" "bad.jsonl:1: option \"no-feather\" is a switch" '{"audio": "x.wav", "output": "a.mp4", "options": {"no-feather": 1}}'
+mal "a switch given a number" "bad.jsonl:1: option \"paper\" is a switch" '{"audio": "x.wav", "output": "a.mp4", "options": {"paper": 1}}'
+mal "a true/false option given a number" "bad.jsonl:1: option \"feather\" is true or false" '{"audio": "x.wav", "output": "a.mp4", "options": {"feather": 0}}'
+mal "an option by its old name" "bad.jsonl:1: option \"no-feather\" is now \"feather\": false" '{"audio": "x.wav", "output": "a.mp4", "options": {"no-feather": true}}'
 mal "fps as text" "bad.jsonl:1: \"fps\" must be a whole number" '{"audio": "x.wav", "output": "a.mp4", "fps": "25"}'
 mal "a bad size" "bad.jsonl:1: \"size\" must be WxH" '{"audio": "x.wav", "output": "a.mp4", "size": "big"}'
 mal "two jobs, one output" "bad.jsonl:3: the output .*a.mp4 is also line 1's" '{"audio": "x.wav", "output": "a.mp4"}' '' '{"audio": "y.wav", "output": "a.mp4"}'

@@ -103,7 +103,7 @@ int main(int argc, char **argv) {
   flags.insert(kSynthFlags.begin(), kSynthFlags.end());
   const std::string usage =
       std::string("usage: speechface-bench --model M.sfm [--repeats N] [--size WxH] [--train] [--fast-only] "
-                  "[options]\n\n") + kSynthUsage;
+                  "[options]\n\n") + synth_usage();
   cli::Args args(argc, argv, opts, flags, usage.c_str());
   try {
     g_options = synth_options(args);

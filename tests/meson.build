@@ -15,6 +15,11 @@ if sanitize
     'GST_REGISTRY_FORK' : 'no'})
 endif
 
+# The synthesis options' table, and docs/element.md held to it.
+test('option-table', executable('test-option-table', 'test_option_table.cpp', dependencies : [speechface_dep]),
+  args : [meson.project_source_root() / 'docs' / 'element.md'], suite : 'unit', timeout : 60)
+
+
 if espeak_dep.found()
   foreach name : ['model_io', 'synth', 'synth_parts', 'motion']
     test(name, executable('test-' + name, 'test_' + name + '.cpp', dependencies : [corpus_dep]),

@@ -202,7 +202,7 @@ Result evaluate(std::shared_ptr<const Model> model, const SynthOptions &so, cons
 int main(int argc, char **argv) {
   static const std::string usage =
       std::string("usage: speechface-quality --model M.sfm [--voice V]... [--psnr-frames N] [--check] [options]\n") +
-      kSynthUsage;
+      synth_usage();
   std::set<std::string> opts = {"--model", "--voice", "--psnr-frames", "--strip", "--noise-db", "--gain-db", "--noise-seed",
                                 "--own-floor"};
   opts.insert(kSynthOptions.begin(), kSynthOptions.end());

@@ -21,6 +21,8 @@
 #include "propose_pool.h"
 #include "gst_bus.h"
 #include "speechface/corpus/corpus.h"
+#include "speechface/synth/synth_options.h"
+#include "speechface/synth/synthesizer.h"
 
 using namespace speechface;
 
@@ -140,11 +142,12 @@ static std::string audio_caps(int rate) {
   return "audio/x-raw,format=F32LE,rate=" + std::to_string(rate) + ",channels=1,layout=interleaved";
 }
 
-static Series through_element(const std::vector<float> &a, int fps_n, int fps_d, int rate = 16000) {
+static Series through_element(const std::vector<float> &a, int fps_n, int fps_d, int rate = 16000,
+                              const std::string &props = "") {
   // A pipeline, not a harness: a harness's caps set after it starts make the
   // element renegotiate and start its timeline anew where the audio so far ends.
   const std::string fps = std::to_string(fps_n) + "/" + std::to_string(fps_d);
-  GstElement *pipe = launch("appsrc name=in format=time caps=" + audio_caps(rate) + " ! speechface model=" + g_model +
+  GstElement *pipe = launch("appsrc name=in format=time caps=" + audio_caps(rate) + " ! speechface model=" + g_model + " " + props +
                             " ! video/x-raw,format=RGB,width=32,height=32,framerate=" + fps +
                             " ! appsink name=out sync=false max-buffers=0");
   Series s;
@@ -755,10 +758,12 @@ TEST(the_source_uses_downstreams_pool_and_its_qos_events) {
   gst_object_unref(pool);
 }
 
-// The synthesis properties are defined once for the three elements: the
-// source has every one of speechface's, the re-sync element all but the eyes
-// (which are the footage's), each with the same type, range and default.
-TEST(the_elements_share_the_synthesis_properties) {
+// The synthesis properties come from the library's one option table
+// (speechface/synth/synth_options.h): each element has the options it marks
+// for the elements (the re-sync all but the eyes', which are the footage's)
+// with the table's name, nick, blurb, range and default, plus the paper
+// switch, and none of the options the table keeps for the library and tools.
+TEST(the_elements_have_the_option_tables_properties) {
   GstElement *f = gst_element_factory_make("speechface", nullptr);
   GstElement *src = gst_element_factory_make("speechfacesrc", nullptr);
   GstElement *rs = gst_element_factory_make("speechfaceresync", nullptr);
@@ -769,49 +774,119 @@ TEST(the_elements_share_the_synthesis_properties) {
 #endif
   CHECK(f && src);
   if (!f || !src) return;
-  const char *names[] = {"smoothing", "mapping", "selection", "temperature", "distance-weight", "clamp-sd", "feather", "rest-pose", "eyes",
-                         "blink-seed", "intensity-match", "gate-db", "noise-margin-db", "speech-hold-s",
-                         "vad", "energy-drive", "drive-low-hz", "quiet-rest"};
-  int same = 0, in_resync = 0;
-  for (const char *n : names) {
-    GParamSpec *a = g_object_class_find_property(G_OBJECT_GET_CLASS(f), n);
-    CHECK(a != nullptr);
-    if (!a) continue;
-    auto alike = [&](GstElement *e) {
-      GParamSpec *b = g_object_class_find_property(G_OBJECT_GET_CLASS(e), n);
-      if (!b || G_PARAM_SPEC_VALUE_TYPE(a) != G_PARAM_SPEC_VALUE_TYPE(b)) return false;
-      if (g_param_values_cmp(a, g_param_spec_get_default_value(a), g_param_spec_get_default_value(b)) != 0)
-        return false;
-      if (G_IS_PARAM_SPEC_DOUBLE(a))
-        return G_PARAM_SPEC_DOUBLE(a)->minimum == G_PARAM_SPEC_DOUBLE(b)->minimum &&
-               G_PARAM_SPEC_DOUBLE(a)->maximum == G_PARAM_SPEC_DOUBLE(b)->maximum;
-      return true;
-    };
-    same += alike(src);
-    if (rs) in_resync += alike(rs);
+  for (GstElement *e : {f, src, rs}) {
+    if (!e) continue;
+    const bool resync = e == rs;
+    int offered = 0, right = 0, absent = 0;
+    for (const SynthOptionSpec &o : synth_option_table()) {
+      GParamSpec *ps = g_object_class_find_property(G_OBJECT_GET_CLASS(e), o.name);
+      if (!o.element || (resync && o.eyes)) {
+        absent += ps == nullptr;
+        if (ps) std::printf("    %s has %s, which the table keeps from it\n", GST_OBJECT_NAME(e), o.name);
+        continue;
+      }
+      ++offered;
+      if (!ps) { std::printf("    %s lacks %s\n", GST_OBJECT_NAME(e), o.name); continue; }
+      bool ok = std::string(g_param_spec_get_nick(ps)) == o.nick && std::string(g_param_spec_get_blurb(ps)) == o.blurb;
+      const GValue *d = g_param_spec_get_default_value(ps);
+      const double def = o.default_value();
+      switch (o.type) {
+        case OptionType::Int:
+          if (G_IS_PARAM_SPEC_UINT64(ps))
+            ok = ok && G_PARAM_SPEC_UINT64(ps)->minimum == guint64(o.lo) &&
+                 G_PARAM_SPEC_UINT64(ps)->maximum == guint64(o.hi) && g_value_get_uint64(d) == guint64(def);
+          else
+            ok = ok && G_IS_PARAM_SPEC_INT(ps) && G_PARAM_SPEC_INT(ps)->minimum == int(o.lo) &&
+                 G_PARAM_SPEC_INT(ps)->maximum == int(o.hi) && g_value_get_int(d) == int(def);
+          break;
+        case OptionType::Double:
+          ok = ok && G_IS_PARAM_SPEC_DOUBLE(ps) && G_PARAM_SPEC_DOUBLE(ps)->minimum == o.lo &&
+               G_PARAM_SPEC_DOUBLE(ps)->maximum == o.hi && g_value_get_double(d) == def;
+          break;
+        case OptionType::Bool: ok = ok && G_IS_PARAM_SPEC_BOOLEAN(ps) && g_value_get_boolean(d) == (def != 0); break;
+        case OptionType::Enum: {
+          ok = ok && G_IS_PARAM_SPEC_ENUM(ps) && g_value_get_enum(d) == int(def);
+          GEnumClass *ec = G_PARAM_SPEC_ENUM(ps)->enum_class;
+          ok = ok && ec->n_values == o.names().names.size();
+          for (const OptionName &n : o.names().names) {
+            const GEnumValue *v = g_enum_get_value_by_nick(ec, n.nick);
+            ok = ok && v && v->value == n.value;
+          }
+          break;
+        }
+      }
+      if (!ok) std::printf("    %s's %s differs from the table\n", GST_OBJECT_NAME(e), o.name);
+      right += ok;
+    }
+    GParamSpec *paper = g_object_class_find_property(G_OBJECT_GET_CLASS(e), "paper");
+    std::printf("    %s: %d options offered, %d as the table has them, %d kept for the tools; paper switch: %s\n",
+                GST_OBJECT_NAME(e), offered, right, absent, paper ? "yes" : "no");
+    CHECK(right == offered);
+    CHECK(offered == (resync ? 5 : 7));  // smoothing, the four gates, and (not the re-sync) eyes, blink-seed
+    CHECK(absent == int(synth_option_table().size()) - offered);
+    CHECK(paper && G_IS_PARAM_SPEC_BOOLEAN(paper) && !g_value_get_boolean(g_param_spec_get_default_value(paper)));
   }
-  std::printf("    speechfacesrc has %d of speechface's 18 synthesis properties%s\n", same,
-              rs ? (", speechfaceresync " + std::to_string(in_resync)).c_str() : "");
-  CHECK(same == 18);
-  if (rs) {
-    CHECK(in_resync == 16);
-    CHECK(!g_object_class_find_property(G_OBJECT_GET_CLASS(rs), "eyes"));
-    // A value set is the value read back, on each element.
-    g_object_set(rs, "speech-hold-s", 0.25, "mapping", 0, nullptr);
-    double hold = 0;
-    gint mapping = -1;
-    g_object_get(rs, "speech-hold-s", &hold, "mapping", &mapping, nullptr);
-    CHECK(hold == 0.25 && mapping == 0);
-    gst_object_unref(rs);
-  }
-  g_object_set(src, "energy-drive", 0.2, "quiet-rest", 0.5, "drive-low-hz", 300.0, "temperature", 0.25,
-               "distance-weight", 0.75, nullptr);
-  double w = 0, q = 0, low = 0, t = 0, dw = 0;
-  g_object_get(src, "energy-drive", &w, "quiet-rest", &q, "drive-low-hz", &low, "temperature", &t, "distance-weight",
-               &dw, nullptr);
-  CHECK(w == 0.2 && q == 0.5 && low == 300.0 && t == 0.25 && dw == 0.75);
+  if (rs) gst_object_unref(rs);
   gst_object_unref(f);
   gst_object_unref(src);
+}
+
+// paper=true gives the paper's value to every option the paper fixes and
+// the user has not set, whatever the order the properties are set in.
+TEST(the_paper_switch_leaves_what_was_set) {
+  GstElement *a = gst_element_factory_make("speechfacesrc", nullptr);
+  GstElement *b = gst_element_factory_make("speechfacesrc", nullptr);
+  CHECK(a && b);
+  if (!a || !b) return;
+  gint vad = 9, eyes = 9, smoothing = 9;
+  g_object_set(a, "paper", TRUE, nullptr);
+  g_object_get(a, "vad", &vad, "eyes", &eyes, nullptr);
+  CHECK(vad == 0 && eyes == int(Eyes::Speech));  // the paper's
+  g_object_set(a, "vad", 2, nullptr);
+  g_object_get(a, "vad", &vad, nullptr);
+  CHECK(vad == 2);
+  g_object_set(b, "vad", 2, "smoothing", 5, nullptr);
+  g_object_set(b, "paper", TRUE, nullptr);
+  g_object_get(b, "vad", &vad, "smoothing", &smoothing, "eyes", &eyes, nullptr);
+  CHECK(vad == 2 && smoothing == 5 && eyes == int(Eyes::Speech));
+  g_object_set(b, "paper", FALSE, nullptr);
+  g_object_get(b, "vad", &vad, "eyes", &eyes, nullptr);
+  CHECK(vad == 2 && eyes == int(SynthOptions{}.eyes));
+  gst_object_unref(a);
+  gst_object_unref(b);
+}
+
+// paper=true reaches the synthesiser: speechface's mouth, frame by frame, is
+// the library's under apply_paper(), and not the library's defaults'.
+TEST(the_paper_switch_gives_the_librarys_paper_frames) {
+  const std::vector<float> &a = speech16k();
+  const Series e = through_element(a, 25, 1, 16000, "paper=true");
+  auto library = [&](bool paper) {
+    SynthOptions o;
+    if (paper) apply_paper(o);
+    o.width = o.height = 32;
+    Synthesizer syn(load_model(g_model), o, 16000, 25, 1);
+    syn.push(a.data(), a.size());
+    syn.finish();
+    std::vector<float> open;
+    FrameInfo info;
+    while (syn.frames_ready() > 0) {
+      syn.skip(&info);
+      open.push_back(info.openness);
+    }
+    return open;
+  };
+  const std::vector<float> paper = library(true), product = library(false);
+  size_t same = 0, unlike_product = 0;
+  for (size_t k = 0; k < e.open.size() && k < paper.size(); ++k) {
+    same += std::abs(e.open[k] - paper[k]) < 1e-6f;
+    unlike_product += k < product.size() && std::abs(paper[k] - product[k]) > 1e-3f;
+  }
+  std::printf("    %zu frames from the element, %zu from the library; the paper's mouth in %zu; "
+              "the paper's unlike the defaults' in %zu\n", e.open.size(), paper.size(), same, unlike_product);
+  CHECK(!e.open.empty() && e.open.size() == paper.size());
+  CHECK(same == paper.size());
+  CHECK(unlike_product > paper.size() / 4);  // the switch changes something
 }
 
 int main(int argc, char **argv) {

@@ -215,7 +215,7 @@ TEST(the_silence_gate_can_be_overridden) {
   CHECK(c_open < c_gated);
   SynthOptions bad;
   bad.gate_db = 500;
-  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "gate_db");
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "gate-db");
 }
 
 TEST(other_aspect_ratios_keep_the_face_undistorted) {
@@ -505,7 +505,7 @@ TEST(the_distance_weight_reaches_the_nearest_cluster_as_the_temperature_falls) {
   CHECK(half_post < warm_post && half_warm < warm_post);
   SynthOptions bad;
   bad.distance_weight = 1.5;
-  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "distance_weight must be in [0, 1]");
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "distance-weight must be in [0, 1]");
 }
 
 TEST(blinks_are_natural_seeded_and_independent_of_the_speech) {
@@ -612,7 +612,7 @@ TEST(energy_drive_opens_the_mouth_with_the_voice_and_leaves_silence_alone) {
   CHECK(same > 10);                              // the pauses (the rest pose), untouched
   SynthOptions bad;
   bad.energy_drive = 2;
-  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "energy_drive");
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "energy-drive");
 }
 
 // The drive band: a hum with the lips shut (a nasal murmur, the voice bar of
@@ -652,7 +652,7 @@ TEST(the_drive_band_leaves_out_a_murmur_below_it) {
   CHECK(hum_hi < 0.2 * hum_lo);               // the drive band does not
   SynthOptions bad;
   bad.drive_low_hz = 3000;
-  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "drive_low_hz");
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "drive-low-hz");
 }
 
 // quiet_rest: a stretch of quiet speech (the clip's own speech at -26 dB, as
@@ -723,7 +723,7 @@ TEST(quiet_rest_relaxes_quiet_speech_and_leaves_loud_speech_alone) {
   CHECK(loud_same == loud);           // and keeps its motion exactly
   SynthOptions bad;
   bad.quiet_rest = 2;
-  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "quiet_rest");
+  CHECK_THROWS_WITH(Synthesizer(tiny_model(), bad, 16000), "quiet-rest");
 }
 
 TEST(a_smaller_texture_gives_a_smaller_model_of_the_same_face) {

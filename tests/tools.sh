@@ -226,7 +226,7 @@ sleep 3; kill -INT $rpid; wait $rpid; rc=$?
 left=$(ls -A "$T" | grep -c "killed.mp4")
 [ "$rc" != 0 ] && [ "$left" = 0 ] && ok "a render killed by SIGINT leaves no file (exit $rc)" \
   || bad "a render killed by SIGINT leaves no file (exit $rc, $left left: $(ls -A "$T" | grep killed))"
-expect "render with a bad --shared-motion" 2 "--shared-motion must be a number in \\[0, 1\\], got '2'" -- $R --shared-motion 2 --audio x.wav -o x.mp4
+expect "render with a bad --shared-motion" 2 "--shared-motion must be a number in \\[-1, 1\\] or auto, got '2'" -- $R --shared-motion 2 --audio x.wav -o x.mp4
 expect "render with --shared-motion auto" 0 "frames" -- $R --model "$T/m-sm.sfm" --audio "$T/short/audio.wav" \
   --shared-motion auto -o "$T/sm-auto.mp4"
 expect "render with a bad --motion-range" 2 "motion-range" -- $R --motion-range far --audio x.wav -o x.mp4
@@ -272,7 +272,7 @@ for k in 1 2; do
   awk -v o="$o" 'BEGIN { exit !(o < 0.03) }' && ok "rest pose $k: silence shows the lips together (openness <= $o)" \
     || bad "rest pose $k: silence shows an open mouth (openness up to $o)"
 done
-timeout 120 $R --model "$T/rest2.sfm" --audio "$T/silence.wav" --landmarks "$T/rest2-paper.csv" --no-rest >/dev/null 2>&1
+timeout 120 $R --model "$T/rest2.sfm" --audio "$T/silence.wav" --landmarks "$T/rest2-paper.csv" --rest-pose=false >/dev/null 2>&1
 o=$(openness_max "$T/rest2-paper.csv")
 awk -v o="$o" 'BEGIN { exit !(o >= 0.03) }' && ok "without the rest pose that model's silent mouth is open ($o)" \
   || bad "without the rest pose that model's silent mouth is open (only $o)"

@@ -19,6 +19,7 @@
 #include "media.h"
 #include "speechface/error.h"
 #include "speechface/options.h"
+#include "speechface/synth/synth_options.h"
 #include "synth_args.h"
 
 namespace batch {
@@ -188,9 +189,10 @@ std::string manifest_line(const Job &j) {
     json_builder_set_member_name(b.p, "options");
     json_builder_begin_object(b.p);
     for (const auto &[k, v] : j.options) {
-      if (v.empty()) {  // a switch
+      const speechface::SynthOptionSpec *spec = speechface::find_synth_option(k.substr(2));
+      if (v.empty() || (spec && spec->type == speechface::OptionType::Bool)) {  // the switch, or true/false
         json_builder_set_member_name(b.p, k.c_str() + 2);
-        json_builder_add_boolean_value(b.p, TRUE);
+        json_builder_add_boolean_value(b.p, v.empty() || v == "true");
       } else {
         put(b.p, k.c_str() + 2, v);
       }
@@ -266,17 +268,29 @@ std::vector<Job> read_manifest(const std::string &path, const Defaults &d) {
           while (!name.empty() && name[0] == '-') name.erase(0, 1);
           const std::string flag = "--" + name;
           std::string problem;
+          const speechface::SynthOptionSpec *spec = speechface::find_synth_option(name);
+          const bool is_bool = JSON_NODE_HOLDS_VALUE(ov) && json_node_get_value_type(ov) == G_TYPE_BOOLEAN;
           if (kSynthFlags.count(flag)) {
-            if (!JSON_NODE_HOLDS_VALUE(ov) || json_node_get_value_type(ov) != G_TYPE_BOOLEAN)
+            if (!is_bool)
               problem = "option \"" + name + "\" is a switch: true or false, not " + type_of(ov);
             else if (json_node_get_boolean(ov))
               j.options.emplace_back(flag, "");
+          } else if (spec && spec->type == speechface::OptionType::Bool) {
+            if (!is_bool)
+              problem = "option \"" + name + "\" is true or false, not " + type_of(ov);
+            else
+              j.options.emplace_back(flag, json_node_get_boolean(ov) ? "true" : "false");
           } else if (kSynthOptions.count(flag)) {
             std::string value;
             if (!scalar_text(ov, &value) || value.empty())
               problem = "option \"" + name + "\" takes a number or a text, not " + type_of(ov);
             else
               j.options.emplace_back(flag, value);
+          } else if (cli::Args::renamed().count(flag)) {
+            const std::string now = cli::Args::renamed().at(flag).substr(2);  // "feather=false", "clamp-sd"
+            const size_t eq = now.find('=');
+            problem = "option \"" + name + "\" is now \"" + now.substr(0, eq) + "\"" +
+                      (eq == std::string::npos ? "" : ": " + now.substr(eq + 1));
           } else {
             problem = "unknown synthesis option \"" + name + "\" (speechface-render --help lists them)";
           }

@@ -30,7 +30,7 @@ struct Job {
   std::string size;         // "WxH" or empty (render only)
   int fps = 0;              // 0: the model's (render only)
   // Synthesis options as the tools take them: ("--smoothing", "5"),
-  // ("--no-feather", ""), sorted by name.
+  // ("--feather", "false"), ("--paper", ""), sorted by name.
   std::vector<std::pair<std::string, std::string>> options;
 
   bool resync() const { return !video.empty(); }

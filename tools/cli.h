@@ -30,14 +30,33 @@ public:
       if (a == "-h" || a == "--help") { std::fputs(usage, stdout); std::exit(0); }
       if (a == "--version") { std::printf("%s (speechface) %s\n", program().c_str(), SPEECHFACE_VERSION); std::exit(0); }
       if (flags.count(a)) { flags_.insert(a); continue; }
+      // --name=value is --name value.
+      const size_t eq = a.rfind("--", 0) == 0 ? a.find('=') : std::string::npos;
+      if (eq != std::string::npos && options.count(a.substr(0, eq))) {
+        values_[a.substr(0, eq)] = a.substr(eq + 1);
+        all_[a.substr(0, eq)].push_back(a.substr(eq + 1));
+        continue;
+      }
       if (options.count(a)) {
         if (i + 1 >= argc) fail("option " + a + " needs a value");
         values_[a] = argv[++i];
         all_[a].push_back(values_[a]);
         continue;
       }
+      for (const auto &r : renamed())
+        if (a == r.first) fail(a + " is now " + r.second + " (one name per option, the elements' own)");
       fail("unknown argument '" + a + "'");
     }
+  }
+  // Options of earlier versions and what they are now.
+  static const std::map<std::string, std::string> &renamed() {
+    static const std::map<std::string, std::string> r = {
+        {"--clamp", "--clamp-sd"},
+        {"--no-feather", "--feather=false"},
+        {"--no-match", "--intensity-match=false"},
+        {"--no-rest", "--rest-pose=false"},
+        {"--root-only", "--mouth-node=false"}};
+    return r;
   }
   // The one-line error and where the options are; the usage itself would
   // scroll the error away.

@@ -49,7 +49,7 @@ const char *kUsage =
     "\n"
     "MANIFEST is JSON Lines, one job a line:\n"
     "  {\"audio\": \"a.wav\", \"output\": \"a.mp4\", \"model\": \"m.sfm\", \"size\": \"256x256\", \"fps\": 25,\n"
-    "   \"options\": {\"smoothing\": 5, \"no-feather\": true}}\n"
+    "   \"options\": {\"smoothing\": 5, \"feather\": false}}\n"
     "  {\"video\": \"footage.mp4\", \"audio\": \"new.wav\", \"output\": \"resynced.mp4\"}   (a re-sync)\n"
     "Relative paths are the manifest's folder's; outputs, --out-dir's. A FOLDER makes a job of\n"
     "every speech file in it: FOLDER/NAME.wav -> OUT/NAME.mp4 (--out-dir is then required).\n"

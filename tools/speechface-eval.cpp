@@ -51,7 +51,7 @@ static std::string usage() {
              "  --closed X         openness below X counts as a closed mouth (default 0.03)\n"
              "  --against B.sfm    also evaluate model B (same synthesis options) and print B minus the\n"
              "                     model per figure, paired by clip, with its bootstrap s.e. over speakers\n") +
-         kSynthUsage + "  --quiet            no progress bar\n" +
+         synth_usage() + "  --quiet            no progress bar\n" +
          "\n"
          "The table: one line a clip, then the means over clips and over speakers.\n"
          "  frames, pause      the clip's frames, and those in a pause of its speech (no voice within\n"

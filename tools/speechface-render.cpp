@@ -27,7 +27,7 @@ static std::string usage() {
              "  --landmarks F.csv  the synthesised landmarks per frame\n"
              "  --fps N            output frame rate (default: the model's)\n"
              "  --size WxH         output size (default: the model's frame size)\n") +
-         kSynthUsage + "  --quiet            no progress bar\n";
+         synth_usage() + "  --quiet            no progress bar\n";
 }
 
 int main(int argc, char **argv) {

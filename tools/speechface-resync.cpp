@@ -25,22 +25,6 @@
 
 // The synthesis options' usage without --eyes and --blink-seed (with their
 // continuation lines), which a re-sync refuses, and with --paper's eyes left out.
-static std::string without_eye_options(const std::string &u) {
-  std::string out, line;
-  bool skip = false;
-  for (size_t i = 0; i < u.size(); i = u.find('\n', i) + 1) {
-    line = u.substr(i, u.find('\n', i) - i + 1);
-    const bool option = line.rfind("  --", 0) == 0;
-    if (option) skip = line.rfind("  --eyes ", 0) == 0 || line.rfind("  --blink-seed ", 0) == 0;
-    if (!skip) out += line;
-    if (u.find('\n', i) == std::string::npos) break;
-  }
-  const std::string eyes = ", eyes driven by speech";
-  const size_t at = out.find(eyes);
-  if (at != std::string::npos) out.erase(at, eyes.size());
-  return out;
-}
-
 static std::string usage() {
   return std::string(
              "usage: speechface-resync --video IN --audio NEW [--model M.sfm] -o OUT.mp4 [options]\n"
@@ -68,7 +52,7 @@ static std::string usage() {
              "                     (the video NEW was taken from)\n"
              "  --fits N           shape fits a frame the face tracker averages to place the mouth (1-5,\n"
              "                     default 1); --stats reads the output and --truth with 5, as speechface-eval\n") +
-         without_eye_options(kSynthUsage) + "  --quiet            no progress bar\n";
+         synth_usage(false) + "  --quiet            no progress bar\n";
 }
 
 namespace {

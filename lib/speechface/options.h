@@ -1,10 +1,9 @@
-// speechface: the names of the enumerated options, one table each.
+// speechface: the names of an enumerated option's values.
 //
-// The command-line tools, the recipe reader and the elements' GEnums all read
-// these tables, so a value has one name and one description everywhere
+// Each enum's table lives next to the enum (synth/synth_options.h,
+// model/model.h). The command-line tools, the recipe reader and the elements'
+// GEnums all read them, so a value has one name and one description everywhere
 // (docs/element.md, the tools' --help and recipes use the same words).
-// Values are the enums' integers: Mapping, Selection, Eyes, MouthTexture (synth/synthesizer.h),
-// FeatureNorm and Photometric (model/model.h).
 #pragma once
 
 #include <string>
@@ -27,12 +26,5 @@ struct OptionTable {
   std::string choices() const;        // "paper or conditional"
 };
 
-const OptionTable &mapping_names();
-const OptionTable &selection_names();
-const OptionTable &eyes_names();
-const OptionTable &texture_names();
-const OptionTable &motion_range_names();
-const OptionTable &feature_norm_names();
-const OptionTable &photometric_names();
 
 }  // namespace speechface

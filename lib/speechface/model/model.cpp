@@ -125,6 +125,24 @@ void motion_directions(const NodeModel &node, const MatF &Ax, const NodeModel &r
 
 }  // namespace
 
+const OptionTable &feature_norm_names() {
+  static const OptionTable t{
+      "feature normalisation",
+      {{int(FeatureNorm::None), "none", "Raw MFCCs (the paper)"},
+       {int(FeatureNorm::Cmvn), "cmvn", "Running cepstral mean/variance normalisation"},
+       {int(FeatureNorm::SpeechCmvn), "speech-cmvn",
+        "Running CMVN from the training speech's statistics, updated on speech frames only"}}};
+  return t;
+}
+
+const OptionTable &photometric_names() {
+  static const OptionTable t{
+      "photometric normalisation",
+      {{int(Photometric::MeanVariance), "meanvar", "Each texture's channels to zero mean, unit variance"},
+       {int(Photometric::None), "none", "Raw RGB"}}};
+  return t;
+}
+
 const char *to_string(FeatureNorm n) { return feature_norm_names().nick(int(n)); }
 
 std::string FeatureOptions::to_string() const {

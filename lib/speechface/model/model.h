@@ -24,6 +24,7 @@
 #include <Eigen/Dense>
 
 #include "speechface/audio/mfcc.h"
+#include "speechface/options.h"
 #include "speechface/geometry/landmarks.h"
 #include "speechface/geometry/procrustes.h"
 #include "speechface/geometry/warp.h"
@@ -40,7 +41,8 @@ enum class FeatureNorm : uint32_t {
   SpeechCmvn = 2,  // the same, starting from the training speech's statistics and updated on
                    // speech frames only, so pauses neither move it nor look like speech
 };
-const char *to_string(FeatureNorm n);  // names: speechface/options.h
+const OptionTable &feature_norm_names();  // the names users type (--norm, recipes)
+const char *to_string(FeatureNorm n);
 
 struct FeatureOptions {
   MfccOptions mfcc;
@@ -92,6 +94,7 @@ enum class Photometric : uint32_t {
   None = 0,           // raw RGB
   MeanVariance = 1,   // each texture's channels scaled to zero mean, unit variance (Cootes et al.)
 };
+const OptionTable &photometric_names();  // the names users type (--photometric, recipes)
 
 struct PcaF {
   VecF mean;

@@ -12,28 +12,6 @@
 
 namespace speechface {
 
-const char *to_string(Eyes e) { return eyes_names().nick(int(e)); }
-
-std::string SynthOptions::to_string() const {
-  std::ostringstream o;
-  o << "smoothing=" << smoothing << " mapping=" << mapping_names().nick(int(mapping))
-    << " selection=" << selection_names().nick(int(selection)) << " soft_temperature=" << soft_temperature
-    << " distance_weight=" << distance_weight
-    << " clamp_sd=" << clamp_sd << " feather=" << feather << " intensity_match=" << intensity_match
-    << " mouth_node=" << mouth_node << " rest_pose=" << rest_pose << " texture=" << texture_names().nick(int(texture))
-    << " eyes=" << speechface::to_string(eyes);
-  if (texture == MouthTexture::Frames) o << " frame_correction=" << frame_correction;
-  if (eyes == Eyes::Blink) o << " blink_seed=" << blink_seed;
-  if (gate_db >= 0) o << " gate_db=" << gate_db;
-  if (noise_margin_db >= 0) o << " noise_margin_db=" << noise_margin_db;
-  if (speech_hold_s >= 0) o << " speech_hold_s=" << speech_hold_s;
-  if (vad >= 0) o << " vad=" << vad;
-  if (energy_drive > 0) o << " energy_drive=" << energy_drive << " drive_low_hz=" << drive_low_hz;
-  if (quiet_rest > 0) o << " quiet_rest=" << quiet_rest;
-  o << " shared_motion=" << shared_motion;
-  return o.str();
-}
-
 struct Synthesizer::NodeState {
   std::unique_ptr<NodeEstimator> est;  // eqs. (8)-(11)
   int nc = 0;
@@ -49,6 +27,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
                          int fps_d)
     : model_(std::move(model)), opt_(opt), rate_(sample_rate) {
   if (!model_) throw Error("synthesizer: no model");
+  opt_.validate();  // the ranges of synth_option_table()
   const Model &m = *model_;
   fps_n_ = fps_n > 0 ? fps_n : m.fps_n;
   fps_d_ = fps_d > 0 ? fps_d : m.fps_d;
@@ -57,35 +36,20 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   if (w_ < kMinFrameSide || h_ < kMinFrameSide || w_ > kMaxFrameSide || h_ > kMaxFrameSide)
     throw Error("output size " + std::to_string(w_) + "x" + std::to_string(h_) + " is outside " +
                 std::to_string(kMinFrameSide) + ".." + std::to_string(kMaxFrameSide));
-  if (opt_.channels != 3 && opt_.channels != 4) throw Error("output must have 3 or 4 bytes per pixel");
-  if (!(opt_.clamp_sd >= 0 && opt_.clamp_sd <= 100)) throw Error("clamp_sd must be in [0, 100]");
-  if (!(opt_.soft_temperature > 0 && opt_.soft_temperature <= 1e6)) throw Error("soft_temperature must be > 0");
-  if (!(opt_.distance_weight >= 0 && opt_.distance_weight <= 1)) throw Error("distance_weight must be in [0, 1]");
   set_smoothing(opt_.smoothing);
   const double fps = double(fps_n_) / fps_d_;
   ff_ = std::make_unique<FrameFeatures>(m.speech.features.mfcc, rate_, fps_n_, fps_d_);
-  if (!(opt_.gate_db <= 120) || !(opt_.noise_margin_db <= 60) || !(opt_.speech_hold_s <= 10))
-    throw Error("gate_db must be <= 120, noise_margin_db <= 60 and speech_hold_s <= 10");
   FeatureOptions features = m.speech.features;
   if (opt_.gate_db >= 0) features.gate_db = opt_.gate_db;
   if (opt_.noise_margin_db >= 0) features.noise_margin_db = opt_.noise_margin_db;
   if (opt_.speech_hold_s >= 0) features.speech_hold_s = opt_.speech_hold_s;
-  if (opt_.vad > 4 || opt_.vad < -1) throw Error("vad must be -1 (the model's), 0 (off) or 1-4, not " + std::to_string(opt_.vad));
   if (opt_.vad >= 0) features.vad = opt_.vad;
   ff_->set_voice_activity(features.gating_vad());
   sp_ = std::make_unique<SpeechPipeline>(features, m.speech.feat_mean, m.speech.feat_sd, m.speech.speech_level,
                                          fps, &m.speech.pca);
   mfcc_.resize(size_t(m.speech.frame_dim()));
-  if (!(opt_.energy_drive >= 0 && opt_.energy_drive <= 1)) throw Error("energy_drive must be in [0, 1]");
-  if (!(opt_.drive_low_hz >= 50 && opt_.drive_low_hz < kBandHiHz))
-    throw Error("drive_low_hz must be in [50, 3000) Hz");
   ff_->set_drive_low_hz(opt_.drive_low_hz);
-  if (!(opt_.quiet_rest >= 0 && opt_.quiet_rest <= 1)) throw Error("quiet_rest must be in [0, 1]");
-  if (!(opt_.frame_correction >= 0 && opt_.frame_correction <= 1))
-    throw Error("frame_correction must be in [0, 1]");
   shaping_ = std::make_unique<Shaping>(m, opt_, fps);
-  if (!((opt_.shared_motion >= 0 && opt_.shared_motion <= 1) || opt_.shared_motion == -1))
-    throw Error("shared_motion must be in [0, 1], or -1 (by whose voice it is)");
   if (opt_.shared_motion != 0 && !m.shared.empty())
     stage_ = std::make_unique<MotionStage>(m, opt_, rate_, fps_n_, fps_d_);
   a_.resize(size_t(m.speech.input_dim()));
