@@ -55,8 +55,9 @@ pkgdatadir = get_option('prefix') / get_option('datadir') / 'speechface'
 # The user documentation, installed: the plugins' origin and each element's
 # documentation address (gst-inspect-1.0's "Origin URL" and "Documentation").
 docdir = get_option('prefix') / get_option('datadir') / 'doc' / 'speechface'
-install_data('README.md', 'docs/element.md', 'docs/training.md', 'docs/batch.md', 'docs/model-format.md',
+install_data('README.md', 'docs/element.md', 'docs/training.md', 'docs/batch.md', 'docs/model-format.md', 'docs/library.md',
   'docs/how-it-works.md', 'docs/quality.md', install_dir : docdir)
+install_data('docs/examples/speak.cpp', install_dir : docdir / 'examples')
 doc_url = 'file://' + docdir + '/'
 
 subdir('lib')

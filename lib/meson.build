@@ -69,3 +69,35 @@ footage_lib = static_library('speechface-footage', 'speechface/train/footage.cpp
   cpp_args : ['-fPIC'])
 footage_dep = declare_dependency(link_with : footage_lib, dependencies : footage_deps)
 
+# libspeechface for other C++ programs (docs/library.md): the objects of the
+# static library the tools and plugins link, as a shared library with a
+# soname, its public headers under $includedir/speechface/, and a pkg-config
+# file. What needs dlib or espeak-ng (the face tracker, the re-sync, the
+# virtual speaker) stays out of it; so does video/, the tools' file reading.
+libspeechface = shared_library('speechface',
+  objects : speechface_lib.extract_all_objects(recursive : true),
+  dependencies : [eigen_dep, opencv_dep, fftw_dep, webrtc_dep, thread_dep],
+  version : meson.project_version(),
+  soversion : '0',
+  install : true)
+install_headers(
+  'speechface/alongside.h', 'speechface/error.h', 'speechface/numerics.h', 'speechface/options.h',
+  'speechface/audio/mfcc.h', 'speechface/audio/resampler.h', 'speechface/audio/vad.h',
+  'speechface/eval/lipsync.h',
+  'speechface/geometry/landmark_io.h', 'speechface/geometry/landmarks.h', 'speechface/geometry/procrustes.h',
+  'speechface/geometry/warp.h',
+  'speechface/model/model.h', 'speechface/model/speech.h',
+  'speechface/resync/compositor.h',
+  'speechface/simd/simd.h',
+  'speechface/stats/cluster.h', 'speechface/stats/pca.h',
+  'speechface/synth/estimator.h', 'speechface/synth/eyes.h', 'speechface/synth/motion.h',
+  'speechface/synth/node_texture.h', 'speechface/synth/renderer.h', 'speechface/synth/shaping.h',
+  'speechface/synth/synth_options.h', 'speechface/synth/synthesizer.h',
+  'speechface/train/trainer.h',
+  preserve_path : true)
+pkgconfig = import('pkgconfig')
+pkgconfig.generate(libspeechface,
+  name : 'speechface',
+  description : 'Speech-driven facial animation (Cosker et al.): load a speaker model, push speech, render frames',
+  url : 'file://' + docdir + '/library.md',
+  requires : ['eigen3'])

@@ -19,6 +19,13 @@ endif
 test('option-table', executable('test-option-table', 'test_option_table.cpp', dependencies : [speechface_dep]),
   args : [meson.project_source_root() / 'docs' / 'element.md'], suite : 'unit', timeout : 60)
 
+# libspeechface installed into a scratch DESTDIR, and docs/examples/speak.cpp
+# built against the installed files alone and run.
+if espeak_dep.found()  # the default model, which the example renders with, is built
+  test('library-install', find_program('bash'),
+    args : [files('library_install.sh'), meson.project_build_root(), meson.project_source_root()],
+    depends : [libspeechface, default_model], suite : 'install', timeout : 600)
+endif
 
 if espeak_dep.found()
   foreach name : ['model_io', 'synth', 'synth_parts', 'motion']
