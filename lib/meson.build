@@ -25,6 +25,8 @@ speechface_sources = files(
   'speechface/eval/lipsync.cpp',
   'speechface/simd/simd.cpp',
   'speechface/options.cpp',
+  'speechface/video/fps.cpp',
+  'speechface/eval/clip_eval.cpp',
 )
 
 # The AVX2 kernels (simd/simd.h) are built in a library of their own, the only
@@ -83,7 +85,8 @@ libspeechface = shared_library('speechface',
 install_headers(
   'speechface/alongside.h', 'speechface/error.h', 'speechface/numerics.h', 'speechface/options.h',
   'speechface/audio/mfcc.h', 'speechface/audio/resampler.h', 'speechface/audio/vad.h',
-  'speechface/eval/lipsync.h',
+  'speechface/eval/clip_eval.h', 'speechface/eval/lipsync.h',
+  'speechface/video/fps.h',
   'speechface/geometry/landmark_io.h', 'speechface/geometry/landmarks.h', 'speechface/geometry/procrustes.h',
   'speechface/geometry/warp.h',
   'speechface/model/model.h', 'speechface/model/speech.h',

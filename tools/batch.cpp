@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include <glib.h>
+#include "json_out.h"
 #include "media.h"
 #include "speechface/error.h"
 #include "speechface/options.h"
@@ -28,27 +29,9 @@ using speechface::Error;
 
 namespace {
 
-// Owns a GObject for the length of a scope.
-template <class T>
-struct Ref {
-  T *p;
-  explicit Ref(T *x) : p(x) {}
-  ~Ref() { if (p) g_object_unref(p); }
-  Ref(const Ref &) = delete;
-  Ref &operator=(const Ref &) = delete;
-};
+using jsonout::Ref;
 
-std::string to_json(JsonBuilder *b, bool pretty) {
-  JsonNode *root = json_builder_get_root(b);
-  Ref<JsonGenerator> gen(json_generator_new());
-  json_generator_set_root(gen.p, root);
-  json_generator_set_pretty(gen.p, pretty);
-  gchar *text = json_generator_to_data(gen.p, nullptr);
-  std::string s = text;
-  g_free(text);
-  json_node_unref(root);
-  return s;
-}
+std::string to_json(JsonBuilder *b, bool pretty) { return jsonout::text(b, pretty); }
 
 // A JSON scalar as a command-line value: strings as they are, numbers in
 // their shortest exact form.
@@ -91,19 +74,6 @@ void check_job(const Job &j, const std::string &where) {
 }
 
 }  // namespace
-
-void put(JsonBuilder *b, const char *key, const std::string &value) {
-  json_builder_set_member_name(b, key);
-  json_builder_add_string_value(b, value.c_str());
-}
-void put(JsonBuilder *b, const char *key, int64_t value) {
-  json_builder_set_member_name(b, key);
-  json_builder_add_int_value(b, value);
-}
-void put(JsonBuilder *b, const char *key, double value) {
-  json_builder_set_member_name(b, key);
-  json_builder_add_double_value(b, value);
-}
 
 std::string resolve(const std::string &base, const std::string &p) {
   std::string q = p;

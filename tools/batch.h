@@ -10,14 +10,12 @@
 
 #include <json-glib/json-glib.h>
 
+#include "json_out.h"
 #include "media.h"
 
 namespace batch {
 
-// One member of the JSON object being built: "key": value.
-void put(JsonBuilder *b, const char *key, const std::string &value);
-void put(JsonBuilder *b, const char *key, int64_t value);
-void put(JsonBuilder *b, const char *key, double value);
+using jsonout::put;  // one member of the JSON object being built: "key": value
 
 // One line of the manifest: a video to make.
 struct Job {

@@ -17,6 +17,7 @@ endif
 if dlib_dep.found()
   speechface_resync = executable('speechface-resync', 'speechface-resync.cpp', dependencies : train_deps + [detect_dep],
     install : true)
-  speechface_eval = executable('speechface-eval', 'speechface-eval.cpp', dependencies : [tools_dep, detect_dep],
+  speechface_eval = executable('speechface-eval', 'speechface-eval.cpp', 'eval_report.cpp',
+    dependencies : [tools_dep, detect_dep, json_glib_dep],
     install : true)
 endif

@@ -10,6 +10,8 @@
 // by the caller's function.
 #pragma once
 
+#include "speechface/video/fps.h"  // fps_fraction, for the footage's rate
+
 #include <functional>
 #include <memory>
 #include <string>
@@ -36,9 +38,6 @@ struct FootageOptions {
   // --landmarks."); empty = nothing (a tool that takes none).
   std::string landmarks_hint;
 };
-
-// A frame rate as a fraction: integers, NTSC's x/1001, else millihertz.
-void fps_fraction(double fps, int &n, int &d);
 
 // Opens every video, decodes its speech, finds (or reads) its landmarks, and
 // puts variable-frame-rate footage on a constant-rate timeline. The
