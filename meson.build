@@ -58,6 +58,7 @@ docdir = get_option('prefix') / get_option('datadir') / 'doc' / 'speechface'
 install_data('README.md', 'docs/element.md', 'docs/training.md', 'docs/batch.md', 'docs/model-format.md', 'docs/library.md',
   'docs/how-it-works.md', 'docs/quality.md', install_dir : docdir)
 install_data('docs/examples/speak.cpp', install_dir : docdir / 'examples')
+install_subdir('docs/experiments', install_dir : docdir)
 doc_url = 'file://' + docdir + '/'
 
 subdir('lib')

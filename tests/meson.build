@@ -88,6 +88,11 @@ if espeak_dep.found() and gst_dep.found()
     depends : batch_targets, timeout : 1200)
   test('quality', speechface_quality, args : ['--model', default_model.full_path(), '--check'],
     depends : [default_model], suite : 'quality', timeout : 600)
+  # The README's and docs/quality.md's virtual-speaker figures are this build's
+  # (docs/readme-figures.sh writes them; here it only checks).
+  test('readme-figures', find_program('bash'),
+    args : [meson.project_source_root() / 'docs' / 'readme-figures.sh', meson.project_build_root(), '--check'],
+    depends : [default_model, speechface_quality], suite : 'quality', timeout : 300)
   # The default model again, under what differs between machines: OpenCV's
   # dispatched SIMD variants all off, the generic drawing kernels, one CPU
   # (and with it other thread splits). It must be the build's, byte for byte

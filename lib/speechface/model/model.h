@@ -58,31 +58,22 @@ struct FeatureOptions {
   double gate_db = 35.0;
   double level_decay_db_s = 6.0;
   // ... and frames within noise_margin_db of the noise floor (the quietest
-  // frame of the last noise_window_s) too, when that floor is above digital silence.
-  // 4 dB over a floor tracked on c0 averaged over 0.2 s (speech.cpp), chosen
-  // with speechface-eval on the tuning part of the real-speech development
-  // set (docs/quality.md): against 6 dB over the raw minimum (the earlier
-  // default) the mouth closed in 92 % of real pauses instead of 80 %. Wider
-  // margins closed more real pauses but gated quiet consonants over the
-  // virtual speaker's -50 dBFS noise test.
+  // frame of the last noise_window_s, tracked on c0 averaged over 0.2 s;
+  // speech.cpp) too, when that floor is above digital silence.
   double noise_margin_db = 4.0;
   double noise_window_s = 2.0;
   // ... and, over such a floor, frames below speech_margin_db above it that
   // come more than speech_hold_s after the last frame above it: breaths, room
   // noise and reverberation in a pause, which the narrow noise margin lets
   // through, but not the quiet consonants next to a vowel. Off (0) by
-  // default: with 15 dB and 0.24 s the model's mouth closed in 95 % of the
-  // tuning part's pauses instead of 84 %, r0 and r0_hp unchanged, but on the
-  // held-out part r0 fell by 0.07 and r0_hp by 0.11: in continuous speech the
-  // 2 s floor window holds quiet speech, not noise, and the hold gated speech
-  // (docs/quality.md). Models written before it have none.
+  // default: in continuous speech the floor window holds quiet speech, not
+  // noise, and the hold gates speech. Models written before it have none.
   double speech_margin_db = 15.0;
   double speech_hold_s = 0.0;
   // ... and frames in which WebRTC's voice activity detector hears no voice
   // (audio/vad.h; level 1-4, its likelihood very low to high; 0 = off, the
-  // paper). Level 2 keeps 99 % of the quiet consonants of the virtual
-  // speaker over -50 dBFS noise as voice and calls breaths, clicks and rustle
-  // in real pauses silence (docs/quality.md). Models written before it have 0.
+  // paper). Level 2 keeps the quiet consonants and calls breaths, clicks
+  // and rustle in pauses silence. Models written before it have 0.
   int vad = 2;
   // The detector's level where it can gate anything: vad, or 0 (none) when
   // the gate is off.
