@@ -51,20 +51,12 @@ enum {
 // conversions around it (sample formats, downmixing, YUV) are audioconvert's
 // and videoconvert's job, done better there (dithering, matrices, SIMD);
 // docs/element.md says why.
-#define VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA }"
-
-static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
-    "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
-    GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) [ 8000, 384000 ], "
-                    "channels = (int) 1, layout = (string) interleaved"));
-
-// The caps spell the library's frame sides (synth/synthesizer.h).
-static_assert(speechface::kMinFrameSide == 16 && speechface::kMaxFrameSide == 8192, "the caps below spell 16 and 8192");
-static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
-    "src", GST_PAD_SRC, GST_PAD_ALWAYS,
-    GST_STATIC_CAPS("video/x-raw, format = (string) " VIDEO_FORMATS ", width = (int) [ 16, 8192 ], "
-                    "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ], "
-                    "pixel-aspect-ratio = (fraction) 1/1"));
+static GstStaticPadTemplate sink_template =
+    GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(SPEECHFACE_AUDIO_CAPS));
+static GstStaticPadTemplate src_template =
+    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS(SPEECHFACE_VIDEO_CAPS(SPEECHFACE_VIDEO_FORMATS)
+                                            ", pixel-aspect-ratio = (fraction) 1/1"));
 
 namespace {
 // Streaming state: made when the element goes to READY (the model is loaded
@@ -78,15 +70,16 @@ struct State {
   GstVideoInfo vinfo;
   GstSegment segment;
   FrameTiming timing;          // timing.base: PTS of frame 0, none until the first buffer
-  guint64 samples_in = 0;      // input samples since timing.base
+  AudioTimeline audio;         // the samples received, from timing.base
   gint smoothing_applied = -1;
   GstBufferPool *pool = nullptr;
   FrameInfo info;
   Qos qos;
   State() { timing.base = GST_CLOCK_TIME_NONE; }
-  // The time the audio received so far reaches.
-  GstClockTime audio_end() const {
-    return timing.base + gst_util_uint64_scale(samples_in, GST_SECOND, guint64(GST_AUDIO_INFO_RATE(&ainfo)));
+  // Frame 0 and the audio's first sample at time t.
+  void start_at(GstClockTime t) {
+    timing.base = t;
+    audio.start(t, GST_AUDIO_INFO_RATE(&ainfo));
   }
   void drop_pool() {
     if (!pool) return;
@@ -137,7 +130,7 @@ static void reset_stream(GstSpeechface *self) {
   if (!st) return;
   if (st->syn) st->syn->reset();
   st->timing.base = GST_CLOCK_TIME_NONE;
-  st->samples_in = 0;
+  st->audio.clear();
   st->qos.reset();
 }
 
@@ -355,17 +348,14 @@ static gboolean set_audio_caps(GstSpeechface *self, GstCaps *caps) {
   // the audio so far go out, and a new synthesiser starts where that audio
   // ends, so the video's timestamps go on instead of starting over.
   GstClockTime t = GST_CLOCK_TIME_NONE;
-  if (st->syn && GST_CLOCK_TIME_IS_VALID(st->timing.base)) {
-    t = st->audio_end();
+  if (st->syn && st->audio.started()) {
+    t = st->audio.end();
     st->syn->finish();
     push_ready(self);
   }
   st->ainfo = ai;
   if (!negotiate_output(self)) return FALSE;
-  if (GST_CLOCK_TIME_IS_VALID(t)) {
-    st->timing.base = t;
-    st->samples_in = 0;
-  }
+  if (GST_CLOCK_TIME_IS_VALID(t)) st->start_at(t);
   return TRUE;
 }
 
@@ -383,11 +373,10 @@ static gboolean renegotiate(GstSpeechface *self) {
   if (cur) gst_caps_unref(cur);
   // The new stream starts where the audio received so far ends; the frames
   // still inside the old synthesiser's latency window (a frame or two) are lost.
-  const GstClockTime t = st->audio_end();
+  const GstClockTime t = st->audio.end();
   if (!negotiate_output(self)) return FALSE;
   GST_INFO_OBJECT(self, "renegotiated; the new stream starts at %" GST_TIME_FORMAT, GST_TIME_ARGS(t));
-  st->timing.base = t;
-  st->samples_in = 0;
+  st->start_at(t);
   return TRUE;
 }
 
@@ -444,7 +433,7 @@ static GstFlowReturn push_silence(GstSpeechface *self, guint64 n) {
   while (n > 0) {
     const size_t k = size_t(std::min<guint64>(n, 1024));
     st->syn->push(zeros, k);
-    st->samples_in += k;
+    st->audio.advance(k);
     n -= k;
     const GstFlowReturn r = push_ready(self);
     if (r != GST_FLOW_OK) return r;
@@ -452,27 +441,25 @@ static GstFlowReturn push_silence(GstSpeechface *self, guint64 n) {
   return GST_FLOW_OK;
 }
 
-/* Longest hole in the audio (a discontinuity or a gap) filled with silence.
- * A longer one is a timestamp jump, not a pause: filling it would render
- * hours of frames at full speed, so the stream restarts at the new time. */
-static const GstClockTime kMaxSilenceFill = 10 * GST_SECOND;
-
-/* The audio resumes at time `to`, later than what came so far. */
-static GstFlowReturn resume_at(GstSpeechface *self, GstClockTime to) {
+/* The audio goes on at time `to` (a discontinuity, or a gap's end; placed
+ * with `tolerance`): a hole is filled with silence, and a jump, a hole of more
+ * than AudioTimeline::kMaxFill, restarts the stream at the new time instead
+ * of rendering hours of frames at full speed. Returns, in *drop, how many
+ * samples of audio at `to` were already covered. */
+static GstFlowReturn resume_at(GstSpeechface *self, GstClockTime to, GstClockTime tolerance, guint64 *drop) {
   State *st = self->state;
-  const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
-  const GstClockTime have = st->audio_end();
-  if (to <= have) return GST_FLOW_OK;
-  if (to - have <= kMaxSilenceFill)
-    return push_silence(self, gst_util_uint64_scale(to - have, guint64(rate), GST_SECOND));
+  const AudioTimeline::Place p = st->audio.place(to, tolerance);
+  *drop = p.kind == AudioTimeline::Kind::Overlap ? p.samples : 0;
+  if (p.kind == AudioTimeline::Kind::Hole) return push_silence(self, p.samples);
+  if (p.kind != AudioTimeline::Kind::Jump) return GST_FLOW_OK;
   GST_ELEMENT_WARNING(self, STREAM, FAILED, ("The audio timestamps jumped forward."),
                       ("%.1f s ahead of the audio so far (more than %.0f s): the stream restarts at the new time "
                        "instead of filling the hole with silence",
-                       double(to - have) / GST_SECOND, double(kMaxSilenceFill) / GST_SECOND));
+                       double(to - st->audio.end()) / GST_SECOND, double(AudioTimeline::kMaxFill) / GST_SECOND));
   st->syn->finish();
   const GstFlowReturn r = push_ready(self);
   reset_stream(self);
-  st->timing.base = to;
+  st->start_at(to);
   return r;
 }
 
@@ -485,17 +472,16 @@ static GstFlowReturn gst_speechface_chain(GstPad *, GstObject *parent, GstBuffer
     return GST_FLOW_NOT_NEGOTIATED;
   }
   const int rate = GST_AUDIO_INFO_RATE(&st->ainfo);
-  if (!GST_CLOCK_TIME_IS_VALID(st->timing.base))
-    st->timing.base = GST_BUFFER_PTS_IS_VALID(buf) ? GST_BUFFER_PTS(buf) : st->segment.start;
+  if (!st->audio.started()) st->start_at(GST_BUFFER_PTS_IS_VALID(buf) ? GST_BUFFER_PTS(buf) : st->segment.start);
   GstFlowReturn ret = GST_FLOW_OK;
-  // A discontinuity with a hole: fill the hole with silence (mouth closed).
-  if (GST_BUFFER_IS_DISCONT(buf) && GST_BUFFER_PTS_IS_VALID(buf) && st->samples_in > 0) {
-    const GstClockTime expected = st->audio_end();
-    if (GST_BUFFER_PTS(buf) > expected + GST_SECOND / 50) {
-      GST_DEBUG_OBJECT(self, "discontinuity: %" GST_TIME_FORMAT " of silence", GST_TIME_ARGS(GST_BUFFER_PTS(buf) - expected));
-      ret = resume_at(self, GST_BUFFER_PTS(buf));
-      if (ret != GST_FLOW_OK) { gst_buffer_unref(buf); return ret; }
-    }
+  // A discontinuity: placed on the timeline (a hole filled with silence, the
+  // mouth closed; what was already covered dropped; a jump restarts).
+  guint64 drop = 0;
+  if (GST_BUFFER_IS_DISCONT(buf) && GST_BUFFER_PTS_IS_VALID(buf) && st->audio.samples() > 0) {
+    GST_DEBUG_OBJECT(self, "discontinuity at %" GST_TIME_FORMAT ", the audio so far ends at %" GST_TIME_FORMAT,
+                     GST_TIME_ARGS(GST_BUFFER_PTS(buf)), GST_TIME_ARGS(st->audio.end()));
+    ret = resume_at(self, GST_BUFFER_PTS(buf), AudioTimeline::kTolerance, &drop);
+    if (ret != GST_FLOW_OK) { gst_buffer_unref(buf); return ret; }
   }
   GstMapInfo mi;
   if (!gst_buffer_map(buf, &mi, GST_MAP_READ)) {
@@ -509,10 +495,10 @@ static GstFlowReturn gst_speechface_chain(GstPad *, GstObject *parent, GstBuffer
   const float *x = reinterpret_cast<const float *>(mi.data);
   const size_t frames = mi.size / sizeof(float);
   const size_t piece = size_t(std::max(1, rate / 50));
-  for (size_t i = 0; i < frames && ret == GST_FLOW_OK; i += piece) {
+  for (size_t i = size_t(std::min<guint64>(drop, frames)); i < frames && ret == GST_FLOW_OK; i += piece) {
     const size_t k = std::min(piece, frames - i);
     st->syn->push(x + i, k);
-    st->samples_in += k;
+    st->audio.advance(k);
     ret = push_ready(self);
   }
   gst_buffer_unmap(buf, &mi);
@@ -559,9 +545,11 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
       if (!st || !st->syn) break;
       GstClockTime ts, dur;
       gst_event_parse_gap(event, &ts, &dur);
-      if (!GST_CLOCK_TIME_IS_VALID(st->timing.base)) st->timing.base = ts;
-      if (GST_CLOCK_TIME_IS_VALID(ts) && GST_CLOCK_TIME_IS_VALID(dur) && ts <= G_MAXUINT64 - dur)
-        resume_at(self, ts + dur);
+      if (!st->audio.started() && GST_CLOCK_TIME_IS_VALID(ts)) st->start_at(ts);
+      guint64 drop = 0;
+      if (st->audio.started() && GST_CLOCK_TIME_IS_VALID(ts) && GST_CLOCK_TIME_IS_VALID(dur) &&
+          ts <= G_MAXUINT64 - dur)
+        resume_at(self, ts + dur, 0, &drop);  // a gap's end is exact
       gst_event_unref(event);
       return TRUE;
     }

@@ -41,10 +41,8 @@ using namespace speechface;
 
 enum { SINK_PROP_0, SINK_PROP_CHANNEL, SINK_PROP_CAPACITY };
 
-static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
-    "sink", GST_PAD_SINK, GST_PAD_ALWAYS,
-    GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) [ 8000, 384000 ], channels = (int) 1, "
-                    "layout = (string) interleaved"));
+static GstStaticPadTemplate sink_template =
+    GST_STATIC_PAD_TEMPLATE("sink", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(SPEECHFACE_AUDIO_CAPS));
 
 // Speech at another rate than the channel's is resampled on the way in (the
 // library's band-limited resampler, as speechface does), so that the sink
@@ -52,6 +50,9 @@ static GstStaticPadTemplate sink_template = GST_STATIC_PAD_TEMPLATE(
 // input sample's time plus m / kChannelRate, exactly; a run restarts at a
 // discontinuity, a flush and new caps. Its look-ahead (32 input samples, 4
 // ms at 8 kHz) lies well inside the source's buffer-time.
+// A buffer this close to where the resampler's run ends continues the run.
+constexpr GstClockTime kRunTolerance = GST_MSECOND;
+
 struct SinkResample {
   int rate = kChannelRate;
   std::unique_ptr<Resampler> rs;   // null at kChannelRate
@@ -146,10 +147,13 @@ static GstFlowReturn sink_render(GstBaseSink *bs, GstBuffer *buf) {
   if (!r.rs) {
     (*self->channel)->write(t, x, n);
   } else {
-    // A new run where this buffer does not follow the last one (within a millisecond).
+    // A new run where this buffer does not follow the last one (within
+    // kRunTolerance: the resampler's phase carries over only within a run).
+    // Holes and overlaps themselves are the channel's: it stamps every block
+    // by clock time, reads silence where there is none, drops what is late.
     const GstClockTime expect =
         GST_CLOCK_TIME_IS_VALID(r.t0) ? r.t0 + gst_util_uint64_scale(r.in, GST_SECOND, guint64(r.rate)) : GST_CLOCK_TIME_NONE;
-    if (!GST_CLOCK_TIME_IS_VALID(expect) || t + GST_MSECOND < expect || t > expect + GST_MSECOND) {
+    if (!GST_CLOCK_TIME_IS_VALID(expect) || t + kRunTolerance < expect || t > expect + kRunTolerance) {
       r.restart();
       r.t0 = t;
     }
@@ -274,14 +278,10 @@ enum {
   SRC_PROP_LATENCY,
 };
 
-#define SRC_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA }"
-// The caps spell the library's frame sides (synth/synthesizer.h).
-static_assert(speechface::kMinFrameSide == 16 && speechface::kMaxFrameSide == 8192, "the caps below spell 16 and 8192");
-static GstStaticPadTemplate src_template = GST_STATIC_PAD_TEMPLATE(
-    "src", GST_PAD_SRC, GST_PAD_ALWAYS,
-    GST_STATIC_CAPS("video/x-raw, format = (string) " SRC_FORMATS ", width = (int) [ 16, 8192 ], "
-                    "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ], "
-                    "pixel-aspect-ratio = (fraction) 1/1"));
+static GstStaticPadTemplate src_template =
+    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS,
+                            GST_STATIC_CAPS(SPEECHFACE_VIDEO_CAPS(SPEECHFACE_VIDEO_FORMATS)
+                                            ", pixel-aspect-ratio = (fraction) 1/1"));
 
 namespace {
 // Streaming state: made in start, the synthesiser when caps are set.
@@ -493,7 +493,7 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
   // downstream blocked, or its QoS events say so): the frames already past
   // are skipped, not sent in a burst, and reported in a QoS message. Their
   // speech still goes through the synthesiser, so its state stays
-  // continuous; after more than 10 s it starts again instead.
+  // continuous; after more than AudioTimeline::kMaxFill it starts again instead.
   const FrameTiming &tm = st->timing;
   const GstClockTime period = tm.duration(st->n);
   guint64 behind = 0;
@@ -504,7 +504,7 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
     const GstClockTime due = base + tm.pts(st->n) + lead;
     if (GST_CLOCK_TIME_IS_VALID(now) && period > 0 && now > due + period) behind = (now - due) / period;
   }
-  const guint64 limit = 10 * GST_SECOND / std::max<GstClockTime>(period, 1);
+  const guint64 limit = AudioTimeline::kMaxFill / std::max<GstClockTime>(period, 1);
   while (behind <= limit && st->qos.late(tm.pts(st->n + behind + 1))) ++behind;
   if (behind > 0) {
     GST_DEBUG_OBJECT(self, "%" G_GUINT64_FORMAT " frames late: skipped", behind);

@@ -55,29 +55,26 @@ enum {
 
 #define DEFAULT_REDETECT_INTERVAL 10
 
-// The caps spell the library's frame sides (synth/synthesizer.h).
-static_assert(speechface::kMinFrameSide == 16 && speechface::kMaxFrameSide == 8192, "the caps below spell 16 and 8192");
-static GstStaticPadTemplate video_template =
-    GST_STATIC_PAD_TEMPLATE("video", GST_PAD_SINK, GST_PAD_ALWAYS,
-                            GST_STATIC_CAPS("video/x-raw, format = (string) RGB, width = (int) [ 16, 8192 ], "
-                                            "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ]"));
+static GstStaticPadTemplate video_template = GST_STATIC_PAD_TEMPLATE(
+    "video", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(SPEECHFACE_VIDEO_CAPS("RGB")));
 static GstStaticPadTemplate audio_template =
-    GST_STATIC_PAD_TEMPLATE("audio", GST_PAD_SINK, GST_PAD_ALWAYS,
-                            GST_STATIC_CAPS("audio/x-raw, format = (string) F32LE, rate = (int) [ 8000, 384000 ], "
-                                            "channels = (int) 1, layout = (string) interleaved"));
+    GST_STATIC_PAD_TEMPLATE("audio", GST_PAD_SINK, GST_PAD_ALWAYS, GST_STATIC_CAPS(SPEECHFACE_AUDIO_CAPS));
 static GstStaticPadTemplate src_template =
-    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS,
-                            GST_STATIC_CAPS("video/x-raw, format = (string) RGB, width = (int) [ 16, 8192 ], "
-                                            "height = (int) [ 16, 8192 ], framerate = (fraction) [ 1/1, 120/1 ]"));
+    GST_STATIC_PAD_TEMPLATE("src", GST_PAD_SRC, GST_PAD_ALWAYS, GST_STATIC_CAPS(SPEECHFACE_VIDEO_CAPS("RGB")));
 
 namespace {
 // Streaming state: made when both caps are known, reset on flush.
 struct Stream {
   std::unique_ptr<Resyncer> rs;
   FrameTiming timing;  // timing.base: running time of synthesiser frame 0, none until the first video frame
-  guint64 pushed = 0;  // samples given to the synthesiser since timing.base
+  AudioTimeline audio; // the samples given to the synthesiser, from timing.base
   bool warned = false;
   Stream() { timing.base = GST_CLOCK_TIME_NONE; }
+  // Frame 0 and the audio's first sample at running time t.
+  void start_at(GstClockTime t, int rate) {
+    timing.base = t;
+    audio.start(t, rate);
+  }
 };
 }  // namespace
 
@@ -239,7 +236,7 @@ static GstFlowReturn gst_speechface_resync_flush(GstAggregator *agg) {
   if (self->stream) {
     self->stream->rs->reset();
     self->stream->timing.base = GST_CLOCK_TIME_NONE;
-    self->stream->pushed = 0;
+    self->stream->audio.clear();
   }
   return GST_FLOW_OK;
 }
@@ -302,53 +299,44 @@ static GstFlowReturn gst_speechface_resync_update_src_caps(GstAggregator *agg, G
   return GST_FLOW_OK;
 }
 
-/* Where an audio buffer starts on the synthesiser's timeline, in samples;
- * G_MININT64 when it has no usable timestamp. */
-static gint64 audio_start(GstSpeechfaceResync *self, GstBuffer *buf) {
-  const Stream &s = *self->stream;
+/* The running time an audio buffer starts at; GST_CLOCK_TIME_NONE when it
+ * has no usable timestamp (it then follows the audio so far). */
+static GstClockTime audio_time(GstSpeechfaceResync *self, GstBuffer *buf) {
   const GstClockTime pts = GST_BUFFER_PTS(buf);
-  const GstClockTime t0 = s.timing.base;
-  if (!GST_CLOCK_TIME_IS_VALID(pts) || !GST_CLOCK_TIME_IS_VALID(t0)) return G_MININT64;
-  const GstClockTime rt = gst_segment_to_running_time(&self->apad->segment, GST_FORMAT_TIME, pts);
-  if (!GST_CLOCK_TIME_IS_VALID(rt)) return G_MININT64;
-  const guint64 d = rt >= t0 ? rt - t0 : t0 - rt;
-  if (d > 1000 * 3600 * GST_SECOND) return rt >= t0 ? G_MAXINT64 / 2 : -(G_MAXINT64 / 2);  // a millennium and more
-  const gint64 pos = gint64(gst_util_uint64_scale_round(d, guint64(self->rate), GST_SECOND));
-  return rt >= t0 ? pos : -pos;
+  if (!GST_CLOCK_TIME_IS_VALID(pts)) return GST_CLOCK_TIME_NONE;
+  return gst_segment_to_running_time(&self->apad->segment, GST_FORMAT_TIME, pts);
 }
 
-/* Gives the synthesiser one audio buffer, placed on its timeline at pos
- * (audio_start's; G_MININT64: right after the audio so far). */
-static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf, gint64 pos) {
+/* Gives the synthesiser one audio buffer, placed on the stream's audio
+ * timeline at running time `at` (GST_CLOCK_TIME_NONE: right after the audio
+ * so far): a hole before it is silence (the mouth closes), what was already
+ * covered (by silence, or an overlap) is dropped. The caller has filled any
+ * hole longer than a frame. */
+static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf, GstClockTime at) {
   Stream &s = *self->stream;
   GstMapInfo map;
   if (!gst_buffer_map(buf, &map, GST_MAP_READ)) return;
   const float *x = reinterpret_cast<const float *>(map.data);
   size_t n = map.size / sizeof(float);
-  {
-    if (pos != G_MININT64) {
-      const gint64 tol = self->rate / 100;  // 10 ms: timestamp rounding is not a gap
-      if (pos > gint64(s.pushed) + tol) {
-        guint64 gap = guint64(pos) - s.pushed;  // missing speech is silence: the mouth closes
-        GST_DEBUG_OBJECT(self, "audio gap of %" G_GUINT64_FORMAT " samples", gap);
-        if (self->silence->size() < 4096) self->silence->resize(4096, 0.0f);
-        while (gap > 0) {
-          const size_t k = size_t(std::min<guint64>(gap, self->silence->size()));
-          s.rs->synth().push(self->silence->data(), k);
-          s.pushed += k;
-          gap -= k;
-        }
-      } else if (pos < gint64(s.pushed) - tol) {
-        const guint64 late = guint64(gint64(s.pushed) - pos);  // already covered (by silence, or overlap)
-        const size_t drop = size_t(std::min<guint64>(late, n));
-        x += drop;
-        n -= drop;
-      }
+  const AudioTimeline::Place p =
+      GST_CLOCK_TIME_IS_VALID(at) ? s.audio.place(at) : AudioTimeline::Place{};
+  if (p.kind == AudioTimeline::Kind::Hole) {
+    GST_DEBUG_OBJECT(self, "audio gap of %" G_GUINT64_FORMAT " samples", p.samples);
+    if (self->silence->size() < 4096) self->silence->resize(4096, 0.0f);
+    for (guint64 gap = p.samples; gap > 0;) {
+      const size_t k = size_t(std::min<guint64>(gap, self->silence->size()));
+      s.rs->synth().push(self->silence->data(), k);
+      s.audio.advance(k);
+      gap -= k;
     }
+  } else if (p.kind == AudioTimeline::Kind::Overlap) {
+    const size_t drop = size_t(std::min<guint64>(p.samples, n));
+    x += drop;
+    n -= drop;
   }
   if (n > 0) {
     s.rs->synth().push(x, n);
-    s.pushed += n;
+    s.audio.advance(n);
   }
   gst_buffer_unmap(buf, &map);
 }
@@ -377,20 +365,20 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
   Stream &s = *self->stream;
   Synthesizer &syn = s.rs->synth();
   const GstClockTime rt = gst_segment_to_running_time(&self->vpad->segment, GST_FORMAT_TIME, GST_BUFFER_PTS(vb));
-  if (!GST_CLOCK_TIME_IS_VALID(s.timing.base)) s.timing.base = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
+  if (!GST_CLOCK_TIME_IS_VALID(s.timing.base)) s.start_at(GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0, self->rate);
   // The synthesiser frame for this video frame.
   const int fn = s.timing.fn, fd = s.timing.fd;
   long target = syn.next_frame();
   if (GST_CLOCK_TIME_IS_VALID(rt) && rt > s.timing.base)
     target = std::max(target, long(s.timing.nearest_frame(rt - s.timing.base)));
   // Speech until that frame is ready.
-  // A video jump of more than 10 s (a DISCONT, a new segment far on) starts
-  // the synthesiser's timeline again there, rather than rendering the hole.
-  if (target - syn.next_frame() > 10L * fn / std::max(1, fd)) {
+  // A video jump of more than AudioTimeline::kMaxFill (a DISCONT, a new
+  // segment far on) starts the synthesiser's timeline again there, rather
+  // than rendering the hole.
+  if (target - syn.next_frame() > long(AudioTimeline::max_fill_frames(fn, fd))) {
     GST_DEBUG_OBJECT(self, "video jumped %ld frames ahead: the timeline starts again", target - syn.next_frame());
     s.rs->reset();
-    s.timing.base = GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0;
-    s.pushed = 0;
+    s.start_at(GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0, self->rate);
     target = 0;
   }
   const size_t frame_samples = size_t(s.timing.samples_before(1, self->rate));
@@ -400,16 +388,17 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
       // Audio that starts further on than a frame from here (a hole in the
       // speech, or a timestamp far ahead): silence, one frame's worth at a
       // time and only as far as the video needs; the buffer waits.
-      const gint64 start = audio_start(self, ab);
-      const gint64 ahead = start == G_MININT64 ? 0 : start - gint64(s.pushed);
-      if (ahead > gint64(frame_samples) + self->rate / 100) {
+      const GstClockTime at = audio_time(self, ab);
+      const AudioTimeline::Place p = GST_CLOCK_TIME_IS_VALID(at) ? s.audio.place(at) : AudioTimeline::Place{};
+      const bool ahead = p.kind == AudioTimeline::Kind::Hole || p.kind == AudioTimeline::Kind::Jump;
+      if (ahead && p.samples > frame_samples) {
         gst_buffer_unref(ab);
         if (self->silence->size() < frame_samples) self->silence->resize(frame_samples, 0.0f);
         syn.push(self->silence->data(), frame_samples);
-        s.pushed += frame_samples;
+        s.audio.advance(frame_samples);
         continue;
       }
-      push_audio(self, ab, start);
+      push_audio(self, ab, at);
       gst_buffer_unref(ab);
       gst_aggregator_pad_drop_buffer(self->apad);
       continue;
@@ -421,7 +410,7 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
     // Audio ended, or is late past the deadline: silence, one frame's worth.
     if (self->silence->size() < frame_samples) self->silence->resize(frame_samples, 0.0f);
     syn.push(self->silence->data(), frame_samples);
-    s.pushed += frame_samples;
+    s.audio.advance(frame_samples);
   }
   gst_buffer_unref(vb);
   while (syn.next_frame() < target) syn.skip(nullptr);

@@ -32,6 +32,18 @@
 
 namespace speechface {
 
+// The caps the elements take and make, spelled once. The frame sides are
+// the library's (synth/synth_options.h).
+static_assert(kMinFrameSide == 16 && kMaxFrameSide == 8192, "the caps below spell 16 and 8192");
+#define SPEECHFACE_AUDIO_CAPS \
+  "audio/x-raw, format = (string) F32LE, rate = (int) [ 8000, 384000 ], channels = (int) 1, " \
+  "layout = (string) interleaved"
+#define SPEECHFACE_VIDEO_FORMATS "{ RGB, BGR, RGBx, BGRx, RGBA, BGRA }"
+// Raw video in `formats` at any size and rate the synthesiser draws.
+#define SPEECHFACE_VIDEO_CAPS(formats) \
+  "video/x-raw, format = (string) " formats ", width = (int) [ 16, 8192 ], height = (int) [ 16, 8192 ], " \
+  "framerate = (fraction) [ 1/1, 120/1 ]"
+
 // The model at `path` (null or empty: $SPEECHFACE_MODEL or the installed
 // default), shared with every other element that uses it; null after posting
 // an error message that names the file and the reason.
@@ -57,6 +69,62 @@ struct FrameTiming {
   guint64 samples_before(guint64 n, int rate) const {
     return gst_util_uint64_scale_ceil(n, guint64(rate) * guint64(fd), guint64(fn));
   }
+};
+
+// The audio timeline of one stream, the same in the three elements: the
+// samples received so far, placed from `base` (the time of the first one)
+// at `rate`, so that the frame count stays tied to the stream's time
+// whatever the buffers' timestamps do. Audio that starts within kTolerance
+// of where the audio so far ends follows it (timestamp rounding is not a
+// hole); further on, the hole is filled with silence (the mouth closes)
+// up to kMaxFill; further than that is a jump, and the stream starts again
+// there instead of rendering the hole at full speed; before the end, the
+// samples already covered are dropped.
+class AudioTimeline {
+public:
+  static constexpr GstClockTime kTolerance = 20 * GST_MSECOND;
+  static constexpr GstClockTime kMaxFill = 10 * GST_SECOND;
+
+  enum class Kind { Follows, Hole, Overlap, Jump };
+  struct Place {
+    Kind kind = Kind::Follows;
+    guint64 samples = 0;  // Hole: the silence that fills it; Overlap: the samples to drop
+  };
+
+  // The first sample is at time `base`; none received yet.
+  void start(GstClockTime base, int rate) { base_ = base; rate_ = rate; samples_ = 0; }
+  // Not started: the next audio's time will be the base.
+  void clear() { base_ = GST_CLOCK_TIME_NONE; samples_ = 0; }
+  bool started() const { return GST_CLOCK_TIME_IS_VALID(base_); }
+  GstClockTime base() const { return base_; }
+  int rate() const { return rate_; }
+  guint64 samples() const { return samples_; }
+  void advance(guint64 n) { samples_ += n; }
+  // The time the audio so far reaches.
+  GstClockTime end() const { return base_ + gst_util_uint64_scale(samples_, GST_SECOND, guint64(rate_)); }
+  // Where audio starting at time t goes (started() only). A GAP event's end
+  // is exact: it is placed with tolerance 0.
+  Place place(GstClockTime t, GstClockTime tolerance = kTolerance) const {
+    const GstClockTime e = end();
+    Place p;
+    if (t > e + tolerance) {
+      p.kind = t - e > kMaxFill ? Kind::Jump : Kind::Hole;
+      p.samples = gst_util_uint64_scale(t - e, guint64(rate_), GST_SECOND);
+    } else if (t + tolerance < e) {
+      p.kind = Kind::Overlap;
+      p.samples = gst_util_uint64_scale(e - t, guint64(rate_), GST_SECOND);
+    }
+    return p;
+  }
+  // Frames at fn/fd in kMaxFill: a jump of the video by more is one too.
+  static guint64 max_fill_frames(int fn, int fd) {
+    return gst_util_uint64_scale(kMaxFill, guint64(fn), guint64(fd > 0 ? fd : 1) * GST_SECOND);
+  }
+
+private:
+  GstClockTime base_ = GST_CLOCK_TIME_NONE;
+  int rate_ = 1;
+  guint64 samples_ = 0;
 };
 
 // Output negotiation. Fixates `caps` (writable, truncated to one structure

@@ -146,6 +146,9 @@ if gst_dep.found()
   element_env.set('SPEECHFACE_MODEL', default_model.full_path())
   test('element', test_element, env : element_env, depends : [gstspeechface, default_model],
     suite : 'element', timeout : 300)
+  test('audio-timeline', executable('test-audio-timeline', 'test_audio_timeline.cpp',
+      dependencies : [speechface_dep, gst_dep, gstvideo_dep]),
+    suite : 'element', timeout : 60)
   # A thousand NULL -> PLAYING -> NULL cycles of each element, heap measured.
   cycles_env = element_env
   cycles_env.set('G_SLICE', 'always-malloc')

@@ -307,6 +307,28 @@ TEST(gaps_and_discontinuities_give_a_closed_mouth) {
   gst_harness_teardown(h);
 }
 
+// A discontinuity stamped before the end of the audio so far (a source that
+// resent part of its speech) overlaps it: the samples already covered are
+// dropped, so the frame count stays the timeline's, and a hole within the
+// tolerance (timestamp rounding, 15 ms) is no hole.
+TEST(an_overlapping_discontinuity_drops_what_was_covered) {
+  GstHarness *h = make("video/x-raw,format=RGB");
+  gst_harness_push(h, audio_buffer(0, 16000, 16000));  // 0 - 1 s
+  GstBuffer *b = audio_buffer(8000, 16000, 16000);     // 0.5 - 1.5 s, a DISCONT over the last half second
+  GST_BUFFER_FLAG_SET(b, GST_BUFFER_FLAG_DISCONT);
+  gst_harness_push(h, b);
+  GstBuffer *c = audio_buffer(24240, 8000, 16000);     // 1.515 - 2.015 s: 15 ms on, within the tolerance
+  GST_BUFFER_FLAG_SET(c, GST_BUFFER_FLAG_DISCONT);
+  gst_harness_push(h, c);
+  gst_harness_push_event(h, gst_event_new_eos());
+  bool timing_ok = true;
+  const guint n = check_output(h, 25, 1, &timing_ok);
+  std::printf("  %u frames for 2.0 s of timeline (2.5 s of samples sent)\n", n);
+  CHECK(n == 50);  // 1.5 s, then 0.5 s more: the 0.5 s overlap dropped, the 15 ms not filled
+  CHECK(timing_ok);
+  gst_harness_teardown(h);
+}
+
 // A timestamp jump (here an hour ahead) is not a pause: the stream restarts at
 // the new time with a warning instead of rendering an hour of silence.
 TEST(a_timestamp_jump_restarts_the_stream_instead_of_filling_it) {
