@@ -76,6 +76,19 @@ struct Stream {
     audio.start(t, rate);
   }
 };
+
+// Streaming state, as speechface's and speechfacesrc's: made in start (the
+// model and the tracker's landmark model loaded), dropped in stop. Only the
+// streaming threads touch it, between the two.
+struct State {
+  std::shared_ptr<const Model> model;
+  std::shared_ptr<const void> predictor;  // the tracker's landmark model
+  GstVideoInfo vinfo;
+  bool have_vinfo = false;
+  int rate = 0;                   // the audio's, 0 before its caps
+  std::unique_ptr<Stream> stream;  // made when both caps are known, reset on flush
+  std::vector<float> silence = std::vector<float>(4800, 0.0f);
+};
 }  // namespace
 
 struct _GstSpeechfaceResync {
@@ -89,14 +102,8 @@ struct _GstSpeechfaceResync {
   guint64 resynced, passed;
   PublishedLatency *latency;
   gulong unlinked_probe[2];  // require_other_pad on the video and the audio pad, while it waits for a first buffer
-  /* streaming thread */
-  std::shared_ptr<const Model> loaded;
-  std::shared_ptr<const void> predictor;  // the tracker's landmark model, loaded in start()
-  GstVideoInfo vinfo;
-  gboolean have_vinfo;
-  gint rate;
-  Stream *stream;
-  std::vector<float> *silence;
+  /* streaming state: between start and stop */
+  State *state;
 };
 
 G_DEFINE_TYPE_WITH_CODE(GstSpeechfaceResync, gst_speechface_resync, GST_TYPE_AGGREGATOR,
@@ -132,31 +139,30 @@ static void set_latency(GstSpeechfaceResync *self, double seconds) {
 }
 
 static void drop_stream(GstSpeechfaceResync *self) {
-  delete self->stream;
-  self->stream = nullptr;
+  if (self->state) self->state->stream.reset();
 }
 
 /* The stream needs the video's frame rate and the audio's sample rate. */
 static gboolean make_stream(GstSpeechfaceResync *self) {
-  if (self->stream) return TRUE;
-  if (!self->have_vinfo || self->rate <= 0) return FALSE;
+  State &st = *self->state;
+  if (st.stream) return TRUE;
+  if (!st.have_vinfo || st.rate <= 0) return FALSE;
   TrackerOptions to;
   GST_OBJECT_LOCK(self);
   to.redetect_interval = self->redetect_interval;
   to.fits = self->fits;
   GST_OBJECT_UNLOCK(self);
-  auto *s = new Stream;
+  auto s = std::make_unique<Stream>();
   try {
-    s->rs = std::make_unique<Resyncer>(self->loaded, synth_options(self), to, self->rate,
-                                       GST_VIDEO_INFO_FPS_N(&self->vinfo), GST_VIDEO_INFO_FPS_D(&self->vinfo));
-    s->timing.set_rate(self->vinfo);
+    s->rs = std::make_unique<Resyncer>(st.model, synth_options(self), to, st.rate, GST_VIDEO_INFO_FPS_N(&st.vinfo),
+                                       GST_VIDEO_INFO_FPS_D(&st.vinfo));
+    s->timing.set_rate(st.vinfo);
   } catch (const std::exception &e) {
-    delete s;
     GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Cannot set up lip re-sync."), ("%s", e.what()));
     return FALSE;
   }
-  self->stream = s;
   set_latency(self, s->rs->synth().latency_seconds());
+  st.stream = std::move(s);
   return TRUE;
 }
 
@@ -181,19 +187,19 @@ static gboolean gst_speechface_resync_start(GstAggregator *agg) {
                        "speechface-resync train one; the default model is the virtual speaker, not this person"));
     return FALSE;
   }
-  self->loaded = load_model_or_post_error(GST_ELEMENT(self), path);
+  auto st = std::make_unique<State>();
+  st->model = load_model_or_post_error(GST_ELEMENT(self), path);
   g_free(path);
-  if (!self->loaded) return FALSE;
-  if (self->loaded->nodes.size() < 2) {
+  if (!st->model) return FALSE;
+  if (st->model->nodes.size() < 2) {
     GST_ELEMENT_ERROR(self, RESOURCE, SETTINGS, ("The speechface model has no mouth node to re-sync."),
                       ("a model trained with speechface-train has one; this one has %zu node(s)",
-                       self->loaded->nodes.size()));
-    self->loaded.reset();
+                       st->model->nodes.size()));
     return FALSE;
   }
   try {
     // The latency before caps are known: the model's frame rate, 48 kHz.
-    Synthesizer probe(self->loaded, synth_options(self), 48000);
+    Synthesizer probe(st->model, synth_options(self), 48000);
     set_latency(self, probe.latency_seconds());
   } catch (const std::exception &e) {
     GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Cannot set up lip re-sync."), ("%s", e.what()));
@@ -201,14 +207,14 @@ static gboolean gst_speechface_resync_start(GstAggregator *agg) {
   }
   try {
     // The tracker's landmark model now, not on the first frame (1-2 s).
-    self->predictor = FaceTracker::preload();
+    st->predictor = FaceTracker::preload();
   } catch (const std::exception &e) {
     GST_ELEMENT_ERROR(self, RESOURCE, OPEN_READ, ("Could not load the face tracker's landmark model."),
                       ("%s", e.what()));
     return FALSE;
   }
-  self->have_vinfo = FALSE;
-  self->rate = 0;
+  delete self->state;
+  self->state = st.release();
   remove_unlinked_probes(self);
   GstAggregatorPad *pads[2] = {self->vpad, self->apad};
   for (int k = 0; k < 2; ++k) {
@@ -225,25 +231,26 @@ static gboolean gst_speechface_resync_start(GstAggregator *agg) {
 static gboolean gst_speechface_resync_stop(GstAggregator *agg) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
   remove_unlinked_probes(self);
-  drop_stream(self);
-  self->loaded.reset();
-  self->predictor.reset();
+  delete self->state;
+  self->state = nullptr;
   return TRUE;
 }
 
 static GstFlowReturn gst_speechface_resync_flush(GstAggregator *agg) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
-  if (self->stream) {
-    self->stream->rs->reset();
-    self->stream->timing.base = GST_CLOCK_TIME_NONE;
-    self->stream->audio.clear();
+  if (self->state && self->state->stream) {
+    Stream &s = *self->state->stream;
+    s.rs->reset();
+    s.timing.base = GST_CLOCK_TIME_NONE;
+    s.audio.clear();
   }
   return GST_FLOW_OK;
 }
 
 static gboolean gst_speechface_resync_sink_event(GstAggregator *agg, GstAggregatorPad *pad, GstEvent *event) {
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
-  if (GST_EVENT_TYPE(event) == GST_EVENT_CAPS) {
+  if (GST_EVENT_TYPE(event) == GST_EVENT_CAPS && self->state) {
+    State &st = *self->state;
     GstCaps *caps;
     gst_event_parse_caps(event, &caps);
     if (pad == self->vpad) {
@@ -253,10 +260,10 @@ static gboolean gst_speechface_resync_sink_event(GstAggregator *agg, GstAggregat
         gst_event_unref(event);
         return FALSE;
       }
-      const bool same = self->have_vinfo && GST_VIDEO_INFO_FPS_N(&vi) == GST_VIDEO_INFO_FPS_N(&self->vinfo) &&
-                        GST_VIDEO_INFO_FPS_D(&vi) == GST_VIDEO_INFO_FPS_D(&self->vinfo);
-      self->vinfo = vi;
-      self->have_vinfo = TRUE;
+      const bool same = st.have_vinfo && GST_VIDEO_INFO_FPS_N(&vi) == GST_VIDEO_INFO_FPS_N(&st.vinfo) &&
+                        GST_VIDEO_INFO_FPS_D(&vi) == GST_VIDEO_INFO_FPS_D(&st.vinfo);
+      st.vinfo = vi;
+      st.have_vinfo = true;
       if (!same) drop_stream(self);
       gst_pad_mark_reconfigure(GST_AGGREGATOR_SRC_PAD(agg));
     } else {
@@ -266,8 +273,8 @@ static gboolean gst_speechface_resync_sink_event(GstAggregator *agg, GstAggregat
         gst_event_unref(event);
         return FALSE;
       }
-      if (GST_AUDIO_INFO_RATE(&ai) != self->rate) drop_stream(self);
-      self->rate = GST_AUDIO_INFO_RATE(&ai);
+      if (GST_AUDIO_INFO_RATE(&ai) != st.rate) drop_stream(self);
+      st.rate = GST_AUDIO_INFO_RATE(&ai);
     }
   } else if (GST_EVENT_TYPE(event) == GST_EVENT_SEGMENT) {
     const GstSegment *seg;
@@ -313,7 +320,8 @@ static GstClockTime audio_time(GstSpeechfaceResync *self, GstBuffer *buf) {
  * covered (by silence, or an overlap) is dropped. The caller has filled any
  * hole longer than a frame. */
 static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf, GstClockTime at) {
-  Stream &s = *self->stream;
+  Stream &s = *self->state->stream;
+  std::vector<float> &silence = self->state->silence;
   GstMapInfo map;
   if (!gst_buffer_map(buf, &map, GST_MAP_READ)) return;
   const float *x = reinterpret_cast<const float *>(map.data);
@@ -322,10 +330,10 @@ static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf, GstClockTime a
       GST_CLOCK_TIME_IS_VALID(at) ? s.audio.place(at) : AudioTimeline::Place{};
   if (p.kind == AudioTimeline::Kind::Hole) {
     GST_DEBUG_OBJECT(self, "audio gap of %" G_GUINT64_FORMAT " samples", p.samples);
-    if (self->silence->size() < 4096) self->silence->resize(4096, 0.0f);
+    if (silence.size() < 4096) silence.resize(4096, 0.0f);
     for (guint64 gap = p.samples; gap > 0;) {
-      const size_t k = size_t(std::min<guint64>(gap, self->silence->size()));
-      s.rs->synth().push(self->silence->data(), k);
+      const size_t k = size_t(std::min<guint64>(gap, silence.size()));
+      s.rs->synth().push(silence.data(), k);
       s.audio.advance(k);
       gap -= k;
     }
@@ -345,27 +353,28 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
   GstSpeechfaceResync *self = GST_SPEECHFACE_RESYNC(agg);
   GstBuffer *vb = gst_aggregator_pad_peek_buffer(self->vpad);
   if (!vb) return gst_aggregator_pad_is_eos(self->vpad) ? GST_FLOW_EOS : GST_FLOW_OK;
-  if (!self->have_vinfo) {
+  State &st = *self->state;
+  if (!st.have_vinfo) {
     gst_buffer_unref(vb);
     GST_ELEMENT_ERROR(self, CORE, NEGOTIATION, ("No caps on the video pad before its first buffer."), (nullptr));
     return GST_FLOW_NOT_NEGOTIATED;
   }
   const bool audio_eos = gst_aggregator_pad_is_eos(self->apad);
-  if (self->rate <= 0) {
+  if (st.rate <= 0) {
     if (!audio_eos && !timeout) {  // the audio's caps come with its first buffer
       gst_buffer_unref(vb);
       return GST_FLOW_OK;
     }
-    self->rate = 48000;  // no audio at all: silence, at any rate
+    st.rate = 48000;  // no audio at all: silence, at any rate
   }
   if (!make_stream(self)) {
     gst_buffer_unref(vb);
     return GST_FLOW_ERROR;
   }
-  Stream &s = *self->stream;
+  Stream &s = *st.stream;
   Synthesizer &syn = s.rs->synth();
   const GstClockTime rt = gst_segment_to_running_time(&self->vpad->segment, GST_FORMAT_TIME, GST_BUFFER_PTS(vb));
-  if (!GST_CLOCK_TIME_IS_VALID(s.timing.base)) s.start_at(GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0, self->rate);
+  if (!GST_CLOCK_TIME_IS_VALID(s.timing.base)) s.start_at(GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0, st.rate);
   // The synthesiser frame for this video frame.
   const int fn = s.timing.fn, fd = s.timing.fd;
   long target = syn.next_frame();
@@ -378,10 +387,10 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
   if (target - syn.next_frame() > long(AudioTimeline::max_fill_frames(fn, fd))) {
     GST_DEBUG_OBJECT(self, "video jumped %ld frames ahead: the timeline starts again", target - syn.next_frame());
     s.rs->reset();
-    s.start_at(GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0, self->rate);
+    s.start_at(GST_CLOCK_TIME_IS_VALID(rt) ? rt : 0, st.rate);
     target = 0;
   }
-  const size_t frame_samples = size_t(s.timing.samples_before(1, self->rate));
+  const size_t frame_samples = size_t(s.timing.samples_before(1, st.rate));
   while (syn.frames_ready() <= target - syn.next_frame()) {
     GstBuffer *ab = gst_aggregator_pad_peek_buffer(self->apad);
     if (ab) {
@@ -393,8 +402,8 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
       const bool ahead = p.kind == AudioTimeline::Kind::Hole || p.kind == AudioTimeline::Kind::Jump;
       if (ahead && p.samples > frame_samples) {
         gst_buffer_unref(ab);
-        if (self->silence->size() < frame_samples) self->silence->resize(frame_samples, 0.0f);
-        syn.push(self->silence->data(), frame_samples);
+        if (st.silence.size() < frame_samples) st.silence.resize(frame_samples, 0.0f);
+        syn.push(st.silence.data(), frame_samples);
         s.audio.advance(frame_samples);
         continue;
       }
@@ -408,8 +417,8 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
       return GST_FLOW_OK;  // wait for more audio
     }
     // Audio ended, or is late past the deadline: silence, one frame's worth.
-    if (self->silence->size() < frame_samples) self->silence->resize(frame_samples, 0.0f);
-    syn.push(self->silence->data(), frame_samples);
+    if (st.silence.size() < frame_samples) st.silence.resize(frame_samples, 0.0f);
+    syn.push(st.silence.data(), frame_samples);
     s.audio.advance(frame_samples);
   }
   gst_buffer_unref(vb);
@@ -417,7 +426,7 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
   GstBuffer *out = gst_aggregator_pad_pop_buffer(self->vpad);
   out = gst_buffer_make_writable(out);
   GstVideoFrame frame;
-  if (!gst_video_frame_map(&frame, &self->vinfo, out, GST_MAP_READWRITE)) {
+  if (!gst_video_frame_map(&frame, &st.vinfo, out, GST_MAP_READWRITE)) {
     gst_buffer_unref(out);
     GST_ELEMENT_ERROR(self, STREAM, FAILED, ("Cannot map a video frame."), (nullptr));
     return GST_FLOW_ERROR;
@@ -496,10 +505,7 @@ static void gst_speechface_resync_finalize(GObject *object) {
   g_free(self->model);
   delete self->synth;
   delete self->latency;
-  drop_stream(self);
-  self->loaded.~shared_ptr();
-  self->predictor.~shared_ptr();
-  delete self->silence;
+  delete self->state;
   G_OBJECT_CLASS(gst_speechface_resync_parent_class)->finalize(object);
 }
 
@@ -653,10 +659,5 @@ static void gst_speechface_resync_init(GstSpeechfaceResync *self) {
   self->resynced = self->passed = 0;
   self->latency = new PublishedLatency();
   self->unlinked_probe[0] = self->unlinked_probe[1] = 0;
-  new (&self->loaded) std::shared_ptr<const Model>();
-  new (&self->predictor) std::shared_ptr<const void>();
-  self->have_vinfo = FALSE;
-  self->rate = 0;
-  self->stream = nullptr;
-  self->silence = new std::vector<float>(4800, 0.0f);
+  self->state = nullptr;
 }
