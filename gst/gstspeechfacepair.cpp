@@ -57,12 +57,12 @@ struct SinkResample {
   int rate = kChannelRate;
   std::unique_ptr<Resampler> rs;   // null at kChannelRate
   std::vector<float> out;
-  GstClockTime t0 = GST_CLOCK_TIME_NONE;  // absolute time of the run's first input sample
-  guint64 in = 0, emitted = 0;            // input samples taken, output samples written, in this run
+  AudioTimeline run;     // the run's input samples, from the absolute time of its first
+  guint64 emitted = 0;   // output samples written in this run
   void restart() {
     if (rs) rs->reset();
-    t0 = GST_CLOCK_TIME_NONE;
-    in = emitted = 0;
+    run.clear();
+    emitted = 0;
   }
 };
 
@@ -114,7 +114,8 @@ static gboolean sink_set_caps(GstBaseSink *bs, GstCaps *caps) {
 static void sink_write_resampled(GstSpeechfaceSink *self) {
   SinkResample &r = *self->resample;
   if (r.out.empty()) return;
-  (*self->channel)->write(r.t0 + gst_util_uint64_scale(r.emitted, GST_SECOND, kChannelRate), r.out.data(), r.out.size());
+  (*self->channel)->write(r.run.base() + gst_util_uint64_scale(r.emitted, GST_SECOND, kChannelRate), r.out.data(),
+                          r.out.size());
   r.emitted += r.out.size();
   r.out.clear();
 }
@@ -151,14 +152,12 @@ static GstFlowReturn sink_render(GstBaseSink *bs, GstBuffer *buf) {
     // kRunTolerance: the resampler's phase carries over only within a run).
     // Holes and overlaps themselves are the channel's: it stamps every block
     // by clock time, reads silence where there is none, drops what is late.
-    const GstClockTime expect =
-        GST_CLOCK_TIME_IS_VALID(r.t0) ? r.t0 + gst_util_uint64_scale(r.in, GST_SECOND, guint64(r.rate)) : GST_CLOCK_TIME_NONE;
-    if (!GST_CLOCK_TIME_IS_VALID(expect) || t + kRunTolerance < expect || t > expect + kRunTolerance) {
+    if (!r.run.started() || r.run.place(t, kRunTolerance).kind != AudioTimeline::Kind::Follows) {
       r.restart();
-      r.t0 = t;
+      r.run.start(t, r.rate);
     }
     r.rs->push(x, n, r.out);
-    r.in += n;
+    r.run.advance(n);
     sink_write_resampled(self);
   }
   gst_buffer_unmap(buf, &map);
@@ -171,7 +170,7 @@ static GstFlowReturn sink_render(GstBaseSink *bs, GstBuffer *buf) {
 // time of a reverse segment without a stop raises GStreamer criticals.
 static gboolean sink_event(GstBaseSink *bs, GstEvent *e) {
   GstSpeechfaceSink *self = GST_SPEECHFACE_SINK(bs);
-  if (GST_EVENT_TYPE(e) == GST_EVENT_EOS && self->resample->rs && GST_CLOCK_TIME_IS_VALID(self->resample->t0) &&
+  if (GST_EVENT_TYPE(e) == GST_EVENT_EOS && self->resample->rs && self->resample->run.started() &&
       *self->channel) {
     self->resample->rs->finish(self->resample->out);  // the run's last samples
     sink_write_resampled(self);
