@@ -71,10 +71,10 @@ class VoiceMatch {
 public:
   static constexpr int kWindow = SharedMotion::kVoiceWindow;
   static constexpr double kGateDb = 30;  // frames this far below the running peak do not count
-  // Chosen on the development set's tuning part (docs/quality.md): against
-  // its held-out 95th percentile, presenter-de's own held-out speech reached
-  // 0.63 (median) and 1.90 (most) after a second of voice, the tuning
-  // part's other voices 2.7-28 on that model.
+  // In units of the training speech's own spread (its held-out 95th
+  // percentile): at or below kOwnBelow the voice is the speaker's, at or
+  // above kOtherAbove another's (chosen on the development set's tuning part,
+  // docs/experiments/2026-12-21-shared-motion.md).
   static constexpr double kOwnBelow = 1.0, kOtherAbove = 2.0;
   VoiceMatch(int dims, double fps);
   // One MFCC frame; true when it counted (voiced, within the gate).
