@@ -317,6 +317,13 @@ static gboolean negotiate_output(GstSpeechface *self) {
   GST_OBJECT_LOCK(self);
   SynthOptions o = options_for_output(self->synth->effective(), vi);
   GST_OBJECT_UNLOCK(self);
+  try {  // the settings first: an error of theirs is not one of the caps
+    o.validate();
+  } catch (const std::exception &e) {
+    gst_caps_unref(peer);
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Invalid synthesis settings."), ("%s", e.what()));
+    return FALSE;
+  }
   try {
     st->syn = std::make_unique<Synthesizer>(st->model, o, GST_AUDIO_INFO_RATE(&st->ainfo), GST_VIDEO_INFO_FPS_N(&vi),
                                             GST_VIDEO_INFO_FPS_D(&vi));

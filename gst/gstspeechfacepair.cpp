@@ -358,6 +358,12 @@ static gboolean src_set_caps(GstBaseSrc *bs, GstCaps *caps) {
   const SynthOptions o = options_for_output(self->synth->effective(), vi);
   const GstClockTime buffer_time = self->buffer_time;
   GST_OBJECT_UNLOCK(self);
+  try {  // the settings first: an error of theirs is not one of the caps
+    o.validate();
+  } catch (const std::exception &e) {
+    GST_ELEMENT_ERROR(self, LIBRARY, SETTINGS, ("Invalid synthesis settings."), ("%s", e.what()));
+    return FALSE;
+  }
   try {
     st->syn = std::make_unique<Synthesizer>(st->model, o, kChannelRate, GST_VIDEO_INFO_FPS_N(&vi),
                                             GST_VIDEO_INFO_FPS_D(&vi));

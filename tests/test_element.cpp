@@ -598,6 +598,32 @@ TEST(bad_models_post_an_error_naming_the_file) {
   std::remove(cut.c_str());
 }
 
+// A setting the synthesiser cannot take (an even smoothing window) is a
+// settings error naming the option, posted when the caps come; not a caps one.
+TEST(a_bad_setting_is_a_settings_error_naming_the_option) {
+  GstHarness *h = gst_harness_new_parse(("speechface smoothing=4 model=" + g_model).c_str());
+  GstBus *bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  gst_harness_set_sink_caps_str(h, "video/x-raw,format=RGB");
+  gst_harness_set_src_caps_str(h, "audio/x-raw,format=F32LE,rate=16000,channels=1,layout=interleaved");
+  GstMessage *m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  CHECK(m != nullptr);
+  if (m) {
+    GError *err = nullptr;
+    gchar *dbg = nullptr;
+    gst_message_parse_error(m, &err, &dbg);
+    std::printf("  %s | %s\n", err->message, dbg ? dbg : "");
+    CHECK(err->domain == GST_LIBRARY_ERROR && err->code == GST_LIBRARY_ERROR_SETTINGS);
+    CHECK(dbg && std::string(dbg).find("smoothing must be odd") != std::string::npos);
+    g_clear_error(&err);
+    g_free(dbg);
+    gst_message_unref(m);
+  }
+  gst_element_set_bus(h->element, nullptr);
+  gst_object_unref(bus);
+  gst_harness_teardown(h);
+}
+
 TEST(reverse_playback_is_refused_with_an_error) {
   GstHarness *h = make("video/x-raw,format=RGB");
   GstBus *bus = gst_bus_new();
