@@ -33,7 +33,31 @@ struct Footage {
   std::vector<std::vector<uint8_t>> frames;
 };
 
-Footage footage(const std::string &voice, std::vector<std::string> sentences, uint64_t seed) {
+// Moves row y of the frame and its landmarks down by dy w(y): w = 0 at the
+// eye corners' height, 1 from the nose's base (33) down, smooth between.
+void nod_frame(std::vector<uint8_t> &rgb, int w, int h, Eigen::VectorXd &shape, double dy) {
+  const double y0 = 0.5 * (shape(2 * 36 + 1) + shape(2 * 45 + 1)), y1 = shape(2 * 33 + 1);
+  auto ramp = [&](double y) {
+    const double t = std::clamp((y - y0) / (y1 - y0), 0.0, 1.0);
+    return t * t * (3 - 2 * t);
+  };
+  cv::Mat src(h, w, CV_8UC3, rgb.data()), dst;
+  cv::Mat mx(h, w, CV_32F), my(h, w, CV_32F);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      mx.at<float>(y, x) = float(x);
+      my.at<float>(y, x) = float(y - dy * ramp(y - dy * ramp(y)));  // the inverse of y + dy w(y), to first order
+    }
+  cv::remap(src, dst, mx, my, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  dst.copyTo(src);
+  for (int p = 0; p < 68; ++p) shape(2 * p + 1) += dy * ramp(shape(2 * p + 1));
+}
+
+// nod: the picture below the eyes is moved up and down by up to this many
+// pixels, the whole of it from the nose's base down and less of it nearer the
+// eyes (a smooth ramp), landmarks and pixels alike: the face as a nodding
+// head shows it, a change of pose the whole face's similarity cannot follow.
+Footage footage(const std::string &voice, std::vector<std::string> sentences, uint64_t seed, double nod = 0) {
   corpus::CorpusOptions o;
   o.voice = voice;
   o.sentences = std::move(sentences);
@@ -48,6 +72,7 @@ Footage footage(const std::string &voice, std::vector<std::string> sentences, ui
     f.c.shapes[size_t(n)] = corpus::face_landmarks(s, o.width, o.height, o.eye_px);
     std::vector<uint8_t> rgb;
     r.render(s, f.c.shapes[size_t(n)], rgb);
+    if (nod != 0) nod_frame(rgb, o.width, o.height, f.c.shapes[size_t(n)], nod * std::sin(2 * M_PI * n / 43.0));
     f.frames.push_back(std::move(rgb));
   }
   return f;
@@ -173,6 +198,48 @@ TEST(own_speech_the_mouth_follows_speech_and_head_and_nothing_else_changes) {
   // bound guards the fit itself: a broken one (shape modes lost, the pose
   // unsolved) leaves errors of 0.3 and more, or none at all.
   CHECK(o.median_fit > 0 && o.median_fit < 0.15);
+}
+
+// How much of the nod the output mouth did not follow: the least-squares
+// slope of its centre's (48-67) vertical offset from the true centre against
+// the nod's offset (0 = followed, 1 = left where the eyes say).
+double nod_left(const Footage &f, const Out &o, double nod) {
+  double sxy = 0, sxx = 0;
+  for (size_t n = 0; n < o.r.size(); ++n) {
+    if (!o.r[n].face) continue;
+    const Eigen::VectorXd &t = f.c.shapes[n];
+    double sy = 0, ty = 0;
+    for (int p = 48; p < 68; ++p) { sy += o.lm[n][2 * size_t(p) + 1]; ty += t(2 * p + 1); }
+    const double dy = nod * std::sin(2 * M_PI * double(n) / 43.0);
+    sxy += -(sy - ty) / 20 * dy;
+    sxx += dy * dy;
+  }
+  return sxx > 0 ? sxy / sxx : 1;
+}
+
+TEST(a_nodding_head_keeps_its_mouth_where_the_footage_has_it) {
+  // The picture below the eyes moves 8 px up and down (a nod, which the
+  // whole face's similarity at the eyes, nose bridge and upper jaw cannot
+  // follow). mouth-pose=local refits the mouth at the nose's base and the
+  // jaw beside it; mouth-pose=face (the paper's placement by the parent's
+  // pose) leaves it where the eyes say.
+  const Footage f = footage("en-us", {corpus::heldout_sentences()[0]}, 11, 8.0);
+  const int W = f.c.options.width, H = f.c.options.height;
+  SynthOptions local = product(), face = product();
+  face.mouth_pose = MouthPose::Face;
+  CHECK(local.mouth_pose == MouthPose::Local);  // the default
+  const Out ol = resync(f.frames, W, H, f.c.audio, f.c.sample_rate, 700, local);
+  const Out of = resync(f.frames, W, H, f.c.audio, f.c.sample_rate, 700, face);
+  const double l_local = nod_left(f, ol, 8.0), l_face = nod_left(f, of, 8.0);
+  std::printf("    the lower face nodding by 8 px (%.3f eye distances): the mouth left %.2f of the nod behind with "
+              "mouth-pose=local, %.2f with mouth-pose=face\n",
+              8.0 / eye_distance(f.c.shapes[0]), l_local, l_face);
+  // dlib reads the nose's base and the jaw beside the mouth 0.76-0.84 of the
+  // way the picture moved them (the lips all the way): what local leaves is
+  // the tracker's. 0.18 and 0.52 measured.
+  CHECK(std::fabs(l_local) < 0.3);
+  CHECK(l_local < 0.5 * l_face);
+  CHECK(l_face > 0.4);
 }
 
 TEST(other_speech_drives_the_mouth) {

@@ -29,6 +29,11 @@ MouthCompositor::MouthCompositor(const Model &m, const SynthOptions &opt)
   for (size_t k = 0; k < root.points.size(); ++k) local[size_t(root.points[k])] = int(k);
   for (int p : kRigidPoints)
     if (p < sch.n_points && local[size_t(p)] >= 0) rigid_.push_back(p);
+  if (opt.mouth_pose == MouthPose::Local) {
+    for (int p : kLocalPoints)
+      if (p < sch.n_points && local[size_t(p)] >= 0) local_.push_back(p);
+    if (local_.size() < kLocalPoints.size()) local_.clear();  // another scheme: the face's pose only
+  }
   if (m.nodes.size() > 1) {
     const TextureFrame &mf = tex_frame();
     for (size_t j = 0; j < mf.alpha.size(); ++j)
@@ -87,6 +92,36 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
   const NodeModel &node = m.nodes[1];
   const TextureFrame &tf = tex_frame();
   for (size_t k = 0; k < node.points.size(); ++k) place(size_t(node.points[k]), &pts_[2 * k]);
+  if (!local_.empty()) {
+    // mouth-pose=local: the placed mouth refitted to the tracked face where
+    // it meets it, a least-squares similarity from the placed synthesised
+    // points around the mouth to the tracked ones, about their centroid. The
+    // whole face's similarity cannot turn, tilt or pitch the mouth with the
+    // head (a pitched head brings the mouth nearer the eyes); these points
+    // show where the footage's mouth is, and the lips do not move them.
+    double ax = 0, ay = 0, bx = 0, by = 0;
+    float q[2];
+    for (int p : local_) {
+      place(size_t(p), q);
+      ax += q[0]; ay += q[1]; bx += face[2 * p]; by += face[2 * p + 1];
+    }
+    const double n = double(local_.size());
+    ax /= n; ay /= n; bx /= n; by /= n;
+    double s2 = 0, s_a = 0, s_b = 0;
+    for (int p : local_) {
+      place(size_t(p), q);
+      const double x = q[0] - ax, y = q[1] - ay, u = face[2 * p] - bx, v = face[2 * p + 1] - by;
+      s2 += x * x + y * y;
+      s_a += x * u + y * v;
+      s_b += x * v - y * u;
+    }
+    const double la = s2 > 0 ? s_a / s2 : 1.0, lb = s2 > 0 ? s_b / s2 : 0.0;
+    for (size_t k = 0; k < node.points.size(); ++k) {
+      const double x = pts_[2 * k] - ax, y = pts_[2 * k + 1] - ay;
+      pts_[2 * k] = float(la * x - lb * y + bx);
+      pts_[2 * k + 1] = float(lb * x + la * y + by);
+    }
+  }
   if (syn.uses_frames(1) != frames_) throw Error("re-sync: the compositor and the synthesiser disagree on the texture");
   if (frames_) {  // texture=frames
     frames_texture(node, syn.frame_choice(1), g_);

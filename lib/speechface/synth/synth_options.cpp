@@ -56,6 +56,16 @@ const OptionTable &motion_range_names() {
   return t;
 }
 
+const OptionTable &mouth_pose_names() {
+  static const OptionTable t{
+      "mouth pose",
+      {{int(MouthPose::Face), "face",
+        "The mouth at the pose of the whole face, fitted at its rigid points (eyes, nose bridge, upper jaw)"},
+       {int(MouthPose::Local), "local",
+        "Then refitted at the nose's base and the jaw beside the mouth, which the lips do not move"}}};
+  return t;
+}
+
 const char *to_string(Eyes e) { return eyes_names().nick(int(e)); }
 
 namespace {
@@ -92,6 +102,10 @@ const std::vector<SynthOptionSpec> &table() {
        T::Bool, 0, 1, nullptr, false, false, true, 0, nullptr, 0, SF_FIELD(feather)},
       {"intensity-match", "Intensity match", "Match the mouth patch's mean and variance to the face (section 5)",
        T::Bool, 0, 1, nullptr, false, false, true, 1, nullptr, 0, SF_FIELD(intensity_match)},
+      {"mouth-pose", "Mouth pose",
+       "Re-sync: where the mouth goes in the footage: at the whole face's pose, or refitted around the mouth",
+       T::Enum, 0, 0, mouth_pose_names, false, false, true, double(MouthPose::Face), nullptr, 0,
+       SF_FIELD(mouth_pose)},
       {"mouth-node", "Mouth node", "Synthesise the mouth node and recombine it into the face (false = the face only)",
        T::Bool, 0, 1, nullptr, false, false, true, 1, nullptr, 0, SF_FIELD(mouth_node)},
       {"rest-pose", "Rest pose",

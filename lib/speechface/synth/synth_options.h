@@ -37,6 +37,14 @@ enum class MouthTexture { Pca, Frames };
 // stage's departures from its closed (openness) and median (width) mouth,
 // in eye-corner distances, added to the speaker's: the voice's own range.
 enum class MotionRange { Speaker, Voice };
+// Re-sync only (resync/compositor.h): where the synthesised mouth is placed in
+// the footage. Face = the pose of the whole face, a similarity fitted at its
+// rigid points (eye corners, nose bridge, upper jaw), as the paper places a
+// child node by its parent; Local = then refitted at the points around the
+// mouth that the lips do not move (the nose's base and the jaw beside the
+// mouth), so that a head turned, tilted or pitched away from the model's
+// mean pose keeps its mouth where the footage has it.
+enum class MouthPose { Face, Local };
 
 // The names users type for each enum's values, and a line on each.
 const OptionTable &mapping_names();
@@ -44,6 +52,7 @@ const OptionTable &selection_names();
 const OptionTable &eyes_names();
 const OptionTable &texture_names();
 const OptionTable &motion_range_names();
+const OptionTable &mouth_pose_names();
 const char *to_string(Eyes e);
 
 // The product's defaults, used by the tools and the elements alike. What each
@@ -61,6 +70,7 @@ struct SynthOptions {
   double clamp_sd = 3.0;          // clamp c to +- this many s.d. of its cluster (section 4.4); 0 = off
   bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
   bool intensity_match = true;    // mean/variance matching of the mouth patch (section 5)
+  MouthPose mouth_pose = MouthPose::Local;  // re-sync: where the mouth is placed in the footage
   bool mouth_node = true;         // false: render the root node only
   bool rest_pose = true;          // frames the silence gate marks silent show the model's rest pose
                                   // (lips together), where the model has one; false: the paper
