@@ -15,11 +15,11 @@ set -eu
 B=${1:-build}
 MODE=${2:-write}
 S=$(cd "$(dirname "$0")/.." && pwd)
-out=$("$B/tests/speechface-quality" --model "$B/models/default.sfm")
+T=$(mktemp -d); trap 'rm -rf "$T"' EXIT
+"$B/tests/speechface-quality" --model "$B/models/default.sfm" > "$T/quality.txt"
 REAL_ALL=""; REAL_GRID=""
 if [ "$MODE" = "--real" ]; then
   DEV=${3:?--real needs the development set folder}
-  T=$(mktemp -d); trap 'rm -rf "$T"' EXIT
   for c in grid-brbk7n.mpg@brbk7n grid-lwbsza.mpg@lwbsza grid-sbia1a.mpg@sbia1a; do
     echo "$DEV/${c%@*} ${c#*@}" >> "$T/grid.txt"
   done
@@ -33,10 +33,10 @@ if [ "$MODE" = "--real" ]; then
   "$B/tools/speechface-eval" --model "$B/models/default.sfm" --clips "$T/grid.txt" --json "$T/grid.json" --quiet >/dev/null
   REAL_ALL=$T/all.json; REAL_GRID=$T/grid.json
 fi
-python3 - "$S" "$MODE" "$REAL_ALL" "$REAL_GRID" <<PY
+python3 - "$S" "$MODE" "$REAL_ALL" "$REAL_GRID" "$T/quality.txt" <<'PY'
 import re, sys
 src, mode = sys.argv[1], sys.argv[2]
-out = """$out"""
+out = open(sys.argv[5]).read()
 rows = {}
 for line in out.splitlines():
     f = line.split()

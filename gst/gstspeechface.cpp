@@ -396,7 +396,7 @@ static GstFlowReturn push_ready(GstSpeechface *self) {
   }
   Synthesizer &syn = *st->syn;
   GST_OBJECT_LOCK(self);
-  const gint want_smoothing = self->synth->effective().smoothing;
+  const gint want_smoothing = self->synth->smoothing();
   GST_OBJECT_UNLOCK(self);
   if (want_smoothing != st->smoothing_applied) {  // a wider window is more latency: announced
     syn.set_smoothing(want_smoothing);
@@ -451,12 +451,13 @@ static GstFlowReturn push_silence(GstSpeechface *self, guint64 n) {
 /* The audio goes on at time `to` (a discontinuity, or a gap's end; placed
  * with `tolerance`): a hole is filled with silence, and a jump, a hole of more
  * than AudioTimeline::kMaxFill, restarts the stream at the new time instead
- * of rendering hours of frames at full speed. Returns, in *drop, how many
- * samples of audio at `to` were already covered. */
-static GstFlowReturn resume_at(GstSpeechface *self, GstClockTime to, GstClockTime tolerance, guint64 *drop) {
+ * of rendering hours of frames at full speed. Returns, in *drop (when
+ * given), how many samples of audio at `to` were already covered. */
+static GstFlowReturn resume_at(GstSpeechface *self, GstClockTime to, GstClockTime tolerance,
+                               guint64 *drop = nullptr) {
   State *st = self->state;
   const AudioTimeline::Place p = st->audio.place(to, tolerance);
-  *drop = p.kind == AudioTimeline::Kind::Overlap ? p.samples : 0;
+  if (drop) *drop = p.kind == AudioTimeline::Kind::Overlap ? p.samples : 0;
   if (p.kind == AudioTimeline::Kind::Hole) return push_silence(self, p.samples);
   if (p.kind != AudioTimeline::Kind::Jump) return GST_FLOW_OK;
   GST_ELEMENT_WARNING(self, STREAM, FAILED, ("The audio timestamps jumped forward."),
@@ -553,10 +554,10 @@ static gboolean gst_speechface_sink_event(GstPad *pad, GstObject *parent, GstEve
       GstClockTime ts, dur;
       gst_event_parse_gap(event, &ts, &dur);
       if (!st->audio.started() && GST_CLOCK_TIME_IS_VALID(ts)) st->start_at(ts);
-      guint64 drop = 0;
+      // A gap's end is exact, and a gap carries no samples to drop.
       if (st->audio.started() && GST_CLOCK_TIME_IS_VALID(ts) && GST_CLOCK_TIME_IS_VALID(dur) &&
           ts <= G_MAXUINT64 - dur)
-        resume_at(self, ts + dur, 0, &drop);  // a gap's end is exact
+        resume_at(self, ts + dur, 0);
       gst_event_unref(event);
       return TRUE;
     }

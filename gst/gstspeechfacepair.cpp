@@ -484,7 +484,7 @@ static GstFlowReturn src_fill(GstPushSrc *ps, GstBuffer *buf) {
   const GstClockTime base = gst_element_get_base_time(GST_ELEMENT(self));
   GST_OBJECT_LOCK(self);
   const GstClockTime buffer_time = self->buffer_time;
-  const gint want_smoothing = self->synth->effective().smoothing;
+  const gint want_smoothing = self->synth->smoothing();
   GST_OBJECT_UNLOCK(self);
   if (want_smoothing != st->smoothing_applied) {  // as speechface: from the next frame, the new latency announced
     syn.set_smoothing(want_smoothing);

@@ -24,6 +24,10 @@ struct SynthSettings {
   // The library's defaults, the paper's settings over them when paper is on,
   // and every option that was set over those, whatever the order it was set in.
   speechface::SynthOptions effective() const;
+  // effective().smoothing without the rest, for the streaming thread's check
+  // on every buffer: the paper fixes no smoothing, so it is the value set or
+  // the library's default, which user holds either way.
+  int smoothing() const { return user.smoothing; }
 };
 
 // Installs the table's element options (without the eyes' when !eyes) and

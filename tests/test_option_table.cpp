@@ -40,6 +40,16 @@ TEST(defaults_and_paper_values_lie_in_the_ranges) {
                                    [](const SynthOptionSpec &o) { return o.element; })));
 }
 
+TEST(the_paper_fixes_no_smoothing) {
+  // The elements read smoothing on every buffer as the value set
+  // (SynthSettings::smoothing, gst/synth_props.h), not through the paper
+  // switch: that holds while the paper fixes none.
+  const SynthOptionSpec *s = find_synth_option("smoothing");
+  CHECK(s != nullptr);
+  CHECK(s && !s->in_paper);
+  CHECK(s && s->element);
+}
+
 TEST(validate_refuses_each_value_outside_its_range_by_name) {
   int refused = 0, numeric = 0;
   for (const SynthOptionSpec &o : synth_option_table()) {

@@ -31,8 +31,6 @@ namespace {
 
 using jsonout::Ref;
 
-std::string to_json(JsonBuilder *b, bool pretty) { return jsonout::text(b, pretty); }
-
 // A JSON scalar as a command-line value: strings as they are, numbers in
 // their shortest exact form.
 bool scalar_text(JsonNode *n, std::string *out) {
@@ -135,7 +133,7 @@ std::string Job::spec_json() const {
   }
   json_builder_end_array(b.p);
   json_builder_end_object(b.p);
-  return to_json(b.p, false);
+  return jsonout::text(b.p, false);
 }
 
 std::string Job::name() const {
@@ -170,7 +168,7 @@ std::string manifest_line(const Job &j) {
     json_builder_end_object(b.p);
   }
   json_builder_end_object(b.p);
-  return to_json(b.p, false);
+  return jsonout::text(b.p, false);
 }
 
 std::vector<Job> read_manifest(const std::string &path, const Defaults &d) {
@@ -414,7 +412,7 @@ void write_record(const std::string &path, const Record &r) {
   str("finished", r.finished);
   str("speechface", r.version);
   json_builder_end_object(b.p);
-  const std::string text = to_json(b.p, true) + "\n";
+  const std::string text = jsonout::text(b.p, true) + "\n";
   const std::string tmp = folder_of(path) + "/." + path.substr(path.find_last_of('/') + 1) + media::partial_infix() +
                           std::to_string(::getpid());
   std::FILE *f = std::fopen(tmp.c_str(), "wb");
