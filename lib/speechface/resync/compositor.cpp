@@ -98,7 +98,8 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
     // points around the mouth to the tracked ones, about their centroid. The
     // whole face's similarity cannot turn, tilt or pitch the mouth with the
     // head (a pitched head brings the mouth nearer the eyes); these points
-    // show where the footage's mouth is, and the lips do not move them.
+    // show where the footage's mouth is, and the lips move them little (the
+    // jaw's 5 and 11 follow its opening a little).
     double ax = 0, ay = 0, bx = 0, by = 0;
     float q[2];
     for (int p : local_) {

@@ -62,7 +62,7 @@ const OptionTable &mouth_pose_names() {
       {{int(MouthPose::Face), "face",
         "The mouth at the pose of the whole face, fitted at its rigid points (eyes, nose bridge, upper jaw)"},
        {int(MouthPose::Local), "local",
-        "Then refitted at the nose's base and the jaw beside the mouth, which the lips do not move"}}};
+        "Then refitted at the nose's base and the jaw beside the mouth, which the lips move little"}}};
   return t;
 }
 

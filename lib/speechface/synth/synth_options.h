@@ -41,7 +41,7 @@ enum class MotionRange { Speaker, Voice };
 // the footage. Face = the pose of the whole face, a similarity fitted at its
 // rigid points (eye corners, nose bridge, upper jaw), as the paper places a
 // child node by its parent; Local = then refitted at the points around the
-// mouth that the lips do not move (the nose's base and the jaw beside the
+// mouth that the lips move little (the nose's base and the jaw beside the
 // mouth), so that a head turned, tilted or pitched away from the model's
 // mean pose keeps its mouth where the footage has it.
 enum class MouthPose { Face, Local };
