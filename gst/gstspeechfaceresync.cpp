@@ -87,7 +87,7 @@ struct State {
   bool have_vinfo = false;
   int rate = 0;                   // the audio's, 0 before its caps
   std::unique_ptr<Stream> stream;  // made when both caps are known, reset on flush
-  std::vector<float> silence = std::vector<float>(4800, 0.0f);
+  std::vector<float> silence = std::vector<float>(4800, 0.0f);  // pushed in pieces: never resized
 };
 }  // namespace
 
@@ -314,6 +314,18 @@ static GstClockTime audio_time(GstSpeechfaceResync *self, GstBuffer *buf) {
   return gst_segment_to_running_time(&self->apad->segment, GST_FORMAT_TIME, pts);
 }
 
+/* Gives the synthesiser n samples of silence (the mouth closes), in pieces
+ * of the state's silence buffer. */
+static void push_silence(State &st, guint64 n) {
+  Stream &s = *st.stream;
+  while (n > 0) {
+    const size_t k = size_t(std::min<guint64>(n, st.silence.size()));
+    s.rs->synth().push(st.silence.data(), k);
+    s.audio.advance(k);
+    n -= k;
+  }
+}
+
 /* Gives the synthesiser one audio buffer, placed on the stream's audio
  * timeline at running time `at` (GST_CLOCK_TIME_NONE: right after the audio
  * so far): a hole before it is silence (the mouth closes), what was already
@@ -321,7 +333,6 @@ static GstClockTime audio_time(GstSpeechfaceResync *self, GstBuffer *buf) {
  * hole longer than a frame. */
 static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf, GstClockTime at) {
   Stream &s = *self->state->stream;
-  std::vector<float> &silence = self->state->silence;
   GstMapInfo map;
   if (!gst_buffer_map(buf, &map, GST_MAP_READ)) return;
   const float *x = reinterpret_cast<const float *>(map.data);
@@ -330,13 +341,7 @@ static void push_audio(GstSpeechfaceResync *self, GstBuffer *buf, GstClockTime a
       GST_CLOCK_TIME_IS_VALID(at) ? s.audio.place(at) : AudioTimeline::Place{};
   if (p.kind == AudioTimeline::Kind::Hole) {
     GST_DEBUG_OBJECT(self, "audio gap of %" G_GUINT64_FORMAT " samples", p.samples);
-    if (silence.size() < 4096) silence.resize(4096, 0.0f);
-    for (guint64 gap = p.samples; gap > 0;) {
-      const size_t k = size_t(std::min<guint64>(gap, silence.size()));
-      s.rs->synth().push(silence.data(), k);
-      s.audio.advance(k);
-      gap -= k;
-    }
+    push_silence(*self->state, p.samples);
   } else if (p.kind == AudioTimeline::Kind::Overlap) {
     const size_t drop = size_t(std::min<guint64>(p.samples, n));
     x += drop;
@@ -402,9 +407,7 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
       const bool ahead = p.kind == AudioTimeline::Kind::Hole || p.kind == AudioTimeline::Kind::Jump;
       if (ahead && p.samples > frame_samples) {
         gst_buffer_unref(ab);
-        if (st.silence.size() < frame_samples) st.silence.resize(frame_samples, 0.0f);
-        syn.push(st.silence.data(), frame_samples);
-        s.audio.advance(frame_samples);
+        push_silence(st, frame_samples);
         continue;
       }
       push_audio(self, ab, at);
@@ -417,9 +420,7 @@ static GstFlowReturn gst_speechface_resync_aggregate(GstAggregator *agg, gboolea
       return GST_FLOW_OK;  // wait for more audio
     }
     // Audio ended, or is late past the deadline: silence, one frame's worth.
-    if (st.silence.size() < frame_samples) st.silence.resize(frame_samples, 0.0f);
-    syn.push(st.silence.data(), frame_samples);
-    s.audio.advance(frame_samples);
+    push_silence(st, frame_samples);
   }
   gst_buffer_unref(vb);
   while (syn.next_frame() < target) syn.skip(nullptr);

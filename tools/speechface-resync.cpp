@@ -23,8 +23,8 @@
 #include "synth_args.h"
 #include "speechface/numerics.h"
 
-// The synthesis options' usage without --eyes and --blink-seed (with their
-// continuation lines), which a re-sync refuses, and with --paper's eyes left out.
+// The usage, with the synthesis options but the eyes' (synth_usage(false)):
+// a re-sync keeps the footage's eyes.
 static std::string usage() {
   return std::string(
              "usage: speechface-resync --video IN --audio NEW [--model M.sfm] -o OUT.mp4 [options]\n"

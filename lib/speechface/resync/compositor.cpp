@@ -100,18 +100,19 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
     // head (a pitched head brings the mouth nearer the eyes); these points
     // show where the footage's mouth is, and the lips move them little (the
     // jaw's 5 and 11 follow its opening a little).
+    std::array<float, 2 * kLocalPoints.size()> q;  // the placed synthesised points
     double ax = 0, ay = 0, bx = 0, by = 0;
-    float q[2];
-    for (int p : local_) {
-      place(size_t(p), q);
-      ax += q[0]; ay += q[1]; bx += face[2 * p]; by += face[2 * p + 1];
+    for (size_t k = 0; k < local_.size(); ++k) {
+      const int p = local_[k];
+      place(size_t(p), &q[2 * k]);
+      ax += q[2 * k]; ay += q[2 * k + 1]; bx += face[2 * p]; by += face[2 * p + 1];
     }
     const double n = double(local_.size());
     ax /= n; ay /= n; bx /= n; by /= n;
     double s2 = 0, s_a = 0, s_b = 0;
-    for (int p : local_) {
-      place(size_t(p), q);
-      const double x = q[0] - ax, y = q[1] - ay, u = face[2 * p] - bx, v = face[2 * p + 1] - by;
+    for (size_t k = 0; k < local_.size(); ++k) {
+      const int p = local_[k];
+      const double x = q[2 * k] - ax, y = q[2 * k + 1] - ay, u = face[2 * p] - bx, v = face[2 * p + 1] - by;
       s2 += x * x + y * y;
       s_a += x * u + y * v;
       s_b += x * v - y * u;
