@@ -2,6 +2,7 @@
 // estimator's selection and clamp (eqs. 8-11), the shaping stage (rest pose,
 // energy drive, quiet rest) and the eyes (seeded blinks, lids that stay put
 // under the paper's setting).
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "check.h"
 #include "metrics.h"
 #include "speechface/corpus/corpus.h"
+#include "speechface/resync/compositor.h"
 #include "speechface/synth/estimator.h"
 #include "speechface/synth/eyes.h"
 #include "speechface/synth/shaping.h"
@@ -440,6 +442,64 @@ TEST(a_held_sound_holds_one_frame) {
               r.frames.size() - 14);
   CHECK(jumps == 0);
   CHECK(changed == 0);
+}
+
+// Lip re-sync with the speaker's own frames (resync/compositor): the mouth
+// keeps the contrast and colour of the frame it shows, whatever the light
+// does to the skin around it. The virtual speaker's held-out footage is
+// re-synced with its own speech at its own landmarks twice: as filmed, and
+// with a shadow over the chin (the picture below the middle of the lower lip
+// and the chin darkened by kShadow), which falls across the patch's feathered
+// border but not on the lips. Matching the patch's variance to the border's
+// (the PCA's section-5 matching) scales the lips' contrast with the
+// shadow's edge; a filmed frame is matched in mean only. Measured per
+// channel over the lips (48-67): the output's s.d. with the shadow over that
+// without it.
+TEST(a_resynced_frame_keeps_its_own_contrast_when_a_shadow_crosses_its_border) {
+  const corpus::Corpus &c = heldout();
+  const std::vector<std::vector<uint8_t>> &truth = heldout_truth();
+  const auto m = tiny_model_with_frames();
+  constexpr double kShadow = 0.4;
+  auto run = [&](bool shadow, std::vector<std::array<double, 3>> &sd) {
+    SynthOptions o;
+    Synthesizer s(m, o, c.sample_rate);
+    MouthCompositor comp(*m, o);
+    s.push(c.audio.data(), c.audio.size());
+    s.finish();
+    for (size_t f = 0; f < truth.size() && s.frames_ready() > 0; ++f) {
+      const Eigen::VectorXd &t = c.shapes[f];
+      std::vector<uint8_t> out = truth[f];
+      if (shadow) {
+        const double edge = 0.5 * (t(2 * 57 + 1) + t(2 * 8 + 1));
+        for (int y = int(std::ceil(edge)); y < 160; ++y)
+          for (size_t i = size_t(y) * 160 * 3; i < size_t(y + 1) * 160 * 3; ++i)
+            out[i] = uint8_t(std::lround(out[i] * (1 - kShadow)));
+      }
+      const std::vector<float> lm(t.data(), t.data() + 136);
+      FrameInfo info;
+      s.skip(&info);
+      comp.draw(s, ImageView{out.data(), 160, 160, 160 * 3, 3, false}, lm.data(), &info);
+      float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
+      for (int p = 48; p < 68; ++p) {
+        x0 = std::min(x0, lm[2 * p]); x1 = std::max(x1, lm[2 * p]);
+        y0 = std::min(y0, lm[2 * p + 1]); y1 = std::max(y1, lm[2 * p + 1]);
+      }
+      const cv::Rect lips(cv::Point(int(x0), int(y0)), cv::Point(int(x1) + 1, int(y1) + 1));
+      cv::Scalar mu, dev;
+      cv::meanStdDev(cv::Mat(160, 160, CV_8UC3, out.data())(lips), mu, dev);
+      sd.push_back({dev[0], dev[1], dev[2]});
+    }
+  };
+  std::vector<std::array<double, 3>> plain, shaded;
+  run(false, plain);
+  run(true, shaded);
+  CHECK(plain.size() == shaded.size() && plain.size() > 100);
+  double ratio[3] = {0, 0, 0};
+  for (size_t f = 0; f < plain.size(); ++f)
+    for (int ch = 0; ch < 3; ++ch) ratio[ch] += shaded[f][size_t(ch)] / plain[f][size_t(ch)] / double(plain.size());
+  std::printf("    %zu frames: the lips' s.d. with a shadow over the chin over that without, R %.3f G %.3f B %.3f\n",
+              plain.size(), ratio[0], ratio[1], ratio[2]);
+  for (int ch = 0; ch < 3; ++ch) CHECK(std::abs(ratio[ch] - 1) < 0.1);
 }
 
 // A model without frames (every model before them, and the default model)

@@ -130,11 +130,21 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
     frames_pca_correction(node, m.derived[1], syn.frame_choice(1), syn.appearance(1), frame_correction_, scratch_, g_);
   }
   else pca_texture(m.derived[1], node.texture.mean, syn.appearance(1), g_);  // eq. (2)
+  // Undo the photometric normalisation: texture=frames with the chosen
+  // frame's own statistics (its contrast and colour as filmed), the PCA with
+  // the training's average ones.
   float gain[3], offset[3];
-  for (int k = 0; k < 3; ++k) { gain[k] = node.tex_sd[k]; offset[k] = node.tex_mean[k]; }
+  if (frames_) frames_denormalisation(node, syn.frame_choice(1), gain, offset);
+  else for (int k = 0; k < 3; ++k) { gain[k] = node.tex_sd[k]; offset[k] = node.tex_mean[k]; }
   if (intensity_match_) {
     // The frame's pixels where the patch's border samples land, against the
-    // patch's own values there.
+    // patch's own values there. The PCA's texture is matched in mean and
+    // variance (section 5). A filmed frame keeps its own contrast and is
+    // matched in mean only: the border is a thin ring of skin whose variance
+    // is mostly the footage's shading and grain, and matching it scaled the
+    // lips' contrast per channel (on a real woman's footage by 1.43, 1.32 and
+    // 1.30 in red, green and blue: her crimson lips turned magenta and the
+    // inside of her mouth black; docs/experiments/2026-12-25-frame-contrast.md).
     const int ri = frame.bgr ? 2 : 0, bi = frame.bgr ? 0 : 2;
     double fm[3] = {0, 0, 0}, fq[3] = {0, 0, 0}, sm[3] = {0, 0, 0}, sq[3] = {0, 0, 0};
     int cnt = 0;
@@ -155,7 +165,9 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
       }
       ++cnt;
     }
-    if (cnt >= kMinMatched)
+    if (cnt >= kMinMatched && frames_)
+      for (int k = 0; k < 3; ++k) offset[k] = float(offset[k] + (fm[k] - sm[k]) / cnt);
+    else if (cnt >= kMinMatched)
       for (int k = 0; k < 3; ++k) {
         const double fmu = fm[k] / cnt, smu = sm[k] / cnt;
         const double fv = std::max(1.0, fq[k] / cnt - fmu * fmu), sv = std::max(1.0, sq[k] / cnt - smu * smu);

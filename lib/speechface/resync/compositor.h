@@ -7,8 +7,9 @@
 //   the mouth follows the head, not the model's mean pose; with
 //   mouth-pose=local (the default) the mouth is then refitted at the points
 //   beside it (the nose's base, the jaw at the mouth's sides);
-// - intensity matching: the patch matched in mean and variance to the frame's
-//   own skin under its feathered border;
+// - intensity matching: the patch matched to the frame's own skin under its
+//   feathered border, in mean and variance (the PCA's texture, section 5) or
+//   in mean only (a filmed frame, which keeps its own contrast);
 // - the feathered seam (or, feather = false, the paper's hard edge); pixels
 //   outside the patch are not touched.
 #pragma once

@@ -117,6 +117,19 @@ void frames_texture(const NodeModel &node, const FrameChoice &ch, VecF &g) {
   frame(ch.to, ch.alpha, true);
 }
 
+void frames_denormalisation(const NodeModel &node, const FrameChoice &ch, float gain[3], float offset[3]) {
+  if (node.photometric != Photometric::MeanVariance) {
+    for (int k = 0; k < 3; ++k) { gain[k] = 1.0f; offset[k] = 0.0f; }
+    return;
+  }
+  const float *to = &node.frames.stats[size_t(ch.to) * 6], *from = &node.frames.stats[size_t(ch.from) * 6];
+  const float a = (ch.alpha >= 1.0f || ch.from == ch.to) ? 1.0f : ch.alpha;
+  for (int k = 0; k < 3; ++k) {
+    offset[k] = a * to[k] + (1.0f - a) * from[k];
+    gain[k] = a * to[3 + k] + (1.0f - a) * from[3 + k];
+  }
+}
+
 void frames_pca_correction(const NodeModel &node, const Model::Derived &d, const FrameChoice &ch, const VecF &c,
                            float limit, FramesScratch &sc, VecF &g) {
   if (!(limit > 0) || d.frames_pca_idx.empty() || d.motion_D.size() == 0) return;

@@ -66,6 +66,12 @@ private:
 // normalised as pca_texture's is.
 void frames_texture(const NodeModel &node, const FrameChoice &choice, VecF &g);
 
+// in: node (with frames), choice. out: gain, offset per channel (RGB) that
+// undo the photometric normalisation frames_texture applied, with the chosen
+// frames' own statistics (a blend's, weighted): the frame's contrast and
+// colour as filmed. Where the node is not normalised, gain 1 and offset 0.
+void frames_denormalisation(const NodeModel &node, const FrameChoice &choice, float gain[3], float offset[3]);
+
 // texture=frames, then the opening the frame lacks: the chosen frame shows
 // the mouth's features (openness, width; f = f0 + G c, eq. (1)) of its own c,
 // the synthesised c wants others. The texture PCA gives the change that

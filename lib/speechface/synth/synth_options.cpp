@@ -100,7 +100,7 @@ const std::vector<SynthOptionSpec> &table() {
        T::Double, 0, 100, nullptr, false, false, true, 3.0, nullptr, 0, SF_FIELD(clamp_sd)},
       {"feather", "Feather", "Blend the mouth into the face with a feathered seam (false = the paper)",
        T::Bool, 0, 1, nullptr, false, false, true, 0, nullptr, 0, SF_FIELD(feather)},
-      {"intensity-match", "Intensity match", "Match the mouth patch's mean and variance to the face (section 5)",
+      {"intensity-match", "Intensity match", "Match the mouth patch to the face (section 5): in mean and variance; a re-synced filmed frame in mean only",
        T::Bool, 0, 1, nullptr, false, false, true, 1, nullptr, 0, SF_FIELD(intensity_match)},
       {"mouth-pose", "Mouth pose",
        "Re-sync: where the mouth goes in the footage: at the whole face's pose, or refitted around the mouth",

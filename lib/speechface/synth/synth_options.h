@@ -69,7 +69,8 @@ struct SynthOptions {
   double distance_weight = 0.0;
   double clamp_sd = 3.0;          // clamp c to +- this many s.d. of its cluster (section 4.4); 0 = off
   bool feather = true;            // feathered mouth seam; false = the paper's direct substitution
-  bool intensity_match = true;    // mean/variance matching of the mouth patch (section 5)
+  bool intensity_match = true;    // the mouth patch matched to the face (section 5): mean and variance;
+                                  // a re-synced filmed frame (texture=frames) in mean only
   MouthPose mouth_pose = MouthPose::Local;  // re-sync: where the mouth is placed in the footage
   bool mouth_node = true;         // false: render the root node only
   bool rest_pose = true;          // frames the silence gate marks silent show the model's rest pose
