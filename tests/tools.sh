@@ -473,6 +473,9 @@ PY
   # without --truth too (issue 29 item 7).
   expect "resync --stats: openness against IN's, without --truth" 0 "openness vs IN's            r0 [-0-9.]*, r0_hp" -- \
     $RS --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" --model $M -o "$T/rs-stats.mp4" --stats
+  expect "resync --stats: the mouth's contrast and colour against IN's" 0 \
+    "contrast over the mouth     R [0-9.]*, G [0-9.]*, B [0-9.]* (s.d. in the mouth box, output over IN)" -- \
+    $RS --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" --model $M -o "$T/rs-stats.mp4" --stats
   expect "eval's help explains its columns" 0 "r0_hp              the same after removing each series' 9-frame moving average" -- $E --help
   fin=$(vframes "$T/ev1/video.avi"); fout=$(vframes "$T/rs.mp4")
   [ "$fin" -gt 100 ] && [ "$fin" = "$fout" ] && ok "resync keeps every frame ($fin in, $fout out)" \

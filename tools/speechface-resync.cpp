@@ -44,8 +44,8 @@ static std::string usage() {
              "  --landmarks F.csv  the output's landmarks: the tracked face with the re-synced mouth\n"
              "  --stats            measure the re-sync and print the figures (docs/quality.md): PSNR over\n"
              "                     the mouth against IN (the truth when NEW is IN's own speech), pixels\n"
-             "                     changed outside the mouth, the mouth's sharpness and flicker against\n"
-             "                     IN's, the seam's gradient ratio, the mouth\n"
+             "                     changed outside the mouth, the mouth's sharpness, contrast, colour\n"
+             "                     and flicker against IN's, the seam's gradient ratio, the mouth\n"
              "                     corners against IN's, the mouth's openness (tracked on the output)\n"
              "                     against IN's and against --truth's, and the speed\n"
              "  --truth V          with --stats: a video whose real mouth the re-synced one should follow\n"
@@ -258,6 +258,11 @@ int main(int argc, char **argv) {
     // Sharpness and flicker over the mouth box, output and IN: Laplacian
     // variance per frame, and the change from the frame before.
     double lap_out = 0, lap_in = 0, change_out = 0, change_in = 0;
+    // Contrast and colour over the mouth box, per channel (R, G, B): the sums
+    // of the output's and IN's s.d., and of their means' difference. A
+    // sharpness figure that moves with the contrast's square is contrast, not
+    // detail (docs/quality.md).
+    double sd_out[3] = {0, 0, 0}, sd_in[3] = {0, 0, 0}, mean_diff[3] = {0, 0, 0};
     long lap_frames = 0, change_frames = 0;
     cv::Mat prev_in, prev_out;
     bool prev_face = false;
@@ -342,6 +347,14 @@ int main(int argc, char **argv) {
           if (box.width >= 4 && box.height >= 4) {
             lap_out += laplacian_variance(rgb, box);
             lap_in += laplacian_variance(before, box);
+            cv::Scalar mo, so, mi, si;
+            cv::meanStdDev(rgb(box), mo, so);
+            cv::meanStdDev(before(box), mi, si);
+            for (int k = 0; k < 3; ++k) {
+              sd_out[k] += so[k];
+              sd_in[k] += si[k];
+              mean_diff[k] += mo[k] - mi[k];
+            }
             ++lap_frames;
             if (prev_face) {
               change_out += frame_change(prev_out, rgb, box);
@@ -421,6 +434,12 @@ int main(int argc, char **argv) {
       std::printf("  pixels changed outside      %ld (over %ld frames)\n", changed_outside, n);
       std::printf("  sharpness over the mouth    %.3f (Laplacian variance in the mouth box, output over IN, %ld frames)\n",
                   lap_in > 0 ? lap_out / lap_in : std::numeric_limits<double>::quiet_NaN(), lap_frames);
+      if (lap_frames > 0 && sd_in[0] > 0 && sd_in[1] > 0 && sd_in[2] > 0) {
+        std::printf("  contrast over the mouth     R %.3f, G %.3f, B %.3f (s.d. in the mouth box, output over IN)\n",
+                    sd_out[0] / sd_in[0], sd_out[1] / sd_in[1], sd_out[2] / sd_in[2]);
+        std::printf("  colour over the mouth       R %+.1f, G %+.1f, B %+.1f (mean in the mouth box, output less IN, of 255)\n",
+                    mean_diff[0] / double(lap_frames), mean_diff[1] / double(lap_frames), mean_diff[2] / double(lap_frames));
+      }
       std::printf("  flicker over the mouth      %.3f (mean absolute change from the frame before in the mouth box,\n"
                   "                              output over IN, %ld frame pairs)\n",
                   change_in > 0 ? change_out / change_in : std::numeric_limits<double>::quiet_NaN(), change_frames);
