@@ -358,6 +358,10 @@ PY
   done
   expect "eval of two clips" 0 "means over 2 speakers" -- $E --model $M --clip "$T/ev1.mkv@f3" --clip "$T/ev2.mkv@m3" \
     --json "$T/ev.json" --report "$T/evrep" --cache "$T/evcache" --reads 1
+  # json-glib's 17 digits (0.59650000000000003) are written as the shortest
+  # decimal that reads back the same (0.5965).
+  grep -q '[0-9]\.[0-9]\{12,\}' "$T/ev.json" && bad "eval's JSON writes its numbers at full length" \
+    || ok "eval's JSON writes each number as short as reads back the same"
   python3 - "$T/ev.json" <<'PY' && ok "eval: the mouth follows the speech, on pixels and landmarks, above chance" || bad "eval figures (see above)"
 import json, sys
 j = json.load(open(sys.argv[1]))

@@ -28,6 +28,7 @@
 #include <json-glib/json-glib.h>
 
 #include "batch.h"
+#include "json_out.h"
 #include "cli.h"
 #include "media.h"
 #include "speechface/error.h"
@@ -347,21 +348,16 @@ void write_summary(const std::string &path, const Plan &p, const std::vector<siz
   for (const auto &[k, v] : counts) batch::put(b, k.c_str(), int64_t(v));
   json_builder_end_object(b);
   json_builder_end_object(b);
-  JsonNode *root = json_builder_get_root(b);
-  JsonGenerator *g = json_generator_new();
-  json_generator_set_root(g, root);
-  json_generator_set_pretty(g, TRUE);
-  GError *err = nullptr;
+  const std::string json = jsonout::text(b, true) + "\n";
   const std::string tmp = path + media::partial_infix() + std::to_string(::getpid());
-  const bool ok = json_generator_to_file(g, tmp.c_str(), &err) && std::rename(tmp.c_str(), path.c_str()) == 0;
+  FILE *f = std::fopen(tmp.c_str(), "wb");
+  bool ok = f && std::fwrite(json.data(), 1, json.size(), f) == json.size();
+  if (f && std::fclose(f) != 0) ok = false;
+  ok = ok && std::rename(tmp.c_str(), path.c_str()) == 0;
   if (!ok) {
-    std::fprintf(stderr, "speechface-batch: %s: cannot write the summary (%s)\n", path.c_str(),
-                 err ? err->message : std::strerror(errno));
+    std::fprintf(stderr, "speechface-batch: %s: cannot write the summary (%s)\n", path.c_str(), std::strerror(errno));
     ::unlink(tmp.c_str());
   }
-  g_clear_error(&err);
-  g_object_unref(g);
-  json_node_unref(root);
   g_object_unref(b);
 }
 
