@@ -215,14 +215,14 @@ TEST(eyes_blink_by_their_seed_and_stay_put_under_the_paper) {
 
 namespace {
 
-// The lips' box (48-67), grown by a quarter of its width.
-cv::Rect lips_box(const float *lm, int w, int h) {
+// The lips' box (48-67), grown by `grow` of its width on every side.
+cv::Rect lips_box(const float *lm, int w, int h, float grow = 0.25f) {
   float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
   for (int p = 48; p < 68; ++p) {
     x0 = std::min(x0, lm[2 * p]); x1 = std::max(x1, lm[2 * p]);
     y0 = std::min(y0, lm[2 * p + 1]); y1 = std::max(y1, lm[2 * p + 1]);
   }
-  const float m = 0.25f * (x1 - x0);
+  const float m = grow * (x1 - x0);
   return cv::Rect(cv::Point(int(x0 - m), int(y0 - m)), cv::Point(int(x1 + m) + 1, int(y1 + m) + 1)) &
          cv::Rect(0, 0, w, h);
 }
@@ -479,12 +479,7 @@ TEST(a_resynced_frame_keeps_its_own_contrast_when_a_shadow_crosses_its_border) {
       FrameInfo info;
       s.skip(&info);
       comp.draw(s, ImageView{out.data(), 160, 160, 160 * 3, 3, false}, lm.data(), &info);
-      float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
-      for (int p = 48; p < 68; ++p) {
-        x0 = std::min(x0, lm[2 * p]); x1 = std::max(x1, lm[2 * p]);
-        y0 = std::min(y0, lm[2 * p + 1]); y1 = std::max(y1, lm[2 * p + 1]);
-      }
-      const cv::Rect lips(cv::Point(int(x0), int(y0)), cv::Point(int(x1) + 1, int(y1) + 1));
+      const cv::Rect lips = lips_box(lm.data(), 160, 160, 0.0f);
       cv::Scalar mu, dev;
       cv::meanStdDev(cv::Mat(160, 160, CV_8UC3, out.data())(lips), mu, dev);
       sd.push_back({dev[0], dev[1], dev[2]});
