@@ -410,6 +410,105 @@ TEST(the_frame_correction_darkens_the_mouth_with_the_true_opening) {
   CHECK(sharp[1] > 0.9 * sharp[0]);
 }
 
+// FrameShading is g += B(p - g) / B(1): the frame's texture keeps what
+// is finer than the blur and takes the rest from the PCA. So a change of the
+// frame's shading (an offset, a ramp across the mouth) is taken out, and a
+// change of its fine detail (a one-pixel checker) is kept; 0 leaves the frame
+// as filmed.
+TEST(the_frame_shading_takes_the_pcas_shading_and_keeps_the_frames_detail) {
+  const auto m = tiny_model_with_frames();
+  const NodeModel &node = m->nodes[1];
+  const Model::Derived &d = m->derived[1];
+  const TextureFrame &tf = node.frames.frame;
+  CHECK(!d.frames_pca_idx.empty() && d.frames_mouth_px > 10);
+  const int nc = node.n_c(), S = tf.samples();
+  const FrameChoice ch{3, 3, 1.0f};
+  const VecF c = Eigen::Map<const VecF>(&node.frames.c[size_t(5) * size_t(nc)], nc);  // another frame's c
+  VecF plain;
+  frames_texture(node, ch, plain);
+  auto shaded = [&](const VecF &in, float sigma) {
+    FrameShading sh;
+    sh.prepare(node, d, sigma);
+    CHECK(sh.on() == (sigma > 0));
+    VecF g = in;
+    sh.apply(c, g);
+    return g;
+  };
+  CHECK(shaded(plain, 0.0f) == plain);
+  const VecF base = shaded(plain, 0.05f);
+  CHECK((base - plain).norm() > 0);
+  // What the shading does to a change of the frame: (I - B / B(1)) applied to it.
+  const char *names[3] = {"an offset", "a ramp", "a checker"};
+  double kept[3];
+  for (int kind = 0; kind < 3; ++kind) {
+    VecF delta(3 * S);
+    for (int i = 0; i < S; ++i) {
+      const int x = tf.pixels[size_t(i)] % tf.width, y = tf.pixels[size_t(i)] / tf.width;
+      const float v = kind == 0 ? 0.5f : kind == 1 ? float(y) / float(tf.height) - 0.5f : ((x + y) % 2 ? 0.5f : -0.5f);
+      for (int k = 0; k < 3; ++k) delta(3 * i + k) = v;
+    }
+    kept[kind] = (shaded(plain + delta, 0.05f) - base).norm() / delta.norm();
+    std::printf("    %s added to the frame: %.3f of it kept\n", names[kind], kept[kind]);
+  }
+  CHECK(kept[0] < 0.01);  // exactly, to rounding: a normalised blur of a constant is the constant
+  CHECK(kept[1] < 0.2);   // exactly inside; the mesh's border bends a ramp's blur a little
+  CHECK(kept[2] > 0.9);
+}
+
+// Re-synced into the virtual speaker's held-out footage with its own speech
+// (the footage is the truth): the frames' mouth with its shading from the PCA
+// stays as near the true frames and keeps its detail. The synthesised face
+// keeps the frame as filmed, bit for bit.
+TEST(the_frame_shading_keeps_the_resynced_mouth_near_the_truth_and_sharp) {
+  const corpus::Corpus &c = heldout();
+  const std::vector<std::vector<uint8_t>> &truth = heldout_truth();
+  const auto m = tiny_model_with_frames();
+  double psnr[2], sharp[2], sharp_true = 0;
+  for (int k = 0; k < 2; ++k) {
+    SynthOptions o;
+    o.frame_shading = k ? 0.05 : 0.0;
+    Synthesizer s(m, o, c.sample_rate);
+    MouthCompositor comp(*m, o);
+    s.push(c.audio.data(), c.audio.size());
+    s.finish();
+    double se = 0, cnt = 0;
+    sharp[k] = 0;
+    size_t frames = 0;
+    for (size_t f = 0; f < truth.size() && s.frames_ready() > 0; ++f, ++frames) {
+      const std::vector<float> lm(c.shapes[f].data(), c.shapes[f].data() + 136);
+      std::vector<uint8_t> out = truth[f];
+      FrameInfo info;
+      s.skip(&info);
+      comp.draw(s, ImageView{out.data(), 160, 160, 160 * 3, 3, false}, lm.data(), &info);
+      const cv::Rect b = lips_box(lm.data(), 160, 160);
+      for (int y = b.y; y < b.y + b.height; ++y)
+        for (int x = b.x; x < b.x + b.width; ++x)
+          for (int ch = 0; ch < 3; ++ch) {
+            const size_t i = (size_t(y) * 160 + size_t(x)) * 3 + size_t(ch);
+            const double e = double(out[i]) - truth[f][i];
+            se += e * e;
+            ++cnt;
+          }
+      sharp[k] += laplacian_variance(out, 160, 160, b);
+      if (k == 0) sharp_true += laplacian_variance(truth[f], 160, 160, b);
+    }
+    CHECK(frames > 100);
+    psnr[k] = 10 * std::log10(255.0 * 255.0 / (se / cnt));
+    if (k == 0) sharp_true /= double(frames);
+    sharp[k] /= double(frames);
+  }
+  std::printf("    re-synced, as filmed / shading from the PCA: PSNR over the lips %.2f / %.2f dB; Laplacian variance "
+              "%.1f / %.1f (the footage's %.1f)\n", psnr[0], psnr[1], sharp[0], sharp[1], sharp_true);
+  CHECK(psnr[1] > psnr[0] - 0.25);
+  CHECK(sharp[1] > 0.9 * sharp[0]);
+  // The synthesised face: the option is the re-sync's.
+  std::vector<float> a(c.audio.begin(), c.audio.begin() + 2 * c.sample_rate);
+  SynthOptions off, on;
+  off.frame_shading = 0;
+  on.frame_shading = 0.2;
+  CHECK(render_all(m, off, a, c.sample_rate).frames == render_all(m, on, a, c.sample_rate).frames);
+}
+
 // A held sound holds one frame: the chooser does not wander between the
 // speaker's frames while the speech stands still, so the mouth cannot shimmer.
 TEST(a_held_sound_holds_one_frame) {

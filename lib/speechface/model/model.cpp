@@ -161,7 +161,7 @@ std::string FeatureOptions::to_string() const {
 // offset: fit the map from the frames' pixels to the PCA frame's at the
 // vertices (least squares, one scale), then give each frames sample its four
 // PCA neighbours. Needs motion_directions' G.
-static void frames_tables(const NodeModel &n, Model::Derived &d) {
+static void frames_tables(const NodeModel &n, const LandmarkScheme &sch, Model::Derived &d) {
   if (d.motion_G.size() > 0)
     for (int q = 0; q < n.frames.count; ++q) {
       const Eigen::Matrix<float, SharedMotion::kFeatures, 1> f =
@@ -171,6 +171,15 @@ static void frames_tables(const NodeModel &n, Model::Derived &d) {
     }
   const TextureFrame &to = n.frame, &from = n.frames.frame;
   const size_t P = to.vertices.size() / 2;
+  d.frames_mouth_px = float(from.width);
+  int lc = -1, rc = -1;
+  for (size_t k = 0; k < n.points.size(); ++k) {
+    if (n.points[k] == sch.mouth_left) lc = int(k);
+    if (n.points[k] == sch.mouth_right) rc = int(k);
+  }
+  if (lc >= 0 && rc >= 0 && 2 * size_t(std::max(lc, rc)) + 1 < from.vertices.size())
+    d.frames_mouth_px = float(std::hypot(from.vertices[2 * size_t(lc)] - from.vertices[2 * size_t(rc)],
+                                         from.vertices[2 * size_t(lc) + 1] - from.vertices[2 * size_t(rc) + 1]));
   double mf[2] = {0, 0}, mp[2] = {0, 0};
   for (size_t k = 0; k < P; ++k)
     for (int a = 0; a < 2; ++a) {
@@ -304,7 +313,8 @@ void Model::prepare() {
     motion_directions(n, d.Ax, nodes[0], sch, d);
     d.frames_f_lo.setZero();
     d.frames_f_hi.setZero();
-    if (fr.count > 0) frames_tables(n, d);
+    d.frames_mouth_px = 0;
+    if (fr.count > 0) frames_tables(n, sch, d);
   }
   if (!shared.empty()) {
     const size_t q = size_t(SharedMotion::kFeatures) * SharedMotion::kQuantiles;

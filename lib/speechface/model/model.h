@@ -231,6 +231,10 @@ struct Model {
     std::vector<float> frames_pca_w;
     // The range of G c (the mouth's features less f0) over the frames.
     Eigen::Matrix<float, SharedMotion::kFeatures, 1> frames_f_lo, frames_f_hi;
+    // The mouth's width, corner to corner, in the frames' texture frame's
+    // pixels (frame-shading's scale); the frame's width when the node lacks
+    // the corners; 0 without frames.
+    float frames_mouth_px = 0;
   };
   std::vector<Derived> derived;
   // Throws Error naming the first inconsistency (dimension mismatch, bad

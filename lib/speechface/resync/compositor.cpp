@@ -43,6 +43,7 @@ MouthCompositor::MouthCompositor(const Model &m, const SynthOptions &opt)
       for (size_t j = 0; j < mf.alpha.size(); ++j) ring_.push_back(int(j));
     }
     g_.resize(3 * Eigen::Index(mf.samples()));
+    if (frames_) shading_.prepare(m.nodes[1], m.derived[1], float(opt.frame_shading));
     canvas_.resize(mf);
     pts_.resize(2 * m.nodes[1].points.size());
   }
@@ -128,6 +129,7 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
   if (frames_) {  // texture=frames
     frames_texture(node, syn.frame_choice(1), g_);
     frames_pca_correction(node, m.derived[1], syn.frame_choice(1), syn.appearance(1), frame_correction_, scratch_, g_);
+    shading_.apply(syn.appearance(1), g_);
   }
   else pca_texture(m.derived[1], node.texture.mean, syn.appearance(1), g_);  // eq. (2)
   // Undo the photometric normalisation: texture=frames with the chosen

@@ -52,6 +52,7 @@ private:
   // Scratch, sized once.
   VecF g_;
   FramesScratch scratch_;
+  FrameShading shading_;     // SynthOptions::frame_shading
   TextureCanvas canvas_;
   std::vector<float> pts_;
 };

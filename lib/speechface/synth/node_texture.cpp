@@ -1,6 +1,7 @@
 #include "speechface/synth/node_texture.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "speechface/simd/simd.h"
 
@@ -174,6 +175,126 @@ void frames_pca_correction(const NodeModel &node, const Model::Derived &d, const
     for (int k = 0; k < 3; ++k)
       gp[3 * i + size_t(k)] += w[0] * df[3 * idx[0] + k] + w[1] * df[3 * idx[1] + k] + w[2] * df[3 * idx[2] + k] +
                                w[3] * df[3 * idx[3] + k];
+}
+
+namespace {
+// Three passes of a box of radius r along one line of n values, stride `step`
+// (floats), C interleaved channels, zero outside. tmp holds n * C floats.
+void box3_line(float *p, int n, size_t step, int C, int r, float *tmp) {
+  for (int pass = 0; pass < 3; ++pass) {
+    for (int i = 0; i < n; ++i)
+      for (int k = 0; k < C; ++k) tmp[size_t(i) * size_t(C) + size_t(k)] = p[size_t(i) * step + size_t(k)];
+    for (int k = 0; k < C; ++k) {
+      double acc = 0;
+      for (int i = 0; i < std::min(r, n); ++i) acc += tmp[size_t(i) * size_t(C) + size_t(k)];
+      for (int i = 0; i < n; ++i) {
+        if (i + r < n) acc += tmp[size_t(i + r) * size_t(C) + size_t(k)];
+        if (i - r - 1 >= 0) acc -= tmp[size_t(i - r - 1) * size_t(C) + size_t(k)];
+        p[size_t(i) * step + size_t(k)] = float(acc / double(2 * r + 1));
+      }
+    }
+  }
+}
+void box3(float *img, int W, int H, int C, int r, float *tmp) {
+  for (int y = 0; y < H; ++y) box3_line(img + size_t(y) * size_t(W) * size_t(C), W, size_t(C), C, r, tmp);
+  for (int x = 0; x < W; ++x) box3_line(img + size_t(x) * size_t(C), H, size_t(W) * size_t(C), C, r, tmp);
+}
+}  // namespace
+
+void FrameShading::prepare(const NodeModel &node, const Model::Derived &d, float sigma) {
+  on_ = sigma > 0 && node.frames.count > 0 && !d.frames_pca_idx.empty();
+  if (!on_) return;
+  const TextureFrame &tf = node.frames.frame;
+  const int S = tf.samples(), nc = node.n_c();
+  // Three boxes of radius r have variance r (r + 1): 2 at r = 1, in cells.
+  const double s_px = double(sigma) * std::max(1.0f, d.frames_mouth_px);
+  double cell = s_px / std::sqrt(2.0);
+  radius_ = 1;
+  if (cell < 1) {
+    cell = 1;
+    radius_ = std::max(1, int(std::lround(0.5 * (std::sqrt(1 + 4 * s_px * s_px) - 1))));
+  }
+  cw_ = std::max(1, int(std::ceil(tf.width / cell)));
+  ch_ = std::max(1, int(std::ceil(tf.height / cell)));
+  const size_t cells = size_t(cw_) * size_t(ch_);
+  // Each sample's cell; the cells the mesh reaches get a row of Agc each.
+  cell_.assign(size_t(S), -1);
+  read_.assign(size_t(S) * 4, 0);
+  read_w_.assign(size_t(S) * 4, 0.0f);
+  std::vector<float> count(cells, 0.0f);
+  std::vector<int32_t> row(cells, -1);
+  used_.clear();
+  const int32_t *idx = d.frames_pca_idx.data();
+  const float *w = d.frames_pca_w.data();
+  for (int i = 0; i < S; ++i, idx += 4, w += 4) {
+    if (!(w[0] + w[1] + w[2] + w[3] > 0.5f)) continue;  // no PCA sample beside it: takes no part
+    const int px = tf.pixels[size_t(i)];
+    const int cx = std::min(cw_ - 1, int((px % tf.width + 0.5) / cell)),
+              cy = std::min(ch_ - 1, int((px / tf.width + 0.5) / cell));
+    const int32_t at = cy * cw_ + cx;
+    cell_[size_t(i)] = at;
+    count[size_t(at)] += 1.0f;
+    if (row[size_t(at)] < 0) {
+      row[size_t(at)] = int32_t(used_.size());
+      used_.push_back(at);
+    }
+  }
+  Agc_ = MatF::Zero(Eigen::Index(3 * used_.size()), nc);
+  mc_ = VecF::Zero(Eigen::Index(3 * used_.size()));
+  idx = d.frames_pca_idx.data();
+  w = d.frames_pca_w.data();
+  for (int i = 0; i < S; ++i, idx += 4, w += 4) {
+    if (cell_[size_t(i)] < 0) continue;
+    const int32_t r = row[size_t(cell_[size_t(i)])];
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 3; ++k) {
+        Agc_.row(3 * r + k) += w[j] * d.Ag.row(3 * idx[j] + k);
+        mc_(3 * r + k) += w[j] * node.texture.mean(3 * idx[j] + k);
+      }
+  }
+  tmp_.assign(size_t(std::max(cw_, ch_)) * 3, 0.0f);
+  box3(count.data(), cw_, ch_, 1, radius_, tmp_.data());
+  for (int i = 0; i < S; ++i) {
+    if (cell_[size_t(i)] < 0) continue;
+    const int px = tf.pixels[size_t(i)];
+    const double u = std::clamp((px % tf.width + 0.5) / cell - 0.5, 0.0, double(cw_ - 1)),
+                 v = std::clamp((px / tf.width + 0.5) / cell - 0.5, 0.0, double(ch_ - 1));
+    const int x0 = int(u), y0 = int(v), x1 = std::min(x0 + 1, cw_ - 1), y1 = std::min(y0 + 1, ch_ - 1);
+    const float fx = float(u - x0), fy = float(v - y0);
+    const int32_t c4[4] = {y0 * cw_ + x0, y0 * cw_ + x1, y1 * cw_ + x0, y1 * cw_ + x1};
+    const float w4[4] = {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy};
+    double den = 0;
+    for (int j = 0; j < 4; ++j) den += double(w4[j]) * count[size_t(c4[j])];
+    for (int j = 0; j < 4; ++j) {
+      read_[4 * size_t(i) + size_t(j)] = c4[j];
+      read_w_[4 * size_t(i) + size_t(j)] = den > 1e-6 ? float(w4[j] / den) : 0.0f;
+    }
+  }
+  pc_.resize(Agc_.rows());
+  img_.assign(3 * cells, 0.0f);
+}
+
+void FrameShading::apply(const VecF &c, VecF &g) {
+  if (!on_) return;
+  pc_ = mc_;
+  pc_.noalias() += Agc_ * c;  // eq. (2), summed over each cell
+  float *img = img_.data(), *gp = g.data();
+  std::fill(img_.begin(), img_.end(), 0.0f);
+  for (size_t r = 0; r < used_.size(); ++r)
+    for (int k = 0; k < 3; ++k) img[3 * size_t(used_[r]) + size_t(k)] = pc_(Eigen::Index(3 * r) + k);
+  const size_t S = cell_.size();
+  for (size_t i = 0; i < S; ++i) {
+    const int32_t at = cell_[i];
+    if (at < 0) continue;
+    for (int k = 0; k < 3; ++k) img[3 * size_t(at) + size_t(k)] -= gp[3 * i + size_t(k)];
+  }
+  box3(img, cw_, ch_, 3, radius_, tmp_.data());
+  const int32_t *r = read_.data();
+  const float *w = read_w_.data();
+  for (size_t i = 0; i < S; ++i, r += 4, w += 4)
+    for (int k = 0; k < 3; ++k)
+      gp[3 * i + size_t(k)] += w[0] * img[3 * size_t(r[0]) + size_t(k)] + w[1] * img[3 * size_t(r[1]) + size_t(k)] +
+                               w[2] * img[3 * size_t(r[2]) + size_t(k)] + w[3] * img[3 * size_t(r[3]) + size_t(k)];
 }
 
 }  // namespace speechface

@@ -89,4 +89,36 @@ struct FramesScratch {
 void frames_pca_correction(const NodeModel &node, const Model::Derived &d, const FrameChoice &choice, const VecF &c,
                            float limit, FramesScratch &scratch, VecF &g);
 
+// texture=frames, the shading from the PCA: the chosen frame keeps its fine
+// detail, and its low frequencies (a Gaussian of s.d. `sigma` mouth widths,
+// over the mesh only) are the texture PCA's at the synthesised c, eq. (2):
+// g += B(ḡ + P_g Q_g c - g) / B(1). A training frame's own shading (its head
+// turned, a shadow, its own opening's darkness) gives way to the model's for
+// this appearance, which moves with c every frame. The blur runs on a grid of
+// cells a third of sigma wide (three boxes of radius 3 there), into which
+// the PCA's texture is summed once at preparation (Agc: each cell's sum of
+// the PCA's bilinear reads, as rows of P_g Q_g), so a frame costs one small
+// product, one pass over the samples each way and a blur of a few thousand
+// cells. One per node and stream; allocation-free after prepare().
+class FrameShading {
+public:
+  // sigma 0 (or a node without frames): off, and apply() does nothing.
+  void prepare(const NodeModel &node, const Model::Derived &d, float sigma);
+  bool on() const { return on_; }
+  // in: c (n_c); g, the frame's texture (frames_texture's frame and units).
+  void apply(const VecF &c, VecF &g);
+
+private:
+  bool on_ = false;
+  int cw_ = 0, ch_ = 0, radius_ = 3;
+  std::vector<int32_t> cell_;     // per frames sample: its cell, or -1 (no PCA sample beside it)
+  std::vector<int32_t> read_;     // 4 per sample: the cells of the bilinear read back
+  std::vector<float> read_w_;     // 4 per sample: their weights over the blurred mask read there
+  std::vector<int32_t> used_;     // the cells the mesh reaches, in Agc's order
+  MatF Agc_;                      // 3 per used cell: the cell's sum of the PCA's reads of P_g Q_g ...
+  VecF mc_;                       // ... and of ḡ
+  VecF pc_;                       // scratch: the cells' sums of the PCA's texture at c
+  std::vector<float> img_, tmp_;  // scratch: the cells, and a line of them
+};
+
 }  // namespace speechface

@@ -104,6 +104,13 @@ struct SynthOptions {
   // openings (and widths) the frames span (synth/node_texture.h,
   // frames_pca_correction). 0 = the frame as filmed.
   double frame_correction = 0.2;
+  // Re-sync with texture=frames: the chosen frame's shading, its texture
+  // blurred with a Gaussian of this s.d. in mouth widths, replaced by the
+  // texture PCA's at the synthesised c; the frame keeps the detail finer than
+  // that (synth/node_texture.h, FrameShading). 0 = the frame as filmed. The
+  // synthesised face keeps the frame as filmed: there it cost the mouth's
+  // motion a little and gained nothing measured (docs/quality.md).
+  double frame_shading = 0.05;
   // Motion from any voice (synth/motion.h), where the model has a shared
   // stage: the share w of the mouth's openness and width taken from the
   // speaker-independent stage, against the speaker's own mapping (1 - w).
