@@ -163,7 +163,8 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
       const int chan[3] = {ri, 1, bi};
       for (int k = 0; k < 3; ++k) {
         const double f = px[chan[k]], v = gain[k] * g_(3 * Eigen::Index(j) + k) + offset[k];
-        fm[k] += f; fq[k] += f * f; sm[k] += v; sq[k] += v * v;
+        fm[k] += f; sm[k] += v;
+        if (!frames_) { fq[k] += f * f; sq[k] += v * v; }  // the variances: the PCA's match only
       }
       ++cnt;
     }
