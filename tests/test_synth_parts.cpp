@@ -453,6 +453,14 @@ TEST(the_frame_shading_takes_the_pcas_shading_and_keeps_the_frames_detail) {
   CHECK(kept[0] < 0.01);  // exactly, to rounding: a normalised blur of a constant is the constant
   CHECK(kept[1] < 0.2);   // exactly inside; the mesh's border bends a ramp's blur a little
   CHECK(kept[2] > 0.9);
+  // A blur finer than a pixel (cells of one pixel) and one wider than the
+  // mouth (a few cells in all) take an offset out just the same.
+  for (float sigma : {0.01f, 0.5f}) {
+    VecF offset = VecF::Constant(3 * S, 0.5f);
+    const double k = (shaded(plain + offset, sigma) - shaded(plain, sigma)).norm() / offset.norm();
+    std::printf("    sigma %.2f: %.4f of an offset kept\n", double(sigma), k);
+    CHECK(k < 0.01);
+  }
 }
 
 // Re-synced into the virtual speaker's held-out footage with its own speech
