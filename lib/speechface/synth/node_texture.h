@@ -14,7 +14,8 @@
 //   and speech plays runs of real frames. A jump cuts (or cross-fades over
 //   kFadeFrames frames). Then the frame's texture moves, through the texture
 //   PCA, by what its opening lacks against the synthesised one
-//   (frames_pca_correction).
+//   (frames_pca_correction), and, in the re-sync, its coarse shading becomes
+//   the PCA's (FrameShading).
 #pragma once
 
 #include "speechface/model/model.h"
@@ -95,11 +96,13 @@ void frames_pca_correction(const NodeModel &node, const Model::Derived &d, const
 // g += B(ḡ + P_g Q_g c - g) / B(1). A training frame's own shading (its head
 // turned, a shadow, its own opening's darkness) gives way to the model's for
 // this appearance, which moves with c every frame. The blur runs on a grid of
-// cells a third of sigma wide (three boxes of radius 3 there), into which
-// the PCA's texture is summed once at preparation (Agc: each cell's sum of
-// the PCA's bilinear reads, as rows of P_g Q_g), so a frame costs one small
-// product, one pass over the samples each way and a blur of a few thousand
-// cells. One per node and stream; allocation-free after prepare().
+// cells sigma / sqrt(2) wide (three boxes of radius 1 there; cells of one
+// pixel for a blur finer than that), into which the PCA's texture is summed
+// once at preparation (Agc: each cell's sum of the PCA's bilinear reads, as
+// rows of P_g Q_g), so a frame costs one small product, one pass over the
+// samples each way and a blur of a thousand or so cells. The re-sync's
+// (SynthOptions::frame_shading); the synthesised face keeps the frame as
+// filmed. One per node and stream; allocation-free after prepare().
 class FrameShading {
 public:
   // sigma 0 (or a node without frames): off, and apply() does nothing.
