@@ -12,6 +12,7 @@
 #include "speechface/options.h"
 #include "speechface/error.h"
 #include "speechface/eval/lipsync.h"
+#include "speechface/resync/compositor.h"
 #include "speechface/synth/synthesizer.h"
 #include "speechface/audio/mfcc.h"
 #include "speechface/stats/cluster.h"
@@ -416,6 +417,38 @@ TEST(no_heap_allocation_per_frame) {
     const long allocs = g_allocs.load() - before;
     std::printf("  %s: %ld heap allocations over %d frames\n", s.uses_frames(1) ? "texture=frames" : "texture=pca",
                 allocs, frames);
+    CHECK(frames >= 50);
+    CHECK(allocs == 0);
+  }
+  // The re-sync's compositor (the frames with their correction and shading),
+  // drawing into the corpus's own footage at its landmarks.
+  {
+    const auto model = tiny_model_with_frames();
+    Synthesizer s(model, SynthOptions{}, c.sample_rate);
+    MouthCompositor comp(*model, SynthOptions{});
+    const int W = c.options.width, H = c.options.height;
+    std::vector<uint8_t> img(size_t(W) * size_t(H) * 3, 128);
+    ImageView v{img.data(), W, H, size_t(W) * 3, 3, false};
+    std::vector<std::vector<float>> lm;
+    for (const Eigen::VectorXd &sh : c.shapes) lm.emplace_back(sh.data(), sh.data() + sh.size());
+    FrameInfo info;
+    size_t i = 0;
+    const size_t chunk = 882;
+    auto step = [&] {
+      s.push(c.audio.data() + i, chunk);
+      i += chunk;
+      while (s.frames_ready() > 0) {
+        const size_t n = size_t(s.next_frame()) % lm.size();
+        s.skip(&info);
+        comp.draw(s, v, lm[n].data(), &info);
+      }
+    };
+    for (int k = 0; k < 20; ++k) step();
+    const long before = g_allocs.load();
+    int frames = 0;
+    while (i + chunk <= c.audio.size() && frames < 100) { step(); ++frames; }
+    const long allocs = g_allocs.load() - before;
+    std::printf("  re-sync compositor: %ld heap allocations over %d frames\n", allocs, frames);
     CHECK(frames >= 50);
     CHECK(allocs == 0);
   }
