@@ -147,6 +147,7 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
     // lips' contrast per channel (on a real woman's footage by 1.43, 1.32 and
     // 1.30 in red, green and blue: her crimson lips turned magenta and the
     // inside of her mouth black; docs/experiments/2026-12-25-frame-contrast.md).
+    const bool variance = !frames_;  // the PCA's texture: mean and variance; a filmed frame: mean only
     const int ri = frame.bgr ? 2 : 0, bi = frame.bgr ? 0 : 2;
     double fm[3] = {0, 0, 0}, fq[3] = {0, 0, 0}, sm[3] = {0, 0, 0}, sq[3] = {0, 0, 0};
     int cnt = 0;
@@ -164,11 +165,11 @@ void MouthCompositor::draw(const Synthesizer &syn, const ImageView &frame, const
       for (int k = 0; k < 3; ++k) {
         const double f = px[chan[k]], v = gain[k] * g_(3 * Eigen::Index(j) + k) + offset[k];
         fm[k] += f; sm[k] += v;
-        if (!frames_) { fq[k] += f * f; sq[k] += v * v; }  // the variances: the PCA's match only
+        if (variance) { fq[k] += f * f; sq[k] += v * v; }
       }
       ++cnt;
     }
-    if (cnt >= kMinMatched && frames_)
+    if (cnt >= kMinMatched && !variance)
       for (int k = 0; k < 3; ++k) offset[k] = float(offset[k] + (fm[k] - sm[k]) / cnt);
     else if (cnt >= kMinMatched)
       for (int k = 0; k < 3; ++k) {
