@@ -19,6 +19,11 @@ endif
 test('option-table', executable('test-option-table', 'test_option_table.cpp', dependencies : [speechface_dep]),
   args : [meson.project_source_root() / 'docs' / 'element.md'], suite : 'unit', timeout : 60)
 
+# Every mutant of tests/mutate.py still applies to the code: a mutant whose
+# text the code no longer has tests nothing, and the mutation run (not part
+# of the suite: half an hour) would only count it among the failures.
+test('mutants-apply', find_program('python3'), args : [files('mutate.py'), '--check'], suite : 'unit', timeout : 60)
+
 # libspeechface installed into a scratch DESTDIR, and docs/examples/speak.cpp
 # built against the installed files alone and run.
 if espeak_dep.found()  # the default model, which the example renders with, is built

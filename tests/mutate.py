@@ -9,6 +9,8 @@ the build is brought back at the end. Not part of the default suite: it
 rebuilds and reruns, 15-25 minutes for the whole list on 2 cores.
 
     tests/mutate.py BUILD_DIR [NAME ...]     (names: a subset; --list lists them)
+    tests/mutate.py --check                  (each mutant's text is in its file once: the
+                                              suite's mutants-apply test, a second's work)
 
 docs/reliability.md keeps the latest table.
 """
@@ -140,6 +142,23 @@ def run(cmd, log, timeout):
             return 124
 
 
+def unapplied(mutants):
+    """The mutants that cannot be applied, each with why: a mutant whose text
+    the code no longer has tests nothing, and a run would not say so."""
+    bad = []
+    for name, rel, old, new, _tests, _what in mutants:
+        path = os.path.join(ROOT, rel)
+        if not os.path.isfile(path):
+            bad.append((name, rel + " does not exist"))
+            continue
+        n = open(path).read().count(old)
+        if n != 1:
+            bad.append((name, "its text occurs %d times in %s, not once" % (n, rel)))
+        elif old == new:
+            bad.append((name, "its replacement is its text"))
+    return bad
+
+
 def main():
     args = sys.argv[1:]
     if not args or args[0] in ("-h", "--help"):
@@ -149,6 +168,16 @@ def main():
         for m in MUTANTS:
             print("%-22s %-38s %s" % (m[0], m[1], m[5]))
         return 0
+    names = [m[0] for m in MUTANTS]
+    if len(set(names)) != len(names):
+        print("two mutants share a name", file=sys.stderr)
+        return 1
+    if args[0] == "--check":
+        bad = unapplied(MUTANTS)
+        for name, why in bad:
+            print("mutant %s cannot be applied: %s (update it to the code)" % (name, why))
+        print("%d mutants, %d cannot be applied" % (len(MUTANTS), len(bad)))
+        return 1 if bad else 0
     build = os.path.abspath(args[0])
     wanted = set(args[1:])
     unknown = wanted - {m[0] for m in MUTANTS}
@@ -215,9 +244,11 @@ def main():
     print("| --- | --- | --- | --- |")
     for name, what, tests, outcome, _ in rows:
         print("| `%s` | %s | %s | %s |" % (name, what, tests, outcome))
-    survived = sum(1 for r in rows if r[3].startswith("SURVIVED") or r[3].startswith("NOT APPLIED"))
-    print("\n%d mutants: %d killed, %d survived or not applied (log: %s)" % (len(rows), len(rows) - survived, survived, log))
-    return 1 if survived else 0
+    survived = sum(1 for r in rows if r[3].startswith("SURVIVED"))
+    unapplied_n = sum(1 for r in rows if r[3].startswith("NOT APPLIED"))
+    print("\n%d mutants: %d killed, %d survived, %d not applied (log: %s)" %
+          (len(rows), len(rows) - survived - unapplied_n, survived, unapplied_n, log))
+    return 1 if survived or unapplied_n else 0
 
 
 if __name__ == "__main__":
