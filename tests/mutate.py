@@ -129,6 +129,14 @@ MUTANTS = [
      "  for (size_t i = 0; i < videos.size() && videos.size() > 1; ++i) {",
      "  for (size_t i = 0; i < videos.size() && videos.size() > 1 && false; ++i) {",
      ["tools"], "footage of two sizes found only after landmarking"),
+    ("half-ties-away", "lib/speechface/model/model_io.cpp",
+     "  return uint16_t(sign | (r + (rem > 0x1000u || (rem == 0x1000u && (r & 1u)))));",
+     "  return uint16_t(sign | (r + (rem >= 0x1000u)));",
+     ["model_io"], "the texture bases rounded half away from zero, not to even"),
+    ("version-1-read-as-half", "lib/speechface/model/model_io.cpp",
+     "      nd.texture = version >= 2 ? s.hpca(\"texture PCA\") : s.pca(\"texture PCA\");",
+     "      nd.texture = s.hpca(\"texture PCA\");",
+     ["model_io"], "a model written before 2026-12-25 read as if its texture basis were half precision"),
 ]
 
 

@@ -130,12 +130,65 @@ TEST(bit_flips_are_rejected) {
   CHECK(rejected == trials);
 }
 
+// The texture bases are kept in half precision (format version 2): every
+// finite half comes back as itself, and a float goes to its nearest half,
+// ties to the even one.
+TEST(half_precision_rounds_to_nearest_even_and_round_trips) {
+  int finite = 0;
+  for (uint32_t h = 0; h < 0x10000; ++h) {
+    const float f = half_to_float(uint16_t(h));
+    if (!std::isfinite(f)) continue;
+    ++finite;
+    CHECK(float_to_half(f) == uint16_t(h));
+  }
+  CHECK(finite == 63488);  // 2 x 31 exponents x 1024
+  CHECK(half_to_float(0x3C00) == 1.0f && half_to_float(0x0001) == std::ldexp(1.0f, -24) &&
+        half_to_float(0x7BFF) == 65504.0f && half_to_float(0xC000) == -2.0f);
+  CHECK(float_to_half(1.0f + std::ldexp(1.0f, -11)) == 0x3C00);      // a tie: to the even 1.0
+  CHECK(float_to_half(1.0f + 3 * std::ldexp(1.0f, -11)) == 0x3C02);  // a tie: to the even one above
+  CHECK(float_to_half(std::ldexp(1.0f, -25)) == 0x0000);             // half the least subnormal: to 0
+  CHECK(float_to_half(std::ldexp(1.5f, -25)) == 0x0001);
+  CHECK(float_to_half(65519.0f) == 0x7BFF && float_to_half(65520.0f) == 0x7C00);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f);
+  for (int t = 0; t < 200000; ++t) {
+    const float x = t % 2 ? u(rng) : u(rng) * 1e-5f;  // normals and subnormals
+    const uint16_t h = float_to_half(x);
+    const float e = std::fabs(x - half_to_float(h));
+    for (int d : {-1, 1}) {  // no neighbour of the same sign is nearer
+      const uint16_t n = uint16_t((h & 0x7FFF) + d) | (h & 0x8000);
+      if ((h & 0x7FFF) == 0 && d < 0) continue;
+      CHECK(e <= std::fabs(x - half_to_float(n)));
+    }
+  }
+}
+
+// Models written before 2026-12-25 (format version 1, the texture bases as
+// f32) load, and load to the model a version 2 file holds; the trained model
+// is already at the file's precision, so neither file changes it.
+TEST(a_version_1_model_still_loads) {
+  const auto m = tiny_model();
+  const std::vector<uint8_t> v1 = serialize_model(*m, 1), v2 = serialize_model(*m);
+  CHECK(v1[8] == 1 && v2[8] == 2);
+  const auto a = load_model_from_memory(v1, "v1.sfm"), b = load_model_from_memory(v2, "v2.sfm");
+  for (size_t ni = 0; ni < m->nodes.size(); ++ni) {
+    CHECK((a->nodes[ni].texture.P - m->nodes[ni].texture.P).cwiseAbs().maxCoeff() == 0.0f);
+    CHECK((b->nodes[ni].texture.P - m->nodes[ni].texture.P).cwiseAbs().maxCoeff() == 0.0f);
+  }
+  CHECK(serialize_model(*a) == v2);
+  // Half the bytes of every texture basis entry.
+  size_t entries = 0;
+  for (const NodeModel &n : m->nodes) entries += size_t(n.texture.P.size());
+  CHECK(v1.size() - v2.size() == 2 * entries);
+  std::printf("  tiny model: %zu bytes as version 1, %zu as version 2\n", v1.size(), v2.size());
+}
+
 TEST(wrong_version_and_magic_are_named) {
   std::vector<uint8_t> a = serialize_model(*tiny_model());
   std::vector<uint8_t> v = a;
   v[8] = 7;
   set_crc(v);
-  CHECK_THROWS_WITH(load_model_from_memory(v, "v.sfm"), "model format version 7, this build reads version 1");
+  CHECK_THROWS_WITH(load_model_from_memory(v, "v.sfm"), "model format version 7, this build reads versions 1 to 2");
   std::vector<uint8_t> m = a;
   m[0] = 'X';
   CHECK_THROWS_WITH(load_model_from_memory(m, "m.sfm"), "not a speechface model");

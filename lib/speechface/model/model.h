@@ -249,6 +249,15 @@ struct Model {
 std::shared_ptr<const Model> load_model(const std::string &path);
 std::shared_ptr<const Model> load_model_from_memory(const std::vector<uint8_t> &bytes, const std::string &name);
 std::vector<uint8_t> serialize_model(const Model &m);
+// An older format version (1: the texture bases as f32, as every model
+// before 2026-12-25 was written), for tests of the reader; or the current.
+std::vector<uint8_t> serialize_model(const Model &m, uint32_t version);
+// IEEE half precision, rounded to nearest, ties to even (the file's texture
+// bases): and back. round_to_half rounds a matrix in place, as the file
+// keeps it, so that a trained model is the one its file loads.
+uint16_t float_to_half(float f);
+float half_to_float(uint16_t h);
+void round_to_half(MatF &m);
 void save_model(const Model &m, const std::string &path);  // writes to a temporary then renames
 // The default model: $SPEECHFACE_MODEL, else the build tree's (when this
 // library was built in a tree that made one), else the installed

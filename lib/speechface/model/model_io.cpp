@@ -21,7 +21,9 @@
 namespace speechface {
 
 static const char kMagic[8] = {'S', 'P', 'E', 'E', 'C', 'H', 'F', 'M'};
-static const uint32_t kVersion = 1;
+// Version 2 (2026-12-25) stores each node's texture basis P_g in half
+// precision; version 1 (every model before it) as f32. Both are read.
+static const uint32_t kVersion = 2;
 // The kept frames' textures (FRMS) are stored as JPEGs of this quality: a
 // tenth of their raw size, and nothing a viewer or the sharpness figure sees.
 static const int kFrameJpegQuality = 95;
@@ -40,6 +42,46 @@ uint32_t crc32(const uint8_t *data, size_t n, uint32_t crc) {
   crc = ~crc;
   for (size_t i = 0; i < n; ++i) crc = table[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
   return ~crc;
+}
+
+uint16_t float_to_half(float f) {
+  uint32_t x;
+  std::memcpy(&x, &f, 4);
+  const uint16_t sign = uint16_t((x >> 16) & 0x8000u);
+  x &= 0x7FFFFFFFu;
+  if (x > 0x7F800000u) return uint16_t(sign | 0x7E00u);  // NaN
+  if (x >= 0x477FF000u) return uint16_t(sign | 0x7C00u);  // 65520 and up (and inf): inf
+  if (x < 0x38800000u) {  // under 2^-14: a subnormal half, or 0
+    if (x <= 0x33000000u) return sign;  // 2^-25 and under: 0 (2^-25 itself is a tie, to the even 0)
+    const uint32_t e = x >> 23, m = (x & 0x7FFFFFu) | 0x800000u;
+    const uint32_t shift = 126u - e, r = m >> shift, rem = m & ((1u << shift) - 1u), half = 1u << (shift - 1u);
+    return uint16_t(sign | (r + (rem > half || (rem == half && (r & 1u)))));
+  }
+  const uint32_t r = (x >> 13) - ((127u - 15u) << 10), rem = x & 0x1FFFu;
+  return uint16_t(sign | (r + (rem > 0x1000u || (rem == 0x1000u && (r & 1u)))));  // a carry moves the exponent on
+}
+
+float half_to_float(uint16_t h) {
+  const uint32_t sign = uint32_t(h & 0x8000u) << 16;
+  uint32_t e = (h >> 10) & 0x1Fu, m = h & 0x3FFu, x;
+  if (e == 0 && m == 0) {
+    x = sign;
+  } else if (e == 0) {  // subnormal: m 2^-24
+    e = 113;
+    while (!(m & 0x400u)) { m <<= 1; --e; }
+    x = sign | (e << 23) | ((m & 0x3FFu) << 13);
+  } else if (e == 31) {
+    x = sign | 0x7F800000u | (m << 13);
+  } else {
+    x = sign | ((e + 112u) << 23) | (m << 13);
+  }
+  float f;
+  std::memcpy(&f, &x, 4);
+  return f;
+}
+
+void round_to_half(MatF &m) {
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = half_to_float(float_to_half(m.data()[i]));
 }
 
 namespace {
@@ -61,6 +103,18 @@ public:
       for (Eigen::Index r = 0; r < m.rows(); ++r) f32(m(r, c));  // column-major
   }
   void pca(const PcaF &p) { vec(p.mean); mat(p.P); vec(p.lambda); f64(p.total_variance); }
+  // A matrix in half precision: u32 rows, u32 cols, rows x cols f16, column-major.
+  void hmat(const MatF &m) {
+    u32(uint32_t(m.rows())); u32(uint32_t(m.cols()));
+    for (Eigen::Index c = 0; c < m.cols(); ++c)
+      for (Eigen::Index r = 0; r < m.rows(); ++r) {
+        if (!(std::fabs(m(r, c)) <= 65504.0f)) throw Error("a texture basis value (" + std::to_string(m(r, c)) + ") does not fit half precision");
+        const uint16_t h = float_to_half(m(r, c));
+        const uint8_t t[2] = {uint8_t(h), uint8_t(h >> 8)};
+        raw(t, 2);
+      }
+  }
+  void hpca(const PcaF &p) { vec(p.mean); hmat(p.P); vec(p.lambda); f64(p.total_variance); }
   void ivec(const std::vector<int> &v) { u64(v.size()); for (int x : v) i32(x); }
   void fvec(const std::vector<float> &v) { u64(v.size()); for (float x : v) f32(x); }
 };
@@ -131,6 +185,27 @@ public:
   PcaF pca(const char *what) {
     PcaF p;
     p.mean = vec(what); p.P = mat(what); p.lambda = vec(what); p.total_variance = f64(what);
+    return p;
+  }
+  MatF hmat(const char *what) {
+    const uint64_t r = u32(what), c = u32(what);
+    need_n(r * c, 2, what);
+    if ((r == 0 || c == 0) && std::max(r, c) > (uint64_t(1) << 24))
+      fail(std::string(what) + " claims a " + std::to_string(r) + " x " + std::to_string(c) + " matrix");
+    MatF m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
+    for (uint64_t j = 0; j < c; ++j)
+      for (uint64_t i = 0; i < r; ++i) {
+        uint8_t t[2];
+        raw(t, 2, what);
+        const float v = half_to_float(uint16_t(t[0] | (t[1] << 8)));
+        if (!std::isfinite(v)) fail(std::string(what) + " is not finite");
+        m(Eigen::Index(i), Eigen::Index(j)) = v;
+      }
+    return m;
+  }
+  PcaF hpca(const char *what) {
+    PcaF p;
+    p.mean = vec(what); p.P = hmat(what); p.lambda = vec(what); p.total_variance = f64(what);
     return p;
   }
   std::vector<int> ivec(const char *what) {
@@ -220,7 +295,10 @@ void write_section(Writer &out, const char tag[4], const Writer &payload) {
 
 }  // namespace
 
-std::vector<uint8_t> serialize_model(const Model &m) {
+std::vector<uint8_t> serialize_model(const Model &m) { return serialize_model(m, kVersion); }
+
+std::vector<uint8_t> serialize_model(const Model &m, uint32_t version) {
+  if (version != 1 && version != kVersion) throw Error("cannot write model format version " + std::to_string(version));
   std::vector<std::pair<std::string, Writer>> secs;
   {
     Writer w;
@@ -267,7 +345,9 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     w.f64(n.px_per_unit);
     w.u32(uint32_t(n.photometric));
     for (int k = 0; k < 3; ++k) { w.f32(n.tex_mean[k]); w.f32(n.tex_sd[k]); }
-    w.pca(n.shape); w.pca(n.texture); w.f64(n.ws); w.pca(n.combined); w.f64(n.wc);
+    w.pca(n.shape);
+    if (version >= 2) w.hpca(n.texture); else w.pca(n.texture);
+    w.f64(n.ws); w.pca(n.combined); w.f64(n.wc);
     w.u32(uint32_t(n.clusters.size()));
     for (const Cluster &c : n.clusters) { w.u32(c.size); w.vec(c.mean); w.mat(c.R); w.vec(c.lambda); w.vec(c.c_sd); }
     secs.emplace_back("NODE", std::move(w));
@@ -314,14 +394,14 @@ std::vector<uint8_t> serialize_model(const Model &m) {
     w.u32(uint32_t(SharedMotion::kFeatures)); w.u32(uint32_t(SharedMotion::kQuantiles));
     w.fvec(m.shared.q_stage); w.fvec(m.shared.q_own);
     w.vec(m.shared.voice_mean); w.vec(m.shared.voice_sd); w.vec(m.shared.voice_ref);
-    const std::vector<uint8_t> stage = serialize_model(*m.shared.stage);
+    const std::vector<uint8_t> stage = serialize_model(*m.shared.stage, version);
     w.u64(stage.size());
     w.raw(stage.data(), stage.size());
     secs.emplace_back("MOTN", std::move(w));
   }
   Writer out;
   out.raw(kMagic, 8);
-  out.u32(kVersion);
+  out.u32(version);
   out.u64(0);  // total length, patched below
   out.u32(uint32_t(secs.size()));
   for (auto &s : secs) write_section(out, s.first.c_str(), s.second);
@@ -379,8 +459,8 @@ static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes
   if (std::memcmp(bytes.data(), kMagic, 8) != 0) throw Error(name + ": not a speechface model (bad magic)");
   Reader hdr(bytes.data() + 8, n - 8, name);
   const uint32_t version = hdr.u32();
-  if (version != kVersion)
-    throw Error(name + ": model format version " + std::to_string(version) + ", this build reads version " +
+  if (version < 1 || version > kVersion)
+    throw Error(name + ": model format version " + std::to_string(version) + ", this build reads versions 1 to " +
                 std::to_string(kVersion));
   const uint64_t total = hdr.u64();
   if (total != n)
@@ -442,7 +522,9 @@ static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes
       if (ph > 1) s.fail("unknown photometric normalisation " + std::to_string(ph));
       nd.photometric = Photometric(ph);
       for (int k = 0; k < 3; ++k) { nd.tex_mean[k] = s.f32(); nd.tex_sd[k] = s.f32(); }
-      nd.shape = s.pca("shape PCA"); nd.texture = s.pca("texture PCA"); nd.ws = s.f64();
+      nd.shape = s.pca("shape PCA");
+      nd.texture = version >= 2 ? s.hpca("texture PCA") : s.pca("texture PCA");
+      nd.ws = s.f64();
       nd.combined = s.pca("appearance PCA"); nd.wc = s.f64();
       const uint32_t nc = s.u32("cluster count");
       if (nc > 10000) s.fail("claims " + std::to_string(nc) + " clusters");

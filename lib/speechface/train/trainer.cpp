@@ -622,6 +622,7 @@ NodeFit appearance_model(Work &w, size_t ni, NodeSummary &ns) {
   }
   node.shape = to_float(f.shape);
   node.texture = to_float(f.tex);
+  round_to_half(node.texture.P);  // as the model file keeps it (docs/model-format.md)
   node.ws = f.ws;
   node.combined = to_float(f.app);
   ns.shape_modes = f.shape.modes(); ns.shape_kept = f.shape.kept_fraction();
