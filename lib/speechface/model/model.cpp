@@ -172,11 +172,7 @@ static void frames_tables(const NodeModel &n, const LandmarkScheme &sch, Model::
   const TextureFrame &to = n.frame, &from = n.frames.frame;
   const size_t P = to.vertices.size() / 2;
   d.frames_mouth_px = float(from.width);
-  int lc = -1, rc = -1;
-  for (size_t k = 0; k < n.points.size(); ++k) {
-    if (n.points[k] == sch.mouth_left) lc = int(k);
-    if (n.points[k] == sch.mouth_right) rc = int(k);
-  }
+  const int lc = point_at(n.points, sch.mouth_left), rc = point_at(n.points, sch.mouth_right);
   if (lc >= 0 && rc >= 0 && 2 * size_t(std::max(lc, rc)) + 1 < from.vertices.size())
     d.frames_mouth_px = float(std::hypot(from.vertices[2 * size_t(lc)] - from.vertices[2 * size_t(rc)],
                                          from.vertices[2 * size_t(lc) + 1] - from.vertices[2 * size_t(rc) + 1]));
