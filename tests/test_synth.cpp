@@ -52,6 +52,7 @@ struct Run {
   std::vector<std::vector<float>> landmarks;
   std::vector<std::vector<int>> clusters;
   std::vector<float> eyes, blink;  // FrameInfo::eye_openness, ::blink
+  std::vector<bool> rest;          // FrameInfo::rest
 };
 
 static Run run(Synthesizer &s, const std::vector<float> &audio, size_t chunk, bool pixels) {
@@ -68,6 +69,7 @@ static Run run(Synthesizer &s, const std::vector<float> &audio, size_t chunk, bo
       r.clusters.push_back(info.cluster);
       r.eyes.push_back(info.eye_openness);
       r.blink.push_back(info.blink);
+      r.rest.push_back(info.rest);
     }
   };
   for (size_t i = 0; i < audio.size();) {
@@ -159,6 +161,35 @@ TEST(silence_gives_a_closed_mouth) {
   const Run r = run(s, std::vector<float>(48000 * 2, 0.0f), 4800, false);
   CHECK(r.landmarks.size() == 50);
   CHECK(closed_frames(r) == 50);
+}
+
+// FrameInfo::rest says which frames show the rest pose: a second of silence
+// rests throughout, the speech after it mostly does not, the resting frames
+// show one mouth, and without the rest pose nothing rests.
+TEST(frame_info_says_when_the_mouth_rests) {
+  const corpus::Corpus &c = speech();
+  std::vector<float> audio(size_t(c.sample_rate), 0.0f);
+  audio.insert(audio.end(), c.audio.begin(), c.audio.end());
+  Synthesizer s(tiny_model(), SynthOptions{}, c.sample_rate);
+  const Run r = run(s, audio, 4800, false);
+  const size_t lead = 25;  // frames in the silence
+  int resting = 0, speaking = 0;
+  for (size_t n = 0; n < r.rest.size(); ++n) {
+    if (n + 2 < lead) CHECK(r.rest[n]);
+    if (n >= lead + 2) (r.rest[n] ? resting : speaking) += 1;
+  }
+  std::printf("    speech: %d frames speak, %d rest\n", speaking, resting);
+  CHECK(speaking > 2 * resting);
+  // At rest the mouth's landmarks are the rest pose's, frame after frame.
+  const LandmarkScheme &sch = tiny_model()->scheme();
+  for (size_t n = 1; n + 2 < lead; ++n)
+    for (int p : sch.mouth_points)
+      CHECK(std::fabs(r.landmarks[n][2 * size_t(p) + 1] - r.landmarks[0][2 * size_t(p) + 1]) < 1e-4f);
+  SynthOptions paper;
+  paper.rest_pose = false;
+  Synthesizer q(tiny_model(), paper, c.sample_rate);
+  const Run rq = run(q, audio, 4800, false);
+  CHECK(std::count(rq.rest.begin(), rq.rest.end(), true) == 0);
 }
 
 // A speaker whose inner lips never touch in the footage (here the lower

@@ -480,6 +480,9 @@ PY
   expect "resync --stats: the mouth's contrast and colour against IN's" 0 \
     "contrast over the mouth     R [0-9.]*, G [0-9.]*, B [0-9.]* (s.d. in the mouth box, output over IN)" -- \
     $RS --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" --model $M -o "$T/rs-stats.mp4" --stats
+  expect "resync --stats: the sharpness apart where the mouth speaks and where it rests" 0 \
+    "while the mouth speaks [0-9.]* ([0-9]* frames), while it rests [0-9.]* ([0-9]*)" -- \
+    $RS --video "$T/ev1.mkv" --audio "$T/ev2/audio.wav" --model $M -o "$T/rs-stats.mp4" --stats
   expect "eval's help explains its columns" 0 "r0_hp              the same after removing each series' 9-frame moving average" -- $E --help
   fin=$(vframes "$T/ev1/video.avi"); fout=$(vframes "$T/rs.mp4")
   [ "$fin" -gt 100 ] && [ "$fin" = "$fout" ] && ok "resync keeps every frame ($fin in, $fout out)" \

@@ -264,6 +264,10 @@ int main(int argc, char **argv) {
     // detail (docs/quality.md).
     double sd_out[3] = {0, 0, 0}, sd_in[3] = {0, 0, 0}, mean_diff[3] = {0, 0, 0};
     long lap_frames = 0, change_frames = 0;
+    // The same sharpness over the frames where the synthesised mouth rests
+    // (FrameInfo::rest): a mouth at rest shows one training frame throughout.
+    double lap_out_rest = 0, lap_in_rest = 0;
+    long lap_frames_rest = 0;
     cv::Mat prev_in, prev_out;
     bool prev_face = false;
     long changed_outside = 0;
@@ -345,8 +349,14 @@ int main(int argc, char **argv) {
           if (fs.grad_in > 0) seam_ratio.push_back(fs.grad_out / fs.grad_in);
           const cv::Rect box = mouth_box(rs.tracked(), W, H);
           if (box.width >= 4 && box.height >= 4) {
-            lap_out += laplacian_variance(rgb, box);
-            lap_in += laplacian_variance(before, box);
+            const double lo = laplacian_variance(rgb, box), li = laplacian_variance(before, box);
+            lap_out += lo;
+            lap_in += li;
+            if (info.rest) {
+              lap_out_rest += lo;
+              lap_in_rest += li;
+              ++lap_frames_rest;
+            }
             cv::Scalar mo, so, mi, si;
             cv::meanStdDev(rgb(box), mo, so);
             cv::meanStdDev(before(box), mi, si);
@@ -434,6 +444,10 @@ int main(int argc, char **argv) {
       std::printf("  pixels changed outside      %ld (over %ld frames)\n", changed_outside, n);
       std::printf("  sharpness over the mouth    %.3f (Laplacian variance in the mouth box, output over IN, %ld frames)\n",
                   lap_in > 0 ? lap_out / lap_in : std::numeric_limits<double>::quiet_NaN(), lap_frames);
+      if (lap_frames_rest > 0 && lap_frames_rest < lap_frames && lap_in_rest > 0 && lap_in > lap_in_rest)
+        std::printf("                              while the mouth speaks %.3f (%ld frames), while it rests %.3f (%ld)\n",
+                    (lap_out - lap_out_rest) / (lap_in - lap_in_rest), lap_frames - lap_frames_rest,
+                    lap_out_rest / lap_in_rest, lap_frames_rest);
       if (lap_frames > 0 && sd_in[0] > 0 && sd_in[1] > 0 && sd_in[2] > 0) {
         std::printf("  contrast over the mouth     R %.3f, G %.3f, B %.3f (s.d. in the mouth box, output over IN)\n",
                     sd_out[0] / sd_in[0], sd_out[1] / sd_in[1], sd_out[2] / sd_in[2]);

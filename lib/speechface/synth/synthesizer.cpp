@@ -19,6 +19,7 @@ struct Synthesizer::NodeState {
   std::vector<float> ring;
   std::vector<int> ring_cluster;
   std::vector<float> ring_own;  // the motion's own share (1 - shared_motion's w) by frame, shared_motion = -1
+  std::vector<char> ring_rest;  // whether the frame shows the rest pose (silent, rest_pose)
   long cap = 0;
   VecF c, x;  // the frame's smoothed c and its shape x (eq. 1)
 };
@@ -67,6 +68,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
     st.ring.assign(size_t(st.cap) * st.nc, 0.0f);
     st.ring_cluster.assign(size_t(st.cap), 0);
     st.ring_own.assign(size_t(st.cap), 1.0f);
+    st.ring_rest.assign(size_t(st.cap), 0);
     node_c_.push_back(&st.c);
     const bool frames = ni > 0 && opt_.texture == MouthTexture::Frames && node.frames.count > 0;
     frames_on_.push_back(frames);
@@ -137,19 +139,23 @@ void Synthesizer::pump() {
           std::vector<float> nr(static_cast<size_t>(ncap) * st.nc);
           std::vector<int> ncl(static_cast<size_t>(ncap));
           std::vector<float> nown(static_cast<size_t>(ncap), 1.0f);
+          std::vector<char> nrest(static_cast<size_t>(ncap), 0);
           for (long f = std::max(0L, rendered_ - half_ - 1); f < estimated_; ++f) {
             std::copy_n(&st.ring[size_t(f % st.cap) * st.nc], st.nc, &nr[size_t(f % ncap) * st.nc]);
             ncl[size_t(f % ncap)] = st.ring_cluster[size_t(f % st.cap)];
             nown[size_t(f % ncap)] = st.ring_own[size_t(f % st.cap)];
+            nrest[size_t(f % ncap)] = st.ring_rest[size_t(f % st.cap)];
           }
           st.ring.swap(nr);
           st.ring_cluster.swap(ncl);
           st.ring_own.swap(nown);
+          st.ring_rest.swap(nrest);
           st.cap = ncap;
         }
         const size_t slot = size_t(estimated_ % st.cap);
         float *c = &st.ring[slot * st.nc];
         st.ring_cluster[slot] = st.est->estimate(s_.data(), c);
+        st.ring_rest[slot] = silent && opt_.rest_pose && model_->nodes[ni].rest_c.size() == st.nc;
         // Whose voice, as heard up to this frame (not the whole stream's, when it all came at once).
         if (stage_) st.ring_own[slot] = float(stage_->own_share());
         shaping_->apply(ni, c);  // rest pose, energy drive, quiet rest
@@ -239,6 +245,9 @@ void Synthesizer::shape_for(long n, FrameInfo *info) {
   info->eye_openness = EyeAnimator::openness(sch, info->landmarks.data(), std::sqrt(ex * ex + ey * ey));
   info->blink = blink_;
   info->shared = stage_ ? shared_w_ : 0.0f;
+  info->rest = true;  // the mouth's node, or the face's when it has no child
+  const NodeState &rn = nodes_[nodes_.size() > 1 && opt_.mouth_node ? 1 : 0];
+  for (long f = lo; f <= hi && info->rest; ++f) info->rest = rn.ring_rest[size_t(f % rn.cap)] != 0;
 }
 
 void Synthesizer::skip(FrameInfo *info) {

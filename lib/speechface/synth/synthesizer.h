@@ -45,6 +45,7 @@ struct FrameInfo {
                                   // by whose voice it is when that is -1); 0 without a stage
   float fit_error = 0.0f;         // re-sync (MouthCompositor): RMS distance of the tracked rigid points from the
                                   // model's after the fit, over the eye-corner distance
+  bool rest = false;              // the mouth rests: rest_pose, and every frame of the smoothing window silent
 };
 
 class Synthesizer {
