@@ -50,8 +50,8 @@ MUTANTS = [
      "const size_t key_bytes = key_.size() / 2 * sizeof(float);",
      ["synth"], "the held-frame key compared over half its floats"),
     ("rest-pose-never", "lib/speechface/synth/shaping.cpp",
-     "if (silent_ && rest_pose_ && rest.size() == nc)",
-     "if (false && silent_ && rest_pose_ && rest.size() == nc)",
+     "  if (rests(node))  // the rest pose",
+     "  if (false && rests(node))  // the rest pose",
      ["synth"], "the rest pose never shown"),
     ("fuzz-crc-wrong", "tests/fuzz_model.cpp",
      "uint32_t crc32(const uint8_t *d, size_t n) { return speechface::crc32(d, n); }",
@@ -134,8 +134,8 @@ MUTANTS = [
      "  return uint16_t(sign | (r + (rem >= 0x1000u)));",
      ["model_io"], "the texture bases rounded half away from zero, not to even"),
     ("version-1-read-as-half", "lib/speechface/model/model_io.cpp",
-     "      nd.texture = version >= 2 ? s.hpca(\"texture PCA\") : s.pca(\"texture PCA\");",
-     "      nd.texture = s.hpca(\"texture PCA\");",
+     "      nd.texture = s.pca(\"texture PCA\", version >= 2);",
+     "      nd.texture = s.pca(\"texture PCA\", true);",
      ["model_io"], "a model written before 2026-12-25 read as if its texture basis were half precision"),
 ]
 

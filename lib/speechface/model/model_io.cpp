@@ -97,24 +97,19 @@ public:
   void f32(float v) { uint32_t u; std::memcpy(&u, &v, 4); u32(u); }
   void str(const std::string &s) { u32(uint32_t(s.size())); raw(s.data(), s.size()); }
   void vec(const VecF &v) { u64(uint64_t(v.size())); for (Eigen::Index i = 0; i < v.size(); ++i) f32(v(i)); }
-  void mat(const MatF &m) {
+  void f16(float v) {
+    if (!(std::fabs(v) <= 65504.0f)) throw Error("a texture basis value (" + std::to_string(v) + ") does not fit half precision");
+    const uint16_t h = float_to_half(v);
+    const uint8_t t[2] = {uint8_t(h), uint8_t(h >> 8)};
+    raw(t, 2);
+  }
+  // half: entries as f16 (the texture bases from format version 2 on), else f32.
+  void mat(const MatF &m, bool half = false) {
     u32(uint32_t(m.rows())); u32(uint32_t(m.cols()));
     for (Eigen::Index c = 0; c < m.cols(); ++c)
-      for (Eigen::Index r = 0; r < m.rows(); ++r) f32(m(r, c));  // column-major
+      for (Eigen::Index r = 0; r < m.rows(); ++r) half ? f16(m(r, c)) : f32(m(r, c));  // column-major
   }
-  void pca(const PcaF &p) { vec(p.mean); mat(p.P); vec(p.lambda); f64(p.total_variance); }
-  // A matrix in half precision: u32 rows, u32 cols, rows x cols f16, column-major.
-  void hmat(const MatF &m) {
-    u32(uint32_t(m.rows())); u32(uint32_t(m.cols()));
-    for (Eigen::Index c = 0; c < m.cols(); ++c)
-      for (Eigen::Index r = 0; r < m.rows(); ++r) {
-        if (!(std::fabs(m(r, c)) <= 65504.0f)) throw Error("a texture basis value (" + std::to_string(m(r, c)) + ") does not fit half precision");
-        const uint16_t h = float_to_half(m(r, c));
-        const uint8_t t[2] = {uint8_t(h), uint8_t(h >> 8)};
-        raw(t, 2);
-      }
-  }
-  void hpca(const PcaF &p) { vec(p.mean); hmat(p.P); vec(p.lambda); f64(p.total_variance); }
+  void pca(const PcaF &p, bool half = false) { vec(p.mean); mat(p.P, half); vec(p.lambda); f64(p.total_variance); }
   void ivec(const std::vector<int> &v) { u64(v.size()); for (int x : v) i32(x); }
   void fvec(const std::vector<float> &v) { u64(v.size()); for (float x : v) f32(x); }
 };
@@ -151,6 +146,13 @@ public:
     if (!std::isfinite(v)) fail(std::string(what) + " is not finite");
     return v;
   }
+  float f16(const char *what = "value") {
+    uint8_t t[2];
+    raw(t, 2, what);
+    const float v = half_to_float(uint16_t(t[0] | (t[1] << 8)));
+    if (!std::isfinite(v)) fail(std::string(what) + " is not finite");
+    return v;
+  }
   float f32(const char *what = "value") {
     const uint32_t u = u32(what); float v; std::memcpy(&v, &u, 4);
     if (!std::isfinite(v)) fail(std::string(what) + " is not finite");
@@ -170,42 +172,22 @@ public:
     for (uint64_t i = 0; i < n; ++i) v(Eigen::Index(i)) = f32(what);
     return v;
   }
-  MatF mat(const char *what) {
+  // half: entries as f16 (the texture bases from format version 2 on), else f32.
+  MatF mat(const char *what, bool half = false) {
     const uint64_t r = u32(what), c = u32(what);
-    need4(r * c, what);
+    need_n(r * c, half ? 2 : 4, what);
     // An empty matrix takes no bytes, so its other side is not bounded by the
     // file: a 0 x 4e9 one would cost seconds of loops here and after.
     if ((r == 0 || c == 0) && std::max(r, c) > (uint64_t(1) << 24))
       fail(std::string(what) + " claims a " + std::to_string(r) + " x " + std::to_string(c) + " matrix");
     MatF m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
     for (uint64_t j = 0; j < c; ++j)
-      for (uint64_t i = 0; i < r; ++i) m(Eigen::Index(i), Eigen::Index(j)) = f32(what);
+      for (uint64_t i = 0; i < r; ++i) m(Eigen::Index(i), Eigen::Index(j)) = half ? f16(what) : f32(what);
     return m;
   }
-  PcaF pca(const char *what) {
+  PcaF pca(const char *what, bool half = false) {
     PcaF p;
-    p.mean = vec(what); p.P = mat(what); p.lambda = vec(what); p.total_variance = f64(what);
-    return p;
-  }
-  MatF hmat(const char *what) {
-    const uint64_t r = u32(what), c = u32(what);
-    need_n(r * c, 2, what);
-    if ((r == 0 || c == 0) && std::max(r, c) > (uint64_t(1) << 24))
-      fail(std::string(what) + " claims a " + std::to_string(r) + " x " + std::to_string(c) + " matrix");
-    MatF m(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c));
-    for (uint64_t j = 0; j < c; ++j)
-      for (uint64_t i = 0; i < r; ++i) {
-        uint8_t t[2];
-        raw(t, 2, what);
-        const float v = half_to_float(uint16_t(t[0] | (t[1] << 8)));
-        if (!std::isfinite(v)) fail(std::string(what) + " is not finite");
-        m(Eigen::Index(i), Eigen::Index(j)) = v;
-      }
-    return m;
-  }
-  PcaF hpca(const char *what) {
-    PcaF p;
-    p.mean = vec(what); p.P = hmat(what); p.lambda = vec(what); p.total_variance = f64(what);
+    p.mean = vec(what); p.P = mat(what, half); p.lambda = vec(what); p.total_variance = f64(what);
     return p;
   }
   std::vector<int> ivec(const char *what) {
@@ -346,7 +328,7 @@ std::vector<uint8_t> serialize_model(const Model &m, uint32_t version) {
     w.u32(uint32_t(n.photometric));
     for (int k = 0; k < 3; ++k) { w.f32(n.tex_mean[k]); w.f32(n.tex_sd[k]); }
     w.pca(n.shape);
-    if (version >= 2) w.hpca(n.texture); else w.pca(n.texture);
+    w.pca(n.texture, version >= 2);
     w.f64(n.ws); w.pca(n.combined); w.f64(n.wc);
     w.u32(uint32_t(n.clusters.size()));
     for (const Cluster &c : n.clusters) { w.u32(c.size); w.vec(c.mean); w.mat(c.R); w.vec(c.lambda); w.vec(c.c_sd); }
@@ -523,7 +505,7 @@ static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes
       nd.photometric = Photometric(ph);
       for (int k = 0; k < 3; ++k) { nd.tex_mean[k] = s.f32(); nd.tex_sd[k] = s.f32(); }
       nd.shape = s.pca("shape PCA");
-      nd.texture = version >= 2 ? s.hpca("texture PCA") : s.pca("texture PCA");
+      nd.texture = s.pca("texture PCA", version >= 2);
       nd.ws = s.f64();
       nd.combined = s.pca("appearance PCA"); nd.wc = s.f64();
       const uint32_t nc = s.u32("cluster count");

@@ -53,7 +53,7 @@ void Shaping::begin(long frame, bool silent) {
 void Shaping::apply(size_t node, float *cp) const {
   const VecF &rest = m_.nodes[node].rest_c;
   const int nc = m_.nodes[node].n_c();
-  if (silent_ && rest_pose_ && rest.size() == nc)  // the rest pose; smoothing eases in and out
+  if (rests(node))  // the rest pose; smoothing eases in and out
     std::copy_n(rest.data(), nc, cp);
   const VecF &open = m_.derived[node].open_dir;
   if (!silent_ && drive_ > 0 && energy_drive_ > 0 && open.size() == nc)
@@ -62,6 +62,10 @@ void Shaping::apply(size_t node, float *cp) const {
     Eigen::Map<VecF> c(cp, nc);
     c = rest + keep_ * (c - rest);
   }
+}
+
+bool Shaping::rests(size_t node) const {
+  return silent_ && rest_pose_ && m_.nodes[node].rest_c.size() == m_.nodes[node].n_c();
 }
 
 void Shaping::end() { level_hist_[size_t(frame_ % kQuietRestRing)] = float(silent_ ? 0.0 : level_); }

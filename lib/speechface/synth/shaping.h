@@ -30,6 +30,9 @@ public:
   void begin(long frame, bool silent);
   // The stage on node `node`'s c (n_c floats), in place.
   void apply(size_t node, float *c) const;
+  // Whether the frame begun shows node's rest pose (silent, rest_pose, and
+  // the node has one): what apply() sets it to.
+  bool rests(size_t node) const;
   void end();
   void reset();
 

@@ -155,7 +155,7 @@ void Synthesizer::pump() {
         const size_t slot = size_t(estimated_ % st.cap);
         float *c = &st.ring[slot * st.nc];
         st.ring_cluster[slot] = st.est->estimate(s_.data(), c);
-        st.ring_rest[slot] = silent && opt_.rest_pose && model_->nodes[ni].rest_c.size() == st.nc;
+        st.ring_rest[slot] = shaping_->rests(ni);
         // Whose voice, as heard up to this frame (not the whole stream's, when it all came at once).
         if (stage_) st.ring_own[slot] = float(stage_->own_share());
         shaping_->apply(ni, c);  // rest pose, energy drive, quiet rest
