@@ -22,6 +22,7 @@ speechface_sources = files(
   'speechface/synth/motion.cpp',
   'speechface/resync/compositor.cpp',
   'speechface/train/trainer.cpp',
+  'speechface/train/speech_offset.cpp',
   'speechface/eval/lipsync.cpp',
   'speechface/simd/simd.cpp',
   'speechface/options.cpp',
@@ -96,7 +97,7 @@ install_headers(
   'speechface/synth/estimator.h', 'speechface/synth/eyes.h', 'speechface/synth/motion.h',
   'speechface/synth/node_texture.h', 'speechface/synth/renderer.h', 'speechface/synth/shaping.h',
   'speechface/synth/synth_options.h', 'speechface/synth/synthesizer.h',
-  'speechface/train/trainer.h',
+  'speechface/train/speech_offset.h', 'speechface/train/trainer.h',
   preserve_path : true)
 pkgconfig = import('pkgconfig')
 pkgconfig.generate(libspeechface,

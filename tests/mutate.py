@@ -25,6 +25,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # name, file, exact text (must occur once), its replacement, the tests that should kill it, what it breaks.
 MUTANTS = [
+    ("speech-offset-sign", "lib/speechface/train/trainer.cpp",
+     "        shift = so.offset() * frame_s;",
+     "        shift = -so.offset() * frame_s;",
+     ["model_io"], "a late speech track moved later still, not back into step"),
+    ("speech-offset-natural-ignored", "lib/speechface/train/speech_offset.h",
+     "  int offset() const { return lag - natural; }",
+     "  int offset() const { return lag; }",
+     ["speech"], "the offset counted from lag 0, not from where speech in step peaks"),
     ("quiet-rest-no-hold", "lib/speechface/synth/shaping.cpp",
      "    keep_ = float(std::min(1.0, held / quiet_rest_));",
      "    keep_ = float(std::min(1.0, level_ / quiet_rest_));",

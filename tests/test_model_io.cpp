@@ -14,6 +14,7 @@
 #include "speechface/error.h"
 #include "speechface/model/model.h"
 #include "speechface/stats/cluster.h"
+#include "speechface/train/speech_offset.h"
 #include "tiny_model.h"
 
 using namespace speechface;
@@ -412,6 +413,68 @@ TEST(training_report_holds_what_the_plots_need) {
   std::printf("  reconstructions: mean |difference| at most %.2f grey levels per pixel\n", worst);
   CHECK(worst < 4.0);
   CHECK(changed == 4);
+}
+
+TEST(training_puts_a_late_or_early_speech_track_in_step) {
+  // The virtual speaker's speech is in step with its picture by construction.
+  // Moved 4 frames late (silence put before it) or 3 early (its start cut),
+  // training must find the offset, take it out, and so make the very model
+  // the speech in step makes; with --speech-offset 0 it trains as recorded.
+  corpus::CorpusOptions o;
+  o.sentences.assign(corpus::training_sentences().begin(), corpus::training_sentences().begin() + 6);
+  o.width = o.height = 160;
+  o.eye_px = 44;
+  std::vector<corpus::Corpus> cs;
+  cs.push_back(corpus::make_corpus(o));
+  TrainOptions t;
+  t.clusters = 6;
+  t.max_texture_modes = 20;
+  t.speech_natural_lag_s = 0;  // the virtual speaker's mouth moves with its sound, a real one's before it
+  const std::vector<TrainingSequence> seqs = corpus::training_sequences(cs);
+  const long frame = long(seqs[0].sample_rate) * t.fps_d / t.fps_n;
+  CHECK(long(seqs[0].sample_rate) * t.fps_d % t.fps_n == 0);  // a whole number of samples a frame
+  CHECK(seqs[0].shapes.size() >= size_t(SpeechOffset::kMinFrames) + 40);
+  TrainSummary in_step;
+  const std::vector<uint8_t> want = serialize_model(train_model(seqs, t, &in_step));
+  CHECK(in_step.speech_shift_s.size() == 1 && in_step.speech_shift_s[0] == 0.0);
+  CHECK(in_step.speech_offset.size() == 1 && in_step.speech_offset[0].rfind("in step", 0) == 0);
+  // With a real mouth's natural lag it is in step too: one frame from it.
+  t.speech_natural_lag_s = 0.04;
+  TrainSummary real;
+  CHECK(serialize_model(train_model(seqs, t, &real)) == want && real.speech_shift_s[0] == 0.0);
+  t.speech_natural_lag_s = 0;
+  std::printf("  in step: %s\n", in_step.speech_offset[0].c_str());
+  // Late: silence before the speech, and its last 4 frames' worth cut so that the length stays.
+  std::vector<TrainingSequence> late = seqs;
+  late[0].audio = shift_speech(seqs[0].audio, -4 * frame);
+  late[0].audio.resize(seqs[0].audio.size());
+  TrainSummary sl;
+  const Model ml = train_model(late, t, &sl);
+  std::printf("  4 frames late: %s\n", sl.speech_offset[0].c_str());
+  CHECK(std::abs(sl.speech_shift_s[0] - 0.16) < 1e-9);
+  CHECK(!sl.warnings.empty() && sl.warnings[0].find("160 ms late") != std::string::npos);
+  // The speech after the correction is the speech in step, but for its last 4 frames, now silent.
+  std::vector<TrainingSequence> cut = seqs;
+  std::fill(cut[0].audio.end() - 4 * frame, cut[0].audio.end(), 0.0f);
+  cut[0].audio.resize(cut[0].audio.size() - 4 * frame);
+  CHECK(serialize_model(ml) == serialize_model(train_model(cut, t, nullptr)));
+  // Early: the first 3 frames of speech cut, and 3 frames of silence after it.
+  std::vector<TrainingSequence> early = seqs;
+  early[0].audio = shift_speech(seqs[0].audio, 3 * frame);
+  early[0].audio.resize(seqs[0].audio.size(), 0.0f);
+  TrainSummary se;
+  const Model me = train_model(early, t, &se);
+  std::printf("  3 frames early: %s\n", se.speech_offset[0].c_str());
+  CHECK(std::abs(se.speech_shift_s[0] + 0.12) < 1e-9);
+  std::vector<TrainingSequence> blank = seqs;
+  std::fill(blank[0].audio.begin(), blank[0].audio.begin() + 3 * frame, 0.0f);
+  CHECK(serialize_model(me) == serialize_model(train_model(blank, t, nullptr)));
+  // As recorded, when asked.
+  t.speech_offset_auto = false;
+  TrainSummary sr;
+  const std::vector<uint8_t> raw = serialize_model(train_model(late, t, &sr));
+  CHECK(sr.speech_shift_s[0] == 0.0 && sr.speech_offset.empty());
+  CHECK(raw != serialize_model(ml));
 }
 
 TEST_MAIN

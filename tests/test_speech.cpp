@@ -8,6 +8,8 @@
 #include "speechface/synth/synthesizer.h"
 #include "speechface/error.h"
 #include "speechface/model/speech.h"
+#include "speechface/train/speech_offset.h"
+#include <random>
 
 using namespace speechface;
 
@@ -233,4 +235,86 @@ TEST(unvoiced_frames_are_silence_when_the_gate_is_on) {
     CHECK(in_voiced == 0);
     CHECK(in_unvoiced == (gate > 0 ? 10 : 0));  // no gate (the paper): nothing is silence
   }
+}
+
+// train/speech_offset.h on a mouth whose speech is known: features that carry
+// the openness `lag` frames late (f(t + lag) = o(t)) with noise, and frames
+// of pure noise around them.
+namespace {
+struct OffsetCase {
+  std::vector<Eigen::VectorXf> f;
+  std::vector<double> open;
+};
+OffsetCase offset_case(int frames, int lag, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> z(0.0, 1.0);
+  OffsetCase c;
+  double o = 0, v = 0;
+  for (int t = 0; t < frames; ++t) {  // a mouth that opens and closes every few frames
+    v = 0.6 * v + z(rng);
+    o = 0.5 * o + v;
+    c.open.push_back(o);
+  }
+  for (int t = 0; t < frames; ++t) {
+    Eigen::VectorXf f(4);
+    const int s = t - lag;
+    f(0) = float((s >= 0 && s < frames ? c.open[size_t(s)] : 0.0) + 0.8 * z(rng));
+    for (int k = 1; k < 4; ++k) f(k) = float(z(rng));
+    c.f.push_back(f);
+  }
+  return c;
+}
+}  // namespace
+
+TEST(speech_offset_finds_the_lag_of_a_late_or_early_track) {
+  for (int lag : {4, -3, 6}) {
+    const OffsetCase c = offset_case(600, lag, 11u + uint32_t(lag + 10));
+    const SpeechOffset so = measure_speech_offset(c.f, c.open, 8, 0);
+    std::printf("  speech %+d frames: found %+d (r %.2f, %.2f in step)\n", lag, so.lag, so.r_best, so.r_natural);
+    CHECK(so.measured);
+    CHECK(so.lag == lag && so.offset() == lag);
+    CHECK(so.clear());
+    // Against a natural lag of one frame, the offset is one less.
+    const SpeechOffset one = measure_speech_offset(c.f, c.open, 8, 1);
+    CHECK(one.lag == lag && one.offset() == lag - 1 && one.clear());
+    CHECK(so.r.size() == 17);
+  }
+}
+
+TEST(speech_offset_leaves_a_track_in_step_alone) {
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    const OffsetCase c = offset_case(600, 0, seed);
+    const SpeechOffset so = measure_speech_offset(c.f, c.open, 8, 0);
+    CHECK(so.measured);
+    CHECK(so.lag == 0);
+    CHECK(!so.clear());
+  }
+  // One frame from the natural lag either way: found, not an offset.
+  const OffsetCase one = offset_case(600, 1, 5u);
+  const SpeechOffset so = measure_speech_offset(one.f, one.open, 8, 0);
+  CHECK(so.lag == 1 && so.offset() == 1);
+  CHECK(!so.clear());
+  const SpeechOffset at = measure_speech_offset(one.f, one.open, 8, 1);
+  CHECK(at.offset() == 0 && !at.clear());
+  const OffsetCase two = offset_case(600, 2, 6u);
+  CHECK(!measure_speech_offset(two.f, two.open, 8, 1).clear());
+}
+
+TEST(speech_offset_needs_enough_frames_with_a_face) {
+  OffsetCase c = offset_case(600, 5, 9u);
+  // Faces in only every other frame: 300 frames at most, of which the lags' margins take some.
+  for (size_t t = 0; t < c.open.size(); t += 2) c.open[t] = std::nan("");
+  const SpeechOffset so = measure_speech_offset(c.f, c.open, 8, 0);
+  CHECK(!so.measured);
+  CHECK(!so.clear());
+  CHECK(!measure_speech_offset({}, {}, 8, 0).measured);
+}
+
+TEST(shift_speech_drops_late_speech_and_pads_early_speech) {
+  const std::vector<float> a = {1, 2, 3, 4, 5};
+  CHECK((shift_speech(a, 2) == std::vector<float>{3, 4, 5}));
+  CHECK((shift_speech(a, -2) == std::vector<float>{0, 0, 1, 2, 3, 4, 5}));
+  CHECK((shift_speech(a, 0) == a));
+  CHECK(shift_speech(a, 9).empty());
+  CHECK((shift_speech(shift_speech(a, -3), 3) == a));
 }

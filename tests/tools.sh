@@ -206,6 +206,18 @@ expect "train from video" 0 "wrote" -- $TR --video "$T/short/video.avi" --audio 
 expect "short footage keeps no shared motion and says why" 0 "no shared motion: [0-9]* frames of voice" -- \
   $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
   -o "$T/m-sm.sfm" --clusters 8
+# Where the speech sits against the picture (train/speech_offset.h; the
+# measure itself is tested in speech and model_io): 4 s is too short to
+# measure, and says so; a given offset is taken out and said.
+expect "short footage's sync is not measured, and says why" 0 \
+  "speech against the picture: not measured (fewer than 300 frames with a face, 12 s)" -- \
+  $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
+  -o "$T/m-so.sfm" --clusters 8 --no-shared-motion
+expect "--speech-offset S takes S out of the speech" 0 "speech against the picture: +40 ms (--speech-offset) taken out" -- \
+  $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
+  -o "$T/m-so.sfm" --clusters 8 --no-shared-motion --speech-offset 0.04
+expect "--speech-offset takes auto or seconds" 2 "--speech-offset must be auto or seconds in \\[-2, 2\\], got 'soon'" -- \
+  $TR --video x.avi -o m.sfm --speech-offset soon
 out=$($TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
   -o "$T/m-nosm.sfm" --clusters 8 --no-shared-motion 2>&1)
 if echo "$out" | grep -q "shared motion"; then bad "--no-shared-motion does not try"; else ok "--no-shared-motion does not try"; fi

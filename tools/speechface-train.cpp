@@ -64,6 +64,9 @@ static const char *kUsage =
     "                     speaker's own voice (the paper). With it (the default) the model also\n"
     "                     carries the default model's mapping from any voice to the mouth's\n"
     "                     shape, mapped onto this speaker's range (docs/training.md)\n"
+    "  --speech-offset S  where the speech sits against the picture: auto (default) measures it in each\n"
+    "                     video and takes out a clear offset (printed); S seconds (positive: the\n"
+    "                     speech is late) takes S out of every video's speech; 0 trains as recorded\n"
     "  --seed N           k-means seed (default 1)\n"
     "  --quiet            no progress bar or summary\n";
 
@@ -72,7 +75,7 @@ int main(int argc, char **argv) {
   cli::Args args(argc, argv,
                  {"--video", "--audio", "--landmarks", "-o", "--clusters", "--norm", "--context", "--smoothing",
                   "--photometric", "--seed", "--gate-db", "--speech-hold-s", "--vad", "--save-landmarks", "--report",
-                  "--landmark-smoothing", "--landmark-fits", "--texture-scale", "--mouth-frames"},
+                  "--landmark-smoothing", "--landmark-fits", "--texture-scale", "--mouth-frames", "--speech-offset"},
                  {"--quiet", "--no-level-norm", "--no-shared-motion"}, kUsage);
   using namespace speechface;
   const std::vector<std::string> videos = args.get_all("--video");
@@ -102,6 +105,15 @@ int main(int argc, char **argv) {
   opt.features.level_norm = !args.flag("--no-level-norm");
   opt.texture_scale = args.get_double("--texture-scale", 1.0, 0.1, 4.0);
   opt.mouth_frames = args.get_int("--mouth-frames", media::kFootageMouthFrames, 0, 100000);
+  if (args.has("--speech-offset") && args.get("--speech-offset") != "auto") {
+    const std::string text = args.get("--speech-offset");
+    char *end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    if (text.empty() || !end || *end || !(v >= -2.0 && v <= 2.0))
+      args.fail("--speech-offset must be auto or seconds in [-2, 2], got '" + text + "'");
+    opt.speech_offset_auto = false;
+    opt.speech_offset_s = v;
+  }
   const bool quiet = args.flag("--quiet");
   const auto started = std::chrono::steady_clock::now();
   try {

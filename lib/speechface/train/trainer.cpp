@@ -1,4 +1,5 @@
 #include "speechface/train/trainer.h"
+#include "speechface/train/speech_offset.h"
 
 #include <algorithm>
 #include <array>
@@ -85,6 +86,7 @@ std::string TrainSummary::to_string() const {
   }
   if (!rest_pose.empty()) o << "rest pose: " << rest_pose << "\n";
   if (!shared_motion.empty()) o << "shared motion: " << shared_motion << "\n";
+  for (const std::string &l : speech_offset) o << "speech against the picture: " << l << "\n";
   for (const std::string &w : warnings) o << "warning: " << w << "\n";
   o << "training took " << seconds << " s\n";
   return o.str();
@@ -832,12 +834,73 @@ void shared_motion(Work &w) {
 
 }  // namespace
 
+// Where each sequence's speech sits against its picture (train/speech_offset.h),
+// said in summary; returns the sequences with the offsets taken out of their
+// speech, or none when every sequence trains as recorded.
+std::vector<TrainingSequence> speech_offsets(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt,
+                                             const LandmarkScheme &sch, TrainSummary &summary) {
+  std::vector<TrainingSequence> out;
+  const double frame_s = double(opt.fps_d) / double(opt.fps_n);
+  auto ms = [](double s) {
+    std::ostringstream o;
+    o << std::showpos << std::lround(1000.0 * s) << " ms";
+    return o.str();
+  };
+  for (size_t si = 0; si < seqs.size(); ++si) {
+    const TrainingSequence &s = seqs[si];
+    const std::string name = seqs.size() > 1 ? (s.name.empty() ? "sequence " + std::to_string(si + 1) : s.name) + ": " : "";
+    double shift = opt.speech_offset_auto ? 0.0 : opt.speech_offset_s;
+    if (opt.speech_offset_auto) {
+      std::vector<double> open(s.shapes.size(), std::nan(""));
+      for (size_t f = 0; f < s.shapes.size(); ++f)
+        if (s.shapes[f].size() == Eigen::Index(2 * sch.n_points)) open[f] = lipsync::openness(s.shapes[f].data(), sch);
+      const SpeechOffset so = measure_speech_offset(s.audio, s.sample_rate, opt.features.mfcc, opt.fps_n, opt.fps_d, open,
+                                                    opt.speech_natural_lag_s);
+      std::ostringstream l;
+      l.setf(std::ios::fixed);
+      l.precision(2);
+      if (!so.measured) {
+        l << "not measured (fewer than " << std::max(SpeechOffset::kMinFrames, int(std::lround(SpeechOffset::kMinSeconds / frame_s)))
+          << " frames with a face, " << int(SpeechOffset::kMinSeconds) << " s): trained as recorded";
+      } else if (so.clear()) {
+        shift = so.offset() * frame_s;
+        const std::string late = ms(std::abs(shift)).substr(1) + (shift > 0 ? " late" : " early");
+        l << late << ": it predicts the mouth best at " << ms(so.lag * frame_s) << " (r " << so.r_best << "), against "
+          << so.r_natural << " at " << ms(so.natural * frame_s) << ", where speech in step does; put in step before training";
+        summary.warnings.push_back(name + "the speech was " + late +
+                                   " against the picture and was put in step before training; check the footage's "
+                                   "sync (--speech-offset 0 trains on it as recorded)");
+      } else if (so.lag == so.natural) {
+        l << "in step: it predicts the mouth best at " << ms(so.lag * frame_s) << " (r " << so.r_best
+          << "), as speech in step does";
+      } else {
+        l << "in step: it predicts the mouth best at " << ms(so.lag * frame_s) << " (r " << so.r_best
+          << "), hardly better than at " << ms(so.natural * frame_s) << " (" << so.r_natural << "), where speech in step does";
+      }
+      summary.speech_offset.push_back(name + l.str());
+    } else if (shift != 0.0) {
+      summary.speech_offset.push_back(name + ms(shift) + " (--speech-offset) taken out of the speech");
+    }
+    summary.speech_shift_s.push_back(shift);
+    const long samples = std::lround(shift * double(s.sample_rate));
+    if (samples == 0) continue;
+    if (out.empty()) out = seqs;
+    out[si].audio = shift_speech(s.audio, samples);
+  }
+  return out;
+}
+
 Model train_model(const std::vector<TrainingSequence> &seqs, const TrainOptions &opt, TrainSummary *out_summary,
                   TrainReport *report) {
   const auto t0 = std::chrono::steady_clock::now();
   const LandmarkScheme &sch = scheme_by_name(opt.scheme);
   check_sequences(seqs, opt, sch);
-  Work w(seqs, opt, sch);
+  TrainSummary offsets;
+  const std::vector<TrainingSequence> shifted = speech_offsets(seqs, opt, sch, offsets);
+  Work w(shifted.empty() ? seqs : shifted, opt, sch);
+  w.summary.speech_offset = std::move(offsets.speech_offset);
+  w.summary.speech_shift_s = std::move(offsets.speech_shift_s);
+  w.summary.warnings = std::move(offsets.warnings);
   Model &m = w.m;
   m.scheme_name = sch.name;
   m.frame_width = seqs[0].width;

@@ -15,6 +15,7 @@
 #include <Eigen/Dense>
 
 #include "speechface/model/model.h"
+#include "speechface/train/speech_offset.h"
 
 namespace speechface {
 
@@ -66,6 +67,16 @@ struct TrainOptions {
   // speech is mapped onto this speaker's tracked mouth. Null: none (the
   // paper's coupling of one voice with one face only).
   std::shared_ptr<const Model> motion_stage;
+  // Where the speech sits against the picture (train/speech_offset.h). Auto:
+  // each sequence's offset is measured, and a clear one is taken out of its
+  // speech before training. Otherwise speech_offset_s (seconds; positive:
+  // the speech is late against the picture) is taken out of every
+  // sequence's speech, and 0 trains on the speech as recorded.
+  bool speech_offset_auto = true;
+  double speech_offset_s = 0;
+  // How far the speech follows its mouth in step (SpeechOffset::kNaturalLagS,
+  // a real mouth's; the virtual speaker's moves with its sound: 0).
+  double speech_natural_lag_s = SpeechOffset::kNaturalLagS;
   Photometric photometric = Photometric::MeanVariance;
   int smoothing = 3;                 // default synthesis window stored in the model
   uint64_t seed = 1;
@@ -91,6 +102,9 @@ struct TrainSummary {
   std::vector<std::string> warnings;
   std::string rest_pose;  // how the rest pose (lips together) was found
   std::string shared_motion;  // how the shared stage's mouth maps onto this speaker's; empty: none
+  // Per sequence: where its speech sat against its picture, and what was done.
+  std::vector<std::string> speech_offset;
+  std::vector<double> speech_shift_s;  // per sequence: the offset taken out (seconds; positive: the speech was late)
   double seconds = 0;
   std::string to_string() const;
 };
