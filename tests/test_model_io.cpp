@@ -441,7 +441,9 @@ TEST(training_puts_a_late_or_early_speech_track_in_step) {
   // With a real mouth's natural lag it is in step too: one frame from it.
   t.speech_natural_lag_s = 0.04;
   TrainSummary real;
-  CHECK(serialize_model(train_model(seqs, t, &real)) == want && real.speech_shift_s[0] == 0.0);
+  const Model in_step_real = train_model(seqs, t, &real);
+  CHECK(serialize_model(in_step_real) == want && real.speech_shift_s[0] == 0.0);
+  CHECK(in_step_real.meta.count("speech_offset") == 0);
   t.speech_natural_lag_s = 0;
   std::printf("  in step: %s\n", in_step.speech_offset[0].c_str());
   // Late: silence before the speech, and its last 4 frames' worth cut so that the length stays.
@@ -457,7 +459,11 @@ TEST(training_puts_a_late_or_early_speech_track_in_step) {
   std::vector<TrainingSequence> cut = seqs;
   std::fill(cut[0].audio.end() - 4 * frame, cut[0].audio.end(), 0.0f);
   cut[0].audio.resize(cut[0].audio.size() - 4 * frame);
-  CHECK(serialize_model(ml) == serialize_model(train_model(cut, t, nullptr)));
+  // The model says what was taken out (speechface-info shows it); apart from that, the same bytes.
+  CHECK(ml.meta.count("speech_offset") == 1 && ml.meta.at("speech_offset") == "0.160");
+  Model ml_bare = ml;
+  ml_bare.meta.erase("speech_offset");
+  CHECK(serialize_model(ml_bare) == serialize_model(train_model(cut, t, nullptr)));
   // Early: the first 3 frames of speech cut, and 3 frames of silence after it.
   std::vector<TrainingSequence> early = seqs;
   early[0].audio = shift_speech(seqs[0].audio, 3 * frame);
@@ -468,7 +474,10 @@ TEST(training_puts_a_late_or_early_speech_track_in_step) {
   CHECK(std::abs(se.speech_shift_s[0] + 0.12) < 1e-9);
   std::vector<TrainingSequence> blank = seqs;
   std::fill(blank[0].audio.begin(), blank[0].audio.begin() + 3 * frame, 0.0f);
-  CHECK(serialize_model(me) == serialize_model(train_model(blank, t, nullptr)));
+  CHECK(me.meta.count("speech_offset") == 1 && me.meta.at("speech_offset") == "-0.120");
+  Model me_bare = me;
+  me_bare.meta.erase("speech_offset");
+  CHECK(serialize_model(me_bare) == serialize_model(train_model(blank, t, nullptr)));
   // As recorded, when asked.
   t.speech_offset_auto = false;
   TrainSummary sr;

@@ -216,6 +216,8 @@ expect "short footage's sync is not measured, and says why" 0 \
 expect "--speech-offset S takes S out of the speech" 0 "speech against the picture: +40 ms (--speech-offset) taken out" -- \
   $TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \
   -o "$T/m-so.sfm" --clusters 8 --no-shared-motion --speech-offset 0.04
+expect "info shows the offset training took out" 0 "speech sync  0.040 s taken out of the training speech" -- \
+  $B/tools/speechface-info "$T/m-so.sfm"
 expect "--speech-offset takes auto or seconds" 2 "--speech-offset must be auto or seconds in \\[-2, 2\\], got 'soon'" -- \
   $TR --video x.avi -o m.sfm --speech-offset soon
 out=$($TR --video "$T/short/video.avi" --audio "$T/short/audio.wav" --landmarks "$T/short/landmarks.csv" \

@@ -63,6 +63,10 @@ int main(int argc, char **argv) {
     std::printf("silence      gate %g dB below the speech peak (--gate-db), noise margin %g dB (--noise-margin-db),\n"
                 "             speech hold %g s (--speech-hold-s), voice activity gate %d (--vad; 0 = off)%s\n",
                 f.gate_db, f.noise_margin_db, f.speech_hold_s, f.vad, f.level_norm ? ", level normalised" : "");
+    if (m->meta.count("speech_offset"))
+      std::printf("speech sync  %s s taken out of the training speech, a value a video (positive: it was late\n"
+                  "             against the picture; speechface-train --speech-offset)\n",
+                  m->meta.at("speech_offset").c_str());
     for (size_t i = 0; i < m->nodes.size(); ++i) {
       const NodeModel &n = m->nodes[i];
       std::printf("node %-7s %s%zu points; modes: shape %zu, texture %zu, combined %zu; %zu clusters; %s; %s\n",

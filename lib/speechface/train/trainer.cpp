@@ -715,6 +715,14 @@ void describe(Work &w) {
   for (const auto &n : summary.nodes) o << " " << n.name << "=" << n.cluster_sizes.size();
   o << " speech_modes=" << summary.speech_modes;
   m.meta["summary"] = o.str();
+  // The offsets taken out of the speech (train/speech_offset.h), when any was.
+  if (std::any_of(summary.speech_shift_s.begin(), summary.speech_shift_s.end(), [](double x) { return x != 0.0; })) {
+    std::ostringstream so;
+    so.setf(std::ios::fixed);
+    so.precision(3);
+    for (size_t i = 0; i < summary.speech_shift_s.size(); ++i) so << (i ? " " : "") << summary.speech_shift_s[i];
+    m.meta["speech_offset"] = so.str();
+  }
 }
 
 // Motion from any voice (synth/motion.h): the stage's mouth features over
