@@ -94,8 +94,12 @@ SpeechOffset measure_speech_offset(const std::vector<float> &audio, int rate, co
   }
   const double fps = double(fps_n) / double(fps_d);
   return measure_speech_offset(f, openness, int(std::lround(SpeechOffset::kMaxLagS * fps)),
-                               int(std::lround(natural_s * fps)),
-                               std::max(SpeechOffset::kMinFrames, int(std::lround(SpeechOffset::kMinSeconds * fps))));
+                               int(std::lround(natural_s * fps)), speech_offset_min_frames(fps_n, fps_d));
+}
+
+int speech_offset_min_frames(int fps_n, int fps_d) {
+  return std::max(SpeechOffset::kMinFrames,
+                  int(std::lround(SpeechOffset::kMinSeconds * double(fps_n) / double(fps_d))));
 }
 
 std::vector<float> shift_speech(const std::vector<float> &audio, long samples) {

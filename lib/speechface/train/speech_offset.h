@@ -64,6 +64,9 @@ SpeechOffset measure_speech_offset(const std::vector<float> &audio, int rate, co
                                    int fps_d, const std::vector<double> &openness,
                                    double natural_s = SpeechOffset::kNaturalLagS);
 
+// The frames with a face the measure needs at fps_n/fps_d: kMinFrames, and kMinSeconds of them.
+int speech_offset_min_frames(int fps_n, int fps_d);
+
 // The speech moved earlier by `samples` (a positive count drops the first
 // samples: speech that came late; a negative one puts silence before it).
 // The length changes by the same count.

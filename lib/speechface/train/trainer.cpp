@@ -856,25 +856,27 @@ std::vector<TrainingSequence> speech_offsets(const std::vector<TrainingSequence>
   };
   for (size_t si = 0; si < seqs.size(); ++si) {
     const TrainingSequence &s = seqs[si];
-    const std::string name = seqs.size() > 1 ? (s.name.empty() ? "sequence " + std::to_string(si + 1) : s.name) + ": " : "";
+    const std::string name =
+        seqs.size() > 1 ? (s.name.empty() ? "sequence " + std::to_string(si + 1) : s.name) + ": " : "";
     double shift = opt.speech_offset_auto ? 0.0 : opt.speech_offset_s;
     if (opt.speech_offset_auto) {
       std::vector<double> open(s.shapes.size(), std::nan(""));
       for (size_t f = 0; f < s.shapes.size(); ++f)
         if (s.shapes[f].size() == Eigen::Index(2 * sch.n_points)) open[f] = lipsync::openness(s.shapes[f].data(), sch);
-      const SpeechOffset so = measure_speech_offset(s.audio, s.sample_rate, opt.features.mfcc, opt.fps_n, opt.fps_d, open,
-                                                    opt.speech_natural_lag_s);
+      const SpeechOffset so = measure_speech_offset(s.audio, s.sample_rate, opt.features.mfcc, opt.fps_n,
+                                                    opt.fps_d, open, opt.speech_natural_lag_s);
       std::ostringstream l;
       l.setf(std::ios::fixed);
       l.precision(2);
       if (!so.measured) {
-        l << "not measured (fewer than " << std::max(SpeechOffset::kMinFrames, int(std::lround(SpeechOffset::kMinSeconds / frame_s)))
-          << " frames with a face, " << int(SpeechOffset::kMinSeconds) << " s): trained as recorded";
+        l << "not measured (fewer than " << speech_offset_min_frames(opt.fps_n, opt.fps_d) << " frames with a face, "
+          << int(SpeechOffset::kMinSeconds) << " s): trained as recorded";
       } else if (so.clear()) {
         shift = so.offset() * frame_s;
         const std::string late = ms(std::abs(shift)).substr(1) + (shift > 0 ? " late" : " early");
         l << late << ": it predicts the mouth best at " << ms(so.lag * frame_s) << " (r " << so.r_best << "), against "
-          << so.r_natural << " at " << ms(so.natural * frame_s) << ", where speech in step does; put in step before training";
+          << so.r_natural << " at " << ms(so.natural * frame_s)
+          << ", where speech in step does; put in step before training";
         summary.warnings.push_back(name + "the speech was " + late +
                                    " against the picture and was put in step before training; check the footage's "
                                    "sync (--speech-offset 0 trains on it as recorded)");
@@ -882,8 +884,9 @@ std::vector<TrainingSequence> speech_offsets(const std::vector<TrainingSequence>
         l << "in step: it predicts the mouth best at " << ms(so.lag * frame_s) << " (r " << so.r_best
           << "), as speech in step does";
       } else {
-        l << "in step: it predicts the mouth best at " << ms(so.lag * frame_s) << " (r " << so.r_best
-          << "), hardly better than at " << ms(so.natural * frame_s) << " (" << so.r_natural << "), where speech in step does";
+        l << "not clearly out of step: it predicts the mouth best at " << ms(so.lag * frame_s) << " (r "
+          << so.r_best << "), and " << so.r_natural << " at " << ms(so.natural * frame_s)
+          << ", where speech in step does; trained as recorded";
       }
       summary.speech_offset.push_back(name + l.str());
     } else if (shift != 0.0) {
