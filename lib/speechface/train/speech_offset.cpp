@@ -7,8 +7,6 @@ namespace speechface {
 
 namespace {
 
-constexpr int kContext = 0;         // frames either side of the lagged frame in the regression (2 blurred the
-                                    // lag by as much: every lag within 2 of the true one read the same r)
 constexpr double kRidge = 0.05;     // ridge weight per training frame, on standardised features
 
 // Pearson r of a and b (0 when either is constant).
@@ -31,12 +29,12 @@ SpeechOffset measure_speech_offset(const std::vector<Eigen::VectorXf> &features,
   out.max_lag = std::max(0, max_lag);
   out.natural = std::clamp(natural, -out.max_lag, out.max_lag);
   const int T = int(std::min(features.size(), openness.size()));
-  const int K = out.max_lag, C = kContext;
+  const int K = out.max_lag;
   if (T == 0) return out;
   const int d = int(features[0].size());
   // The frames every lag can use: the same ones for each, so the lags compare.
   std::vector<int> ts;
-  for (int t = K + C; t + K + C < T; ++t)
+  for (int t = K; t + K < T; ++t)
     if (std::isfinite(openness[size_t(t)])) ts.push_back(t);
   const int n = int(ts.size());
   if (n < min_frames || d == 0) return out;
@@ -45,7 +43,7 @@ SpeechOffset measure_speech_offset(const std::vector<Eigen::VectorXf> &features,
   mu /= double(T);
   for (int t = 0; t < T; ++t) sd += (features[size_t(t)].cast<double>() - mu).array().square().matrix();
   sd = (sd / double(T)).cwiseSqrt().cwiseMax(1e-9);
-  const int D = d * (2 * C + 1) + 1;
+  const int D = d + 1;  // one frame's features (neighbours too blurred the lags together), and 1
   Eigen::VectorXd y(n);
   for (int i = 0; i < n; ++i) y(i) = openness[size_t(ts[size_t(i)])];
   const int half = n / 2;
@@ -54,11 +52,9 @@ SpeechOffset measure_speech_offset(const std::vector<Eigen::VectorXf> &features,
   out.measured = true;
   for (int lag = -K; lag <= K; ++lag) {
     for (int i = 0; i < n; ++i) {
-      const int t = ts[size_t(i)] + lag;
-      for (int c = -C; c <= C; ++c)
-        X.row(i).segment(d * (c + C), d) =
-            ((features[size_t(t + c)].cast<double>() - mu).array() / sd.array()).matrix().transpose();
-      X(i, D - 1) = 1.0;
+      const Eigen::VectorXf &f = features[size_t(ts[size_t(i)] + lag)];
+      X.row(i).head(d) = ((f.cast<double>() - mu).array() / sd.array()).matrix().transpose();
+      X(i, d) = 1.0;
     }
     // Two folds: fitted on one half of the footage, scored on the other.
     double r = 0;

@@ -10,8 +10,9 @@
 // The offset is found the way lip-sync checkers (SyncNet, Chung and Zisserman
 // 2016) find it: the lag at which the speech best predicts the mouth. Here
 // the predictor is a ridge regression from one frame's MFCCs to the tracked
-// openness (neighbouring frames as well would blur the lags into each other), fitted on one half of the footage and
-// scored on the other (both ways), at each lag of up to ±kMaxLagS. A real
+// openness (neighbouring frames as well would blur the lags into each other),
+// fitted on one half of the footage and scored on the other (both ways), at
+// each lag of up to ±kMaxLagS. A real
 // mouth moves a little before its sound: in footage whose speech is in step,
 // the speech predicts the mouth best about kNaturalLagS on (one frame at 25
 // fps, on the development set's two long footages), not at 0. The offset is
