@@ -3,6 +3,7 @@ speechface_sources = files(
   'speechface/numerics.cpp',
   'speechface/audio/resampler.cpp',
   'speechface/audio/vad.cpp',
+  'speechface/audio/pitch.cpp',
   'speechface/geometry/landmarks.cpp',
   'speechface/geometry/landmark_io.cpp',
   'speechface/geometry/procrustes.cpp',
@@ -85,7 +86,7 @@ libspeechface = shared_library('speechface',
   install : true)
 install_headers(
   'speechface/alongside.h', 'speechface/error.h', 'speechface/numerics.h', 'speechface/options.h',
-  'speechface/audio/mfcc.h', 'speechface/audio/resampler.h', 'speechface/audio/vad.h',
+  'speechface/audio/mfcc.h', 'speechface/audio/pitch.h', 'speechface/audio/resampler.h', 'speechface/audio/vad.h',
   'speechface/eval/clip_eval.h', 'speechface/eval/lipsync.h',
   'speechface/video/fps.h',
   'speechface/geometry/landmark_io.h', 'speechface/geometry/landmarks.h', 'speechface/geometry/procrustes.h',

@@ -25,6 +25,18 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 # name, file, exact text (must occur once), its replacement, the tests that should kill it, what it breaks.
 MUTANTS = [
+    ("voice-pitch-ignored", "lib/speechface/synth/motion.cpp",
+     "  if (!pitch_) return spectrum;",
+     "  if (pitch_ || !pitch_) return spectrum;",
+     ["motion"], "whose voice told by the spectrum alone: the pitch heard and never used"),
+    ("share-ramp-off", "lib/speechface/synth/motion.cpp",
+     "  own_ = std::clamp(own_share(), own_ - step_, own_ + step_);",
+     "  own_ = own_share();",
+     ["motion"], "the voice match's share jumps within a frame: the mouth leaps from one mapping's to the other's"),
+    ("pitch-interpolation-sign", "lib/speechface/audio/pitch.cpp",
+     "    const double off = den > 0 ? 0.5 * (a - c) / den : 0.0;",
+     "    const double off = den > 0 ? 0.5 * (c - a) / den : 0.0;",
+     ["mfcc"], "YIN's parabolic step taken the wrong way: the F0 off by up to half a lag"),
     ("speech-offset-sign", "lib/speechface/train/trainer.cpp",
      "        shift = so.offset() * frame_s;",
      "        shift = -so.offset() * frame_s;",

@@ -5,6 +5,7 @@
 
 #include "check.h"
 #include "speechface/audio/mfcc.h"
+#include "speechface/audio/pitch.h"
 #include "speechface/error.h"
 #include "speechface/stats/cluster.h"
 
@@ -177,6 +178,84 @@ TEST(voice_and_drive_bands_hold_their_tones) {
   Mfcc m(MfccOptions{}, 16000);
   CHECK_THROWS_WITH(m.set_drive_low_hz(3000), "drive band");
   CHECK_THROWS_WITH(m.set_drive_low_hz(NAN), "drive band");
+}
+
+// A voiced sound: harmonics of f0 falling 6 dB an octave (a glottal source's
+// tilt), with a slow vibrato of ±1 %, as a voice holds a vowel.
+static std::vector<float> voiced(double f0, double seconds, int rate) {
+  std::vector<float> out(size_t(seconds * rate));
+  double phase = 0;
+  for (size_t i = 0; i < out.size(); ++i) {
+    const double t = double(i) / rate, f = f0 * (1 + 0.01 * std::sin(2 * M_PI * 5 * t));
+    phase += 2 * M_PI * f / rate;
+    double x = 0;
+    for (int h = 1; h * f0 < 0.45 * rate && h <= 30; ++h) x += std::sin(h * phase) / h;
+    out[i] = float(0.2 * x);
+  }
+  return out;
+}
+
+// YIN's F0 is the voice's within a cent or two across the speaking range; a
+// sound with no period (noise, silence) has none.
+TEST(pitch_finds_a_voices_f0_and_none_in_noise) {
+  Pitch p(16000);
+  for (double f0 : {70.0, 100.0, 125.0, 200.0, 310.0, 390.0}) {
+    const std::vector<float> x = voiced(f0, 0.5, 16000);
+    double worst = 0;
+    for (size_t at = 0; at + size_t(p.span()) <= x.size(); at += 160) {
+      // The vibrato's F0 at the window's middle.
+      const double t = (double(at) + 0.5 * 320) / 16000, f = f0 * (1 + 0.01 * std::sin(2 * M_PI * 5 * t));
+      worst = std::max(worst, std::abs(p.estimate(&x[at]) / f - 1));
+    }
+    std::printf("  %.0f Hz: worst relative error %.4f\n", f0, worst);
+    CHECK(worst < 0.01);
+  }
+  std::vector<float> noise(size_t(p.span())), silence(size_t(p.span()), 0.0f);
+  uint64_t state = 7;
+  int periodic = 0;
+  for (int k = 0; k < 50; ++k) {
+    for (float &v : noise) {
+      state = (1103515245ull * state + 12345ull) % 2147483648ull;
+      v = float(double(state) / 2147483648.0 - 0.5);
+    }
+    if (p.estimate(noise.data()) > 0) ++periodic;
+  }
+  std::printf("  white noise: %d of 50 windows given a period\n", periodic);
+  CHECK(periodic == 0);
+  CHECK(p.estimate(silence.data()) == 0.0);
+  CHECK_THROWS_WITH(Pitch(4000), "under 8000");
+}
+
+// In the frame-synchronous stream, at any input rate: each frame's pitch,
+// the same MFCCs with the pitch on as off, and none when it is off.
+TEST(frames_carry_the_pitch_without_changing_their_features) {
+  for (int rate : {16000, 44100}) {
+    const std::vector<float> x = voiced(150, 1.0, rate);
+    FrameFeatures on(MfccOptions{}, rate, 25, 1), off(MfccOptions{}, rate, 25, 1);
+    on.set_pitch(true);
+    on.push(x.data(), x.size());
+    off.push(x.data(), x.size());
+    on.finish();
+    off.finish();
+    std::vector<float> a(size_t(on.dim())), b(size_t(off.dim()));
+    int n = 0, near = 0;
+    bool same = true;
+    while (on.frames_ready() > 0 && off.frames_ready() > 0) {
+      on.pull(a.data());
+      off.pull(b.data());
+      same = same && a == b && off.pitch_hz() == 0.0;
+      // Past the first frames (whose span starts before the sound) and before the end's padding.
+      if (n >= 2 && n < 23) near += std::abs(on.pitch_hz() / 150 - 1) < 0.015;
+      ++n;
+    }
+    std::printf("  %d Hz: %d frames, %d of frames 2-22 within 1.5 %% of 150 Hz\n", rate, n, near);
+    CHECK(same);
+    CHECK(near == 21);
+  }
+  FrameFeatures late(MfccOptions{}, 16000, 25, 1);
+  const float one = 0.1f;
+  late.push(&one, 1);
+  CHECK_THROWS_WITH(late.set_pitch(true), "before any audio");
 }
 
 TEST_MAIN

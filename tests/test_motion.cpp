@@ -4,9 +4,11 @@
 // its stage, the voice match that keeps the speaker's own voice on the own
 // mapping, and the stage through the model file.
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "check.h"
+#include "speechface/audio/pitch.h"
 #include "speechface/corpus/corpus.h"
 #include "speechface/eval/lipsync.h"
 #include "speechface/synth/motion.h"
@@ -233,6 +235,87 @@ TEST(a_model_keeps_its_shared_motion_through_the_file) {
   const uint32_t crc = crc32(bad.data(), bad.size() - 4);
   for (int i = 0; i < 4; ++i) bad[bad.size() - 4 + size_t(i)] = uint8_t(crc >> (8 * i));
   CHECK_THROWS_WITH(load_model_from_memory(bad, "bad.sfm"), "3 features of 65 quantiles");
+  // The voice's pitch, a section of its own ('PTCH'): kept through the file;
+  // a model without it (trained before it) loads and tells the voice by its
+  // spectrum; a pitch outside the speaking range is refused by name.
+  CHECK(back->shared.voice_pitch_hz == m->shared.voice_pitch_hz && back->shared.voice_pitch_frames > 0 &&
+        back->shared.voice_pitch_frames == m->shared.voice_pitch_frames);
+  Model older = *m;
+  older.shared.voice_pitch_hz = 0;
+  const std::vector<uint8_t> old_bytes = serialize_model(older);
+  CHECK(old_bytes.size() + 4 + 8 + 16 == bytes.size());  // the tag, the length, f64 and u64
+  CHECK(load_model_from_memory(old_bytes, "older.sfm")->shared.voice_pitch_hz == 0);
+  std::vector<uint8_t> high = bytes;
+  size_t pt = 0;
+  for (size_t k = 0; k + 4 < high.size(); ++k)
+    if (high[k] == 'P' && high[k + 1] == 'T' && high[k + 2] == 'C' && high[k + 3] == 'H') pt = k;
+  CHECK(pt > at);
+  const double hz = 1000;
+  std::memcpy(&high[pt + 12], &hz, 8);
+  const uint32_t crc2 = crc32(high.data(), high.size() - 4);
+  for (int i = 0; i < 4; ++i) high[high.size() - 4 + size_t(i)] = uint8_t(crc2 >> (8 * i));
+  CHECK_THROWS_WITH(load_model_from_memory(high, "high.sfm"), "voice pitch must be 0 or in [60, 400] Hz");
+}
+
+// The pitch tells a voice an octave from the speaker's at once, where the
+// spectrum of a few seconds may not. The virtual speaker's other voices
+// differ in spectrum too (the spectrum alone tells them), so the test hears
+// the speaker's own voice against the same model told that its speaker's
+// pitch was an octave higher: the stage then takes the motion after the
+// first half second of voice. With the pitch it was trained with, the own
+// voice keeps its own mapping as much as without the pitch; and the share
+// never jumps from one mapping to the other within a frame.
+TEST(the_voices_pitch_tells_another_voice_and_the_share_moves_smoothly) {
+  const auto m = tiny_model_with_stage();
+  std::printf("    the training voice's pitch: %.1f Hz over %llu frames\n", m->shared.voice_pitch_hz,
+              (unsigned long long)m->shared.voice_pitch_frames);
+  CHECK(m->shared.voice_pitch_hz > 70 && m->shared.voice_pitch_hz < 160);  // espeak-ng's en-us, a man's voice
+  auto deaf = std::make_shared<Model>(*m), octave = std::make_shared<Model>(*m);
+  deaf->shared.voice_pitch_hz = 0;  // the spectrum alone, as in models from before the pitch
+  octave->shared.voice_pitch_hz = 2 * m->shared.voice_pitch_hz;
+  auto mean = [](const std::vector<float> &v) {
+    double s = 0;
+    for (float x : v) s += x;
+    return s / double(v.size());
+  };
+  auto first_whole = [](const std::vector<float> &v) {
+    for (size_t k = 0; k < v.size(); ++k)
+      if (v[k] == 1.0f) return long(k);
+    return long(v.size());
+  };
+  const corpus::Corpus &own = heldout("en-us"), &other = heldout("en+f2");
+  const Run with = run(m, shared(-1), own.audio, own.sample_rate);
+  const Run without = run(deaf, shared(-1), own.audio, own.sample_rate);
+  const Run off = run(octave, shared(-1), own.audio, own.sample_rate);
+  const Run fem = run(m, shared(-1), other.audio, other.sample_rate);
+  std::printf("    the own voice, the stage's share: %.3f with the pitch, %.3f without, %.3f against a pitch an octave up "
+              "(whole from frame %ld of %zu)\n",
+              mean(with.shared), mean(without.shared), mean(off.shared), first_whole(off.shared), off.shared.size());
+  CHECK(mean(with.shared) <= mean(without.shared) + 0.02);
+  CHECK(mean(off.shared) > mean(without.shared) + 0.4);
+  CHECK(first_whole(off.shared) < long(off.shared.size()) / 3);
+  CHECK(first_whole(off.shared) < first_whole(without.shared));
+  // At most a kShareRampS-th of the way a frame (25 fps).
+  const double step = 1.0 / (MotionStage::kShareRampS * 25);
+  double jump = 0;
+  for (const Run *r : {&with, &without, &off, &fem})
+    for (size_t k = 1; k < r->shared.size(); ++k) jump = std::max(jump, double(std::abs(r->shared[k] - r->shared[k - 1])));
+  std::printf("    the largest change of the share in a frame: %.4f (bound %.4f)\n", jump, step);
+  CHECK(jump <= step + 1e-6);
+  CHECK(jump > 0.5 * step);
+  // The pitch's verdict: own up to 3 semitones, another's from 5.
+  CHECK(VoiceMatch::pitch_own_share(2.0) == 1.0 && VoiceMatch::pitch_own_share(4.0) == 0.5 &&
+        VoiceMatch::pitch_own_share(5.0) == 0.0 && VoiceMatch::pitch_own_share(NAN) == 1.0);
+  // Only counted frames with a period count; kPitchFrames of them are needed.
+  VoiceMatch v(13, 25);
+  std::vector<float> f(13, 0.0f);
+  CHECK(v.add(f.data(), true, 0.0) && v.pitch_frames() == 0);
+  CHECK(!v.add(f.data(), false, 250.0) && v.pitch_frames() == 0);  // not voiced: not counted
+  for (int k = 0; k + 1 < VoiceMatch::kPitchFrames; ++k) CHECK(v.add(f.data(), true, 250.0));
+  CHECK(std::isnan(v.pitch_semitones(125)));
+  CHECK(v.add(f.data(), true, 250.0));
+  std::printf("    %d frames at 250 Hz: %.3f semitones from 125 Hz\n", VoiceMatch::kPitchFrames, v.pitch_semitones(125));
+  CHECK(std::abs(v.pitch_semitones(125) - 12.0) < 1e-9);
 }
 
 TEST_MAIN

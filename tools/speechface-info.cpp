@@ -77,9 +77,14 @@ int main(int argc, char **argv) {
                   n.frames.count ? (std::to_string(n.frames.count) + " of the speaker's own frames (texture=frames)").c_str()
                                  : "texture PCA only");
     }
-    if (m->shared.stage)
+    if (m->shared.stage) {
       std::printf("shared motion yes: the speaker-independent mouth stage (shared-motion, motion-range apply)\n");
-    else
+      if (m->shared.voice_pitch_hz > 0)
+        std::printf("voice        told by its spectrum and its pitch, %.0f Hz (%llu frames of training voice)\n",
+                    m->shared.voice_pitch_hz, (unsigned long long)m->shared.voice_pitch_frames);
+      else
+        std::printf("voice        told by its spectrum (the model knows no pitch of its speaker's)\n");
+    } else
       std::printf("shared motion none: the model follows its own speaker's voice (shared-motion has no effect)\n");
     if (args.flag("--summary")) {
       if (m->meta.count("summary")) std::printf("\ntraining summary:\n%s", m->meta.at("summary").c_str());

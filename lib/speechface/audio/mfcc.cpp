@@ -218,6 +218,7 @@ FrameFeatures::FrameFeatures(const MfccOptions &opt, int input_rate, int fps_n, 
   if (fps_n <= 0 || fps_d <= 0 || double(fps_n) / fps_d > 1000.0 || double(fps_n) / fps_d < 1.0)
     throw Error("frame rate " + std::to_string(fps_n) + "/" + std::to_string(fps_d) + " is outside [1, 1000] fps");
   half_ = mfcc_.window_length() / 2;
+  back_ = half_;
   window_.resize(mfcc_.window_length());
   ring_.reserve(size_t(mfcc_.window_length()) + size_t(opt.analysis_rate));
   resampled_.reserve(size_t(opt.analysis_rate));
@@ -307,6 +308,15 @@ void FrameFeatures::pull(float *out) {
     window_[i] = (idx >= 0 && idx < (long long)ring_.size()) ? ring_[size_t(idx)] : 0.0f;
   }
   mfcc_.compute(window_.data(), out);
+  if (pitch_) {  // the span that ends where the MFCC window does
+    const int span = pitch_->span();
+    const long long from = start + len - span;
+    for (int i = 0; i < span; ++i) {
+      const long long idx = from + i - ring_start_;
+      pitch_window_[size_t(i)] = (idx >= 0 && idx < (long long)ring_.size()) ? ring_[size_t(idx)] : 0.0f;
+    }
+    pitch_hz_ = pitch_->estimate(pitch_window_.data());
+  }
   if (vad_) {
     const long long c = frame_centre(next_frame_), ms = mfcc_.sample_rate() / 1000;
     voiced_ = vad_->voiced(c - 20 * ms, c + 10 * ms, start + len);  // blocks complete when the frame is
@@ -314,7 +324,7 @@ void FrameFeatures::pull(float *out) {
   }
   ++next_frame_;
   // Drop samples no later frame can need (memmove within reserved capacity).
-  const long long keep_from = frame_centre(next_frame_) - half_;
+  const long long keep_from = frame_centre(next_frame_) - back_;
   const long long drop = keep_from - ring_start_;
   if (drop > 0) {
     const size_t d = size_t(std::min<long long>(drop, (long long)ring_.size()));
@@ -330,10 +340,23 @@ void FrameFeatures::set_voice_activity(int level) {
   if (level > 0) vad_ = std::make_unique<VoiceActivity>(level, mfcc_.sample_rate());
 }
 
+void FrameFeatures::set_pitch(bool on) {
+  if (total_in_ > 0) throw Error("the pitch must be set before any audio");
+  pitch_.reset();
+  pitch_hz_ = 0;
+  back_ = half_;
+  if (!on) return;
+  pitch_ = std::make_unique<Pitch>(mfcc_.sample_rate());
+  pitch_window_.assign(size_t(pitch_->span()), 0.0f);
+  back_ = std::max(half_, pitch_->span() - (mfcc_.window_length() - half_));
+  ring_.reserve(size_t(back_) + size_t(mfcc_.window_length()) + size_t(mfcc_.sample_rate()));
+}
+
 void FrameFeatures::reset() {
   resampler_.reset();
   if (vad_) vad_->reset();
   voiced_ = true;
+  pitch_hz_ = 0;
   total_an_ = 0;
   ring_.clear();
   ring_start_ = 0;

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "speechface/audio/pitch.h"
 #include "speechface/audio/resampler.h"
 #include "speechface/audio/vad.h"
 
@@ -130,6 +131,13 @@ public:
   // Whether the detector found voice within [t - 20 ms, t + 10 ms] of the
   // frame last pulled; always true without a detector.
   bool voiced() const { return voiced_; }
+  // The voice's pitch (audio/pitch.h) in each frame pulled, over the span
+  // that ends where the frame's MFCC window does (no more look-ahead). Off by
+  // default; call before pushing audio.
+  void set_pitch(bool on);
+  // The F0 in Hz of the frame last pulled; 0 when no period is clear or the
+  // pitch is off.
+  double pitch_hz() const { return pitch_hz_; }
   long next_frame() const { return next_frame_; }
   // Forgets all audio; the next sample pushed is at time 0 of a new stream.
   void reset();
@@ -142,6 +150,10 @@ private:
   Resampler resampler_;
   std::unique_ptr<VoiceActivity> vad_;
   bool voiced_ = true;
+  std::unique_ptr<Pitch> pitch_;
+  std::vector<float> pitch_window_;
+  double pitch_hz_ = 0;
+  int back_;  // analysis samples before a frame's centre that its analysis reads
   int in_rate_;
   std::vector<float> resampled_;
   int fps_n_, fps_d_;

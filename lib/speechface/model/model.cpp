@@ -4,6 +4,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "speechface/audio/pitch.h"
 #include "speechface/error.h"
 #include "speechface/options.h"
 
@@ -329,6 +330,9 @@ void Model::prepare() {
         !(shared.voice_sd.array() > 0).all() || shared.voice_ref.size() != SharedMotion::kVoiceWindow ||
         !(shared.voice_ref.array() > 0).all() || !shared.voice_ref.allFinite())
       bad("shared motion's voice statistics");
+    if (shared.voice_pitch_hz != 0 && !(shared.voice_pitch_hz >= Pitch::kMinHz && shared.voice_pitch_hz <= Pitch::kMaxHz))
+      bad("shared motion's voice pitch must be 0 or in [" + std::to_string(int(Pitch::kMinHz)) + ", " +
+          std::to_string(int(Pitch::kMaxHz)) + "] Hz");
     if (shared.stage->scheme_name != scheme_name) bad("shared motion's stage has another landmark scheme");
     if (!shared.stage->shared.empty()) bad("shared motion's stage has a stage of its own");
   }

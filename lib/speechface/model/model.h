@@ -176,6 +176,12 @@ struct SharedMotion {
   // of voice (the last: n >= kWindow).
   VecF voice_mean, voice_sd;
   VecF voice_ref;
+  // The training voice's pitch (audio/pitch.h): the geometric mean F0 in Hz
+  // of its voiced frames with a clear period, and how many there were. 0:
+  // not known (models trained before 2026-12-25, or too few such frames);
+  // then the spectrum alone tells whose voice it is.
+  double voice_pitch_hz = 0;
+  uint64_t voice_pitch_frames = 0;
   bool empty() const { return !stage; }
 };
 

@@ -380,6 +380,14 @@ std::vector<uint8_t> serialize_model(const Model &m, uint32_t version) {
     w.u64(stage.size());
     w.raw(stage.data(), stage.size());
     secs.emplace_back("MOTN", std::move(w));
+    // The training voice's pitch, a section of its own: readers before it
+    // skip it and tell the voice by its spectrum alone.
+    if (m.shared.voice_pitch_hz > 0) {
+      Writer p;
+      p.f64(m.shared.voice_pitch_hz);
+      p.u64(m.shared.voice_pitch_frames);
+      secs.emplace_back("PTCH", std::move(p));
+    }
   }
   Writer out;
   out.raw(kMagic, 8);
@@ -456,7 +464,7 @@ static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes
   Reader r(bytes.data() + 24, n - 24 - 4, name);
   const uint32_t count = bytes[20] | (uint32_t(bytes[21]) << 8) | (uint32_t(bytes[22]) << 16) | (uint32_t(bytes[23]) << 24);
   if (count > 64) r.fail("claims " + std::to_string(count) + " sections");
-  bool have_head = false, have_spch = false, have_plat = false;
+  bool have_head = false, have_spch = false, have_plat = false, have_ptch = false;
   // GATE is optional: models written before it have no speech hold.
   double speech_margin_db = FeatureOptions().speech_margin_db, speech_hold_s = 0.0;
   int vad = 0;  // models written before the detector have none
@@ -579,6 +587,13 @@ static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes
       std::vector<uint8_t> stage(len);
       s.raw(stage.data(), len, "stage");
       m->shared.stage = load_bytes(stage, name + ": shared motion's stage", true);
+    } else if (t == "PTCH") {
+      if (nested) s.fail("the shared motion's stage holds a voice pitch");
+      if (have_ptch) s.fail("a second voice pitch");
+      have_ptch = true;
+      m->shared.voice_pitch_hz = s.f64("voice pitch");
+      m->shared.voice_pitch_frames = s.u64("voice pitch frames");
+      if (!(m->shared.voice_pitch_hz > 0)) s.fail("voice pitch must be positive");
     }  // unknown sections are skipped (forward compatible within a version)
     else {
       s.skip(s.left());
@@ -591,6 +606,7 @@ static std::shared_ptr<const Model> load_bytes(const std::vector<uint8_t> &bytes
   if (!have_head) throw Error(name + ": missing section 'HEAD'");
   if (!have_spch) throw Error(name + ": missing section 'SPCH'");
   if (!have_plat) throw Error(name + ": missing section 'PLAT'");
+  if (have_ptch && m->shared.empty()) throw Error(name + ": a voice pitch ('PTCH') without a shared motion ('MOTN')");
   m->speech.features.speech_margin_db = speech_margin_db;
   m->speech.features.speech_hold_s = speech_hold_s;
   m->speech.features.vad = vad;

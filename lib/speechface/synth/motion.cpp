@@ -153,13 +153,27 @@ VoiceMatch::VoiceMatch(int dims, double fps) : m_(size_t(std::max(dims, 1)), 0.0
   decay_ = 6.0 / fps * std::log(10.0) / 10.0;  // the peak falls 6 dB a second, in c0's units (ln power)
 }
 
-bool VoiceMatch::add(const float *f, bool voiced) {
+bool VoiceMatch::add(const float *f, bool voiced, double f0_hz) {
   peak_ = std::max(peak_ - decay_, double(f[0]));
   if (!voiced || double(f[0]) < peak_ - kGateDb * std::log(10.0) / 10.0) return false;
   ++n_;
   const double a = 1.0 / double(std::min<long>(n_, kWindow));
   for (size_t i = 0; i < m_.size(); ++i) m_[i] += a * (double(f[i]) - m_[i]);
+  if (f0_hz > 0) {
+    ++np_;
+    lp_ += (std::log2(f0_hz) - lp_) / double(std::min<long>(np_, kWindow));
+  }
   return true;
+}
+
+double VoiceMatch::pitch_semitones(double own_hz) const {
+  if (np_ < kPitchFrames || !(own_hz > 0)) return NAN;
+  return std::abs(12.0 * (lp_ - std::log2(own_hz)));
+}
+
+double VoiceMatch::pitch_own_share(double st) {
+  if (!(st > kPitchOwnBelow)) return 1.0;  // also NaN: too little heard to tell
+  return st >= kPitchOtherAbove ? 0.0 : (kPitchOtherAbove - st) / (kPitchOtherAbove - kPitchOwnBelow);
 }
 
 double VoiceMatch::distance(const VecF &mean, const VecF &sd) const {
@@ -181,13 +195,18 @@ double VoiceMatch::own_share(double d, double ref) {
 void VoiceMatch::reset() {
   std::fill(m_.begin(), m_.end(), 0.0);
   n_ = 0;
+  lp_ = 0;
+  np_ = 0;
   peak_ = -1e30;
 }
 
 MotionStage::MotionStage(const Model &m, const SynthOptions &opt, int rate, int fps_n, int fps_d)
     : m_(m), voice_range_(opt.motion_range == MotionRange::Voice),
+      pitch_(m.shared.voice_pitch_hz > 0 && opt.shared_motion < 0),
       voice_(m.speech.frame_dim(), double(fps_n > 0 ? fps_n : m.fps_n) / (fps_d > 0 ? fps_d : m.fps_d)) {
   if (m.shared.empty()) throw Error("the model has no shared motion stage");
+  const double fps = double(fps_n > 0 ? fps_n : m.fps_n) / (fps_d > 0 ? fps_d : m.fps_d);
+  step_ = 1.0 / (kShareRampS * fps);
   syn_ = std::make_unique<Synthesizer>(m.shared.stage, stage_options(&opt), rate, fps_n, fps_d);
   info_ = std::make_unique<FrameInfo>();
   info_->landmarks.reserve(size_t(2 * m.scheme().n_points));
@@ -201,12 +220,21 @@ void MotionStage::finish() { syn_->finish(); }
 void MotionStage::reset() {
   syn_->reset();
   voice_.reset();
+  own_ = 1.0;
+}
+
+double MotionStage::next_own_share() {
+  own_ = std::clamp(own_share(), own_ - step_, own_ + step_);
+  return own_;
 }
 
 double MotionStage::own_share() const {
   const long n = std::min<long>(voice_.frames(), VoiceMatch::kWindow);
   if (n == 0) return 1.0;  // nothing heard yet: nothing to tell
-  return VoiceMatch::own_share(voice_.distance(m_.shared.voice_mean, m_.shared.voice_sd), m_.shared.voice_ref(n - 1));
+  const double spectrum =
+      VoiceMatch::own_share(voice_.distance(m_.shared.voice_mean, m_.shared.voice_sd), m_.shared.voice_ref(n - 1));
+  if (!pitch_) return spectrum;
+  return std::min(spectrum, VoiceMatch::pitch_own_share(voice_.pitch_semitones(m_.shared.voice_pitch_hz)));
 }
 long MotionStage::frames_available() { return syn_->next_frame() + syn_->frames_ready(); }
 long long MotionStage::latency_samples() const { return syn_->latency_samples(); }

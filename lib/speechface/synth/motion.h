@@ -66,7 +66,17 @@ float map_quantile(const float *from, const float *to, float x);
 // training voice against the other's statistics), 0 from kOtherAbove times
 // it, linear between: a voice is taken for the speaker's own until it is
 // heard not to be, and the first second of anyone's voice is too short to
-// tell. Nothing is allocated after construction.
+// tell.
+// The voice's pitch (audio/pitch.h, where the model knows the training
+// voice's) tells it too, and sooner: the running geometric mean of the F0
+// over the counted frames with a clear period, averaged as the cepstra are,
+// against the training voice's, in semitones. The channel does not move it,
+// and voices an octave apart (most men's and women's) are 8-12 semitones
+// apart where their spectra can look alike. pitch_own_share() is 1 up to
+// kPitchOwnBelow semitones, 0 from kPitchOtherAbove, linear between, once
+// kPitchFrames such frames are heard; the share of the own mapping is the
+// smaller of the two tests': either may say the voice is another's.
+// Nothing is allocated after construction.
 class VoiceMatch {
 public:
   static constexpr int kWindow = SharedMotion::kVoiceWindow;
@@ -76,18 +86,31 @@ public:
   // above kOtherAbove another's (chosen on the development set's tuning part,
   // docs/experiments/2026-12-21-shared-motion.md).
   static constexpr double kOwnBelow = 1.0, kOtherAbove = 2.0;
+  // The pitch's (semitones; chosen on the development set's tuning part:
+  // docs/experiments/2026-12-25-voice-pitch.md). Half a second of voice
+  // holds about 12 frames with a clear period.
+  static constexpr int kPitchFrames = 12;
+  static constexpr double kPitchOwnBelow = 3.0, kPitchOtherAbove = 5.0;
   VoiceMatch(int dims, double fps);
-  // One MFCC frame; true when it counted (voiced, within the gate).
-  bool add(const float *mfcc, bool voiced);
+  // One MFCC frame and its F0 (0: no clear period); true when it counted
+  // (voiced, within the gate).
+  bool add(const float *mfcc, bool voiced, double f0_hz = 0);
   // Needs the speaker's statistics.
   double distance(const VecF &mean, const VecF &sd) const;
   static double own_share(double d, double ref);
+  // |12 log2(m / own_hz)|, m the running geometric mean F0; NaN before
+  // kPitchFrames frames with a clear period.
+  double pitch_semitones(double own_hz) const;
+  static double pitch_own_share(double semitones);
   long frames() const { return n_; }
+  long pitch_frames() const { return np_; }
   void reset();
 
 private:
   std::vector<double> m_;
   long n_ = 0;
+  double lp_ = 0;  // the running mean of log2 F0
+  long np_ = 0;
   double peak_ = -1e30, decay_ = 0;
 };
 
@@ -106,16 +129,26 @@ public:
   long long latency_samples() const;
   // The next frame's features mapped onto the speaker's range.
   void next(float target[SharedMotion::kFeatures]);
-  // One MFCC frame of the speech, in order: whose voice it is.
-  void hear(const float *mfcc, bool voiced) { voice_.add(mfcc, voiced); }
+  // One MFCC frame of the speech and its F0 (0: none), in order: whose voice it is.
+  void hear(const float *mfcc, bool voiced, double f0_hz) { voice_.add(mfcc, voiced, f0_hz); }
+  // Whether the stage listens to the pitch: the model knows its speaker's
+  // and the share is chosen by whose voice it is.
+  bool hears_pitch() const { return pitch_; }
   // How much of the motion is the speaker's own mapping's (1 - the stage's):
-  // 1 for the speaker's own voice, 0 for another's.
+  // 1 for the speaker's own voice, 0 for another's, as heard so far.
   double own_share() const;
+  // The same for the next frame, moving at most a kShareRampS-th of the way
+  // a second: a verdict that changes at once (the pitch's, once it has heard
+  // enough) would otherwise jump the mouth from one mapping's to the other's
+  // within a frame. Call once per frame, in order.
+  static constexpr double kShareRampS = 0.25;
+  double next_own_share();
 
 private:
   const Model &m_;
-  bool voice_range_;
+  bool voice_range_, pitch_;
   VoiceMatch voice_;
+  double own_ = 1.0, step_;  // next_own_share()'s last value, its largest step a frame
   std::unique_ptr<Synthesizer> syn_;
   std::unique_ptr<FrameInfo> info_;
 };

@@ -51,8 +51,10 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, const SynthOptions 
   mfcc_.resize(size_t(m.speech.frame_dim()));
   ff_->set_drive_low_hz(opt_.drive_low_hz);
   shaping_ = std::make_unique<Shaping>(m, opt_, fps);
-  if (opt_.shared_motion != 0 && !m.shared.empty())
+  if (opt_.shared_motion != 0 && !m.shared.empty()) {
     stage_ = std::make_unique<MotionStage>(m, opt_, rate_, fps_n_, fps_d_);
+    ff_->set_pitch(stage_->hears_pitch());
+  }
   a_.resize(size_t(m.speech.input_dim()));
   s_.resize(size_t(m.speech.n_s()));
   const LandmarkScheme &sch = m.scheme();
@@ -131,6 +133,8 @@ void Synthesizer::pump() {
     while (sp_->ready() > 0) {
       const bool silent = sp_->pull(a_.data(), s_.data());
       shaping_->begin(estimated_, silent);
+      // Whose voice, as heard up to this frame (not the whole stream's, when it all came at once).
+      const float own = stage_ ? float(stage_->next_own_share()) : 1.0f;
       for (size_t ni = 0; ni < nodes_.size(); ++ni) {
         NodeState &st = nodes_[ni];
         if (estimated_ - rendered_ + half_ + 1 >= st.cap) {
@@ -156,8 +160,7 @@ void Synthesizer::pump() {
         float *c = &st.ring[slot * st.nc];
         st.ring_cluster[slot] = st.est->estimate(s_.data(), c);
         st.ring_rest[slot] = shaping_->rests(ni);
-        // Whose voice, as heard up to this frame (not the whole stream's, when it all came at once).
-        if (stage_) st.ring_own[slot] = float(stage_->own_share());
+        st.ring_own[slot] = own;
         shaping_->apply(ni, c);  // rest pose, energy drive, quiet rest
       }
       shaping_->end();
@@ -165,7 +168,7 @@ void Synthesizer::pump() {
     }
     if (ff_->frames_ready() <= 0) break;
     ff_->pull(mfcc_.data());
-    if (stage_) stage_->hear(mfcc_.data(), ff_->voiced());  // whose voice (VoiceMatch)
+    if (stage_) stage_->hear(mfcc_.data(), ff_->voiced(), ff_->pitch_hz());  // whose voice (VoiceMatch)
     shaping_->record(ff_->band_rms(), ff_->drive_rms());
     sp_->push(mfcc_.data(), ff_->voiced());
   }

@@ -766,18 +766,32 @@ void shared_motion(Work &w) {
   const double fps = double(w.opt.fps_n) / w.opt.fps_d;
   const int nf = fo.mfcc.n_ceps;
   std::vector<float> all;  // every voiced frame's MFCCs, in order, nf a frame
+  double log2_f0 = 0;      // summed over the counted frames with a clear period
+  uint64_t pitched = 0;
   for (const TrainingSequence &seq : w.seqs) {
     FrameFeatures ff(fo.mfcc, seq.sample_rate, w.opt.fps_n, w.opt.fps_d);
     ff.set_voice_activity(fo.gating_vad());
+    ff.set_pitch(true);
     ff.push(seq.audio.data(), seq.audio.size());
     ff.finish();
     VoiceMatch gate(nf, fps);
     std::vector<float> f(static_cast<size_t>(nf), 0.0f);
     while (ff.frames_ready() > 0) {
       ff.pull(f.data());
-      if (gate.add(f.data(), ff.voiced())) all.insert(all.end(), f.begin(), f.end());
+      if (!gate.add(f.data(), ff.voiced())) continue;
+      all.insert(all.end(), f.begin(), f.end());
+      if (ff.pitch_hz() > 0) {
+        log2_f0 += std::log2(ff.pitch_hz());
+        ++pitched;
+      }
     }
   }
+  // The voice's pitch, where enough frames have a clear period to know it by
+  // (VoiceMatch: as many as it needs to tell, in each half of the speech).
+  sm.voice_pitch_hz = 0;
+  sm.voice_pitch_frames = pitched;
+  if (pitched >= uint64_t(2 * VoiceMatch::kPitchFrames))
+    sm.voice_pitch_hz = std::clamp(std::exp2(log2_f0 / double(pitched)), Pitch::kMinHz, Pitch::kMaxHz);
   const size_t total = all.size() / size_t(nf), half = total / 2;
   if (total < size_t(2 * VoiceMatch::kWindow)) {  // two halves of a window each: too little to know the voice by
     sm = SharedMotion{};
@@ -837,7 +851,13 @@ void shared_motion(Work &w) {
                             span(sm.q_own, 0) + ", width " + span(sm.q_stage, 1) + " -> " + span(sm.q_own, 1) +
                             ", over " + std::to_string(st[0].size()) + " frames; the voice's own distance " +
                             std::to_string(sm.voice_ref(W - 1)).substr(0, 5) + " (95th percentile; " +
-                            std::to_string(sm.voice_ref(24)).substr(0, 5) + " after 1 s)";
+                            std::to_string(sm.voice_ref(24)).substr(0, 5) + " after 1 s)" +
+                            (sm.voice_pitch_hz > 0
+                                 ? "; the voice's pitch " + std::to_string(int(std::lround(sm.voice_pitch_hz))) +
+                                       " Hz (" + std::to_string(pitched) + " frames with a clear period)"
+                                 : "; the voice's pitch not known (" + std::to_string(pitched) +
+                                       " frames with a clear period, " + std::to_string(2 * VoiceMatch::kPitchFrames) +
+                                       " needed)");
 }
 
 }  // namespace
