@@ -318,4 +318,51 @@ TEST(the_voices_pitch_tells_another_voice_and_the_share_moves_smoothly) {
   CHECK(std::abs(v.pitch_semitones(125) - 12.0) < 1e-9);
 }
 
+// Odd audio through the voice match and its pitch (a footage model is the
+// only kind that runs them): silence, samples that are NaN or infinite,
+// a clipped square wave, a whistle above any voice, and 8 kHz telephone
+// speech give a frame for every frame's time and a share in [0, 1] that
+// moves no faster than its bound; silence and NaN are no one's voice, so
+// they keep the own mapping.
+TEST(odd_audio_keeps_the_voice_match_finite_and_bounded) {
+  const auto m = tiny_model_with_stage();
+  const int rate = 16000;
+  const size_t n = size_t(3 * rate);
+  std::vector<float> silence(n, 0.0f), nan(n), square(n), whistle(n);
+  for (size_t i = 0; i < n; ++i) {
+    nan[i] = i % 7 == 0 ? NAN : (i % 11 == 0 ? INFINITY : 0.3f * float(std::sin(2 * M_PI * 140 * double(i) / rate)));
+    square[i] = std::sin(2 * M_PI * 110 * double(i) / rate) > 0 ? 4.0f : -4.0f;  // clipped to ±1
+    whistle[i] = 0.5f * float(std::sin(2 * M_PI * 2500 * double(i) / rate));
+  }
+  const corpus::Corpus &own = heldout("en-us");
+  std::vector<float> phone;  // the own voice at 8 kHz (every other sample of 16 kHz after a 2-tap average)
+  const std::vector<float> &src = own.audio;
+  const int src_rate = own.sample_rate;
+  for (double t = 0; t * src_rate + 1 < double(src.size()); t += 1.0 / 8000) {
+    const size_t k = size_t(t * src_rate);
+    phone.push_back(0.5f * (src[k] + src[k + 1]));
+  }
+  struct Case { const char *name; const std::vector<float> *audio; int rate; };
+  const double step = 1.0 / (MotionStage::kShareRampS * 25);
+  for (const Case &c : {Case{"silence", &silence, rate}, Case{"NaN and Inf", &nan, rate},
+                        Case{"clipped square", &square, rate}, Case{"2.5 kHz whistle", &whistle, rate},
+                        Case{"8 kHz speech", &phone, 8000}}) {
+    const Run r = run(m, shared(-1), *c.audio, c.rate);
+    const long expect = long(std::ceil(double(c.audio->size()) * 25 / c.rate));
+    bool finite = true;
+    double most = 0, jump = 0;
+    for (size_t k = 0; k < r.shared.size(); ++k) {
+      finite = finite && std::isfinite(r.shared[k]) && r.shared[k] >= 0 && r.shared[k] <= 1 && std::isfinite(r.openness[k]);
+      most = std::max(most, double(r.shared[k]));
+      if (k) jump = std::max(jump, double(std::abs(r.shared[k] - r.shared[k - 1])));
+    }
+    std::printf("    %-16s %zu frames (%ld expected), the stage's share at most %.3f, largest step %.3f\n", c.name,
+                r.shared.size(), expect, most, jump);
+    CHECK(long(r.shared.size()) == expect);
+    CHECK(finite);
+    CHECK(jump <= step + 1e-6);
+    if (c.audio == &silence) CHECK(most == 0.0);
+  }
+}
+
 TEST_MAIN

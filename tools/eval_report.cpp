@@ -161,6 +161,7 @@ void print_clips(const Run &run) {
                 r.pauses, pixels ? f5(r.px).c_str() : "", f5(r.lm).c_str(), num(r.energy.r0, 2).c_str(),
                 num(r.energy.r0_hp, 2).c_str(), num(r.truth_self.closed, 2).c_str());
     if (pixels) std::printf("  rendered against intended mouth: r %.2f at lag %+d\n", r.px_vs_lm.r, r.px_vs_lm.lag);
+    if (r.shared >= 0) std::printf("  motion from any voice: the stage's share %.2f (0: the speaker's own mapping)\n", r.shared);
     for (const std::string &note : media::audio_timing_notes(r.timing)) std::printf("  note: %s\n", note.c_str());
     if (r.truth_found < r.frames * 9 / 10)
       std::printf("  warning: the true face was found in only %d of %d frames%s\n", r.truth_found, r.frames,
@@ -228,6 +229,7 @@ void write_json(const Run &run, const std::vector<MeanRow> &means, const std::st
     member_figures(b, "landmarks", &r.lm);
     member_figures(b, "energy", &r.energy);
     member_num(b, "true_closed_in_silence", r.truth_self.closed);
+    if (r.shared >= 0) member_num(b, "stage_share", r.shared);  // motion from any voice; absent without a stage
     member_num(b, "chance_r0", run.chance.r0[i]);
     member_num(b, "chance_r0_hp", run.chance.r0_hp[i]);
     json_builder_set_member_name(b, "series");

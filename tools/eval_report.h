@@ -21,6 +21,7 @@ struct ClipResult {
   ev::Figures px, lm, energy, truth_self;
   speechface::lipsync::Lag px_vs_lm;  // the rendered mouth against the model's own: what is meant against shown
   int frames = 0, pauses = 0, truth_found = 0, px_found = 0;
+  double shared = -1;  // motion from any voice: the stage's mean share over the frames; -1: the model has no stage
   media::AudioTiming timing;  // where the container starts the speech, its gaps (media::decode_audio)
 };
 

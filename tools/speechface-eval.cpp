@@ -140,6 +140,8 @@ static ClipResult evaluate(const ev::Clip &clip, const std::shared_ptr<const Mod
   std::vector<LandmarkTrack> px(trackers.size());
   for (auto &t : px) t.n_points = 68;
   for (auto &t : trackers) t->reset();
+  double shared_sum = 0;
+  long shared_frames = 0;
   auto drain = [&]() {
     while (syn.frames_ready() > 0) {
       if (pixels) {
@@ -162,6 +164,8 @@ static ClipResult evaluate(const ev::Clip &clip, const std::shared_ptr<const Mod
         syn.skip(&info);
       }
       s.lm.push_back(info.openness);
+      shared_sum += info.shared;
+      ++shared_frames;
     }
   };
   const size_t chunk = 1600;
@@ -198,6 +202,7 @@ static ClipResult evaluate(const ev::Clip &clip, const std::shared_ptr<const Mod
   s.energy = ls::energy_envelope(audio, media::kAnalysisRate, fps, n);
   s.pause = ls::pause_frames(audio, media::kAnalysisRate, fps, n);
   r.frames = int(n);
+  if (!model->shared.empty() && shared_frames > 0) r.shared = shared_sum / double(shared_frames);
   for (size_t k = 0; k < n; ++k) {
     r.pauses += s.pause[k];
     r.truth_found += !std::isnan(s.truth[k]);

@@ -268,6 +268,9 @@ int main(int argc, char **argv) {
     // (FrameInfo::rest): a mouth at rest shows one training frame throughout.
     double lap_out_rest = 0, lap_in_rest = 0;
     long lap_frames_rest = 0;
+    // Motion from any voice (synth/motion.h): the stage's share per frame.
+    double shared_sum = 0;
+    long shared_frames = 0;
     cv::Mat prev_in, prev_out;
     bool prev_face = false;
     long changed_outside = 0;
@@ -326,6 +329,8 @@ int main(int argc, char **argv) {
       }
       track.shapes.push_back(s);
       if (stats) {
+        shared_sum += info.shared;
+        ++shared_frames;
         const double nan = std::numeric_limits<double>::quiet_NaN();
         const FitResult fo = out_tracker->track(rgb.data, W, H, size_t(rgb.step));
         open_out.push_back(fo.status == FitStatus::Ok ? lipsync::openness(fo.shape.data()) : nan);
@@ -439,6 +444,17 @@ int main(int argc, char **argv) {
       std::printf("  latency                     %.1f ms (the synthesiser's; the tracker adds none)\n",
                   rs.synth().latency_seconds() * 1000);
       std::printf("  fit error                   %.4f (median, of the eye distance)\n", rs.median_fit_error());
+      if (!model->shared.empty() && shared_frames > 0) {
+        const double share = shared_sum / double(shared_frames);
+        std::printf("  motion from any voice       the stage's share %.2f (mean over frames; 0: the speaker's own mapping, "
+                    "1: the stage's)\n", share);
+        if (so.shared_motion < 0)
+          std::printf("                              %s\n",
+                      share < 0.05   ? "the voice was taken for the speaker's own (--shared-motion 1 if it is another's)"
+                      : share > 0.95 ? "the voice was taken for another's"
+                                     : "the voice was taken for another's in part of the frames, or heard to be "
+                                       "another's only after a while (--shared-motion 1 if it is another's)");
+      }
       std::printf("  PSNR over the mouth vs IN   %.2f dB (median over frames; mean %.2f)\n", median(psnr_frames),
                   mean(psnr_frames));
       std::printf("  pixels changed outside      %ld (over %ld frames)\n", changed_outside, n);
