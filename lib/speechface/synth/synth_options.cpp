@@ -140,7 +140,7 @@ const std::vector<SynthOptionSpec> &table() {
        "Re-sync, texture=frames: the frame's shading coarser than this many mouth widths from the PCA (0 = as filmed)",
        T::Double, 0, 0.5, nullptr, false, false, false, kNoPaper, nullptr, 0, SF_FIELD(frame_shading)},
       {"shared-motion", "Shared motion",
-       "Share of the mouth's motion from the speaker-independent stage: 0 = own, 1 = the stage's, -1 = auto",
+       "Share of the mouth's motion from the shared stage: 0 = own, 1 = the stage's, -1 = by whose voice it is",
        T::Double, -1, 1, nullptr, false, false, true, 0, "auto", -1,
        [](const SynthOptions &o) { return o.shared_motion; },
        // -1 is the automatic setting; values between -1 and 0 mean nothing and become it.
