@@ -300,21 +300,21 @@ void Mfcc::set_drive_low_hz(double hz) {
   impl_->drive.set(hz, kBandHiHz, rate_, nfft_, opt_.preemphasis);
 }
 
+void FrameFeatures::read_ring(long long from, int n, float *dst) const {
+  for (int i = 0; i < n; ++i) {
+    const long long idx = from + i - ring_start_;
+    dst[i] = (idx >= 0 && idx < (long long)ring_.size()) ? ring_[size_t(idx)] : 0.0f;
+  }
+}
+
 void FrameFeatures::pull(float *out) {
   const int len = mfcc_.window_length();
   const long long start = frame_centre(next_frame_) - half_;
-  for (int i = 0; i < len; ++i) {
-    const long long idx = start + i - ring_start_;
-    window_[i] = (idx >= 0 && idx < (long long)ring_.size()) ? ring_[size_t(idx)] : 0.0f;
-  }
+  read_ring(start, len, window_.data());
   mfcc_.compute(window_.data(), out);
   if (pitch_) {  // the span that ends where the MFCC window does
     const int span = pitch_->span();
-    const long long from = start + len - span;
-    for (int i = 0; i < span; ++i) {
-      const long long idx = from + i - ring_start_;
-      pitch_window_[size_t(i)] = (idx >= 0 && idx < (long long)ring_.size()) ? ring_[size_t(idx)] : 0.0f;
-    }
+    read_ring(start + len - span, span, pitch_window_.data());
     pitch_hz_ = pitch_->estimate(pitch_window_.data());
   }
   if (vad_) {

@@ -146,6 +146,8 @@ public:
 
 private:
   long long frame_centre(long n) const;  // analysis-rate sample index of frame n's time
+  // n analysis-rate samples from absolute index `from` into dst; 0 outside what the ring holds.
+  void read_ring(long long from, int n, float *dst) const;
   Mfcc mfcc_;
   Resampler resampler_;
   std::unique_ptr<VoiceActivity> vad_;

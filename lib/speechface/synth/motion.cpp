@@ -200,13 +200,17 @@ void VoiceMatch::reset() {
   peak_ = -1e30;
 }
 
+// The output's frame rate: the caller's, or the model's where it gives none.
+static double output_fps(const Model &m, int fps_n, int fps_d) {
+  return double(fps_n > 0 ? fps_n : m.fps_n) / (fps_d > 0 ? fps_d : m.fps_d);
+}
+
 MotionStage::MotionStage(const Model &m, const SynthOptions &opt, int rate, int fps_n, int fps_d)
     : m_(m), voice_range_(opt.motion_range == MotionRange::Voice),
       pitch_(m.shared.voice_pitch_hz > 0 && opt.shared_motion < 0),
-      voice_(m.speech.frame_dim(), double(fps_n > 0 ? fps_n : m.fps_n) / (fps_d > 0 ? fps_d : m.fps_d)) {
+      voice_(m.speech.frame_dim(), output_fps(m, fps_n, fps_d)),
+      step_(1.0 / (kShareRampS * output_fps(m, fps_n, fps_d))) {
   if (m.shared.empty()) throw Error("the model has no shared motion stage");
-  const double fps = double(fps_n > 0 ? fps_n : m.fps_n) / (fps_d > 0 ? fps_d : m.fps_d);
-  step_ = 1.0 / (kShareRampS * fps);
   syn_ = std::make_unique<Synthesizer>(m.shared.stage, stage_options(&opt), rate, fps_n, fps_d);
   info_ = std::make_unique<FrameInfo>();
   info_->landmarks.reserve(size_t(2 * m.scheme().n_points));
